@@ -1,0 +1,26 @@
+//! The jobs behind the command-line verbs; `main.rs` only turns flags into their arguments.
+
+mod measures;
+mod reproduce;
+
+pub use measures::{MeasuresReport, measures};
+pub use reproduce::{Experiment, reproduce};
+
+use crate::robot::{Robot, builtin, builtin_names};
+
+/// The table printed by `dexplore robots`: name, n, m, task, L.
+pub fn robots_table() -> String {
+    let mut s = String::from("name        n  m  task      characteristic length\n");
+    for name in builtin_names() {
+        let r: Robot = builtin(name).expect("built-in");
+        s += &format!(
+            "{:<10} {:>2} {:>2}  {:<8}  {}\n",
+            r.name,
+            r.dof(),
+            r.task_dim(),
+            r.task.name(),
+            r.characteristic_length.map_or("-".into(), |l| format!("{l} m"))
+        );
+    }
+    s
+}

@@ -1,0 +1,174 @@
+//! Rigid-body dynamics M(q)q̈ + C(q, q̇)q̇ + g(q) = τ (4.1): Newton–Euler inverse dynamics (RNEA),
+//! the composite-rigid-body mass matrix (CRBA), forward dynamics and exact derivatives by dual
+//! numbers through the same recursion.
+
+use crate::error::Result;
+use crate::kinematics::{Chain, forward, motion};
+use crate::linalg::Cholesky;
+use crate::robot::{JointKind, Robot};
+use crate::spatial::{Real, lift};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use num_dual::Dual64;
+
+/// Link inertial data in base coordinates for one configuration.
+struct WorldInertia<T: Real> {
+    mass: T,
+    com: Vector3<T>,
+    /// Inertia about the centre of mass, base axes.
+    inertia: Matrix3<T>,
+}
+
+fn world_inertias<T: Real>(robot: &Robot, chain: &Chain<T>) -> Vec<WorldInertia<T>> {
+    robot
+        .joints
+        .iter()
+        .zip(&chain.joint)
+        .map(|(j, f)| {
+            let i: Matrix3<T> = j.inertial.inertia.map(lift);
+            WorldInertia {
+                mass: lift(j.inertial.mass),
+                com: f.apply(&j.inertial.com.map(lift)),
+                inertia: f.rot * i * f.rot.transpose(),
+            }
+        })
+        .collect()
+}
+
+/// Inverse dynamics τ = M(q)q̈ + C(q, q̇)q̇ + g(q) by the recursive Newton–Euler algorithm
+/// (§5.4), with gravity when `with_gravity`.
+pub fn inverse_dynamics<T: Real>(robot: &Robot, q: &[T], qd: &[T], qdd: &[T], with_gravity: bool) -> DVector<T> {
+    let chain = forward(robot, q);
+    inverse_dynamics_at(robot, &chain, qd, qdd, with_gravity)
+}
+
+/// [`inverse_dynamics`] for a configuration whose frames are already known.
+pub fn inverse_dynamics_at<T: Real>(
+    robot: &Robot,
+    chain: &Chain<T>,
+    qd: &[T],
+    qdd: &[T],
+    with_gravity: bool,
+) -> DVector<T> {
+    let n = robot.dof();
+    let g: Vector3<T> = if with_gravity { robot.gravity.map(lift) } else { Vector3::zeros() };
+    // A base accelerating at −g is equivalent to gravity acting on every link.
+    let m = motion(robot, chain, qd, qdd, -g);
+    let bodies = world_inertias(robot, chain);
+    let mut tau = DVector::zeros(n);
+    let (mut f, mut nn) = (Vector3::zeros(), Vector3::zeros());
+    for i in (0..n).rev() {
+        let b = &bodies[i];
+        let o = chain.joint[i].pos;
+        let c = b.com - o;
+        let (w, dw) = (m.omega[i], m.alpha[i]);
+        let ac = m.accel[i] + dw.cross(&c) + w.cross(&w.cross(&c));
+        let fi = ac * b.mass;
+        // Moment about this joint's origin; f, nn hold the wrench the next link exerts at its origin.
+        let next_o = if i + 1 < n { chain.joint[i + 1].pos } else { o };
+        nn = b.inertia * dw + w.cross(&(b.inertia * w)) + c.cross(&fi) + nn + (next_o - o).cross(&f);
+        f = fi + f;
+        let z = chain.joint[i].rot.column(2).into_owned();
+        tau[i] = match robot.joints[i].kind {
+            JointKind::Revolute => z.dot(&nn),
+            JointKind::Prismatic => z.dot(&f),
+        };
+    }
+    tau
+}
+
+/// The mass matrix M(q) by the composite-rigid-body algorithm: the momentum of links j…n when
+/// joint j alone accelerates at unit rate, projected on every joint i ≤ j.
+pub fn mass_matrix<T: Real>(robot: &Robot, q: &[T]) -> DMatrix<T> {
+    mass_matrix_at(robot, &forward(robot, q))
+}
+
+/// [`mass_matrix`] for a configuration whose frames are already known.
+pub fn mass_matrix_at<T: Real>(robot: &Robot, chain: &Chain<T>) -> DMatrix<T> {
+    let n = robot.dof();
+    let bodies = world_inertias(robot, chain);
+    let mut m = DMatrix::zeros(n, n);
+    // Composite of links j…n about the base origin: mass, first moment h = Σ m c, inertia I_O.
+    let (mut mass, mut h, mut io) = (T::zero(), Vector3::zeros(), Matrix3::zeros());
+    for j in (0..n).rev() {
+        let b = &bodies[j];
+        mass += b.mass;
+        h += b.com * b.mass;
+        io += b.inertia + (Matrix3::identity() * b.com.norm_squared() - b.com * b.com.transpose()) * b.mass;
+        let zj = chain.joint[j].rot.column(2).into_owned();
+        let oj = chain.joint[j].pos;
+        // Spatial velocity of the composite: ω and the velocity of the body point at the origin.
+        let (w, v) = match robot.joints[j].kind {
+            JointKind::Revolute => (zj, oj.cross(&zj)),
+            JointKind::Prismatic => (Vector3::zeros(), zj),
+        };
+        let lin = v * mass + w.cross(&h);
+        let ang = io * w + h.cross(&v);
+        for i in 0..=j {
+            let zi = chain.joint[i].rot.column(2).into_owned();
+            let mij = match robot.joints[i].kind {
+                JointKind::Revolute => zi.dot(&(ang - chain.joint[i].pos.cross(&lin))),
+                JointKind::Prismatic => zi.dot(&lin),
+            };
+            m[(i, j)] = mij;
+            m[(j, i)] = mij;
+        }
+    }
+    m
+}
+
+/// The bias vector b(q, q̇) = C(q, q̇)q̇ + g(q).
+pub fn bias<T: Real>(robot: &Robot, q: &[T], qd: &[T]) -> DVector<T> {
+    inverse_dynamics(robot, q, qd, &vec![T::zero(); robot.dof()], true)
+}
+
+/// The gravity torques g(q).
+pub fn gravity<T: Real>(robot: &Robot, q: &[T]) -> DVector<T> {
+    let z = vec![T::zero(); robot.dof()];
+    inverse_dynamics(robot, q, &z, &z, true)
+}
+
+/// Forward dynamics q̈ = M⁻¹(τ − C q̇ − g) (4.61), by Cholesky.
+pub fn forward_dynamics<T: Real>(robot: &Robot, q: &[T], qd: &[T], tau: &[T]) -> Result<DVector<T>> {
+    let chain = forward(robot, q);
+    let m = mass_matrix_at(robot, &chain);
+    let b = inverse_dynamics_at(robot, &chain, qd, &vec![T::zero(); robot.dof()], true);
+    let rhs = DVector::from_column_slice(tau) - b;
+    Ok(Cholesky::new(&m, "mass matrix")?.solve(&rhs))
+}
+
+/// Seeds a dual vector: x + ε·e_k.
+pub(crate) fn seeded(x: &[f64], k: usize) -> Vec<Dual64> {
+    x.iter().enumerate().map(|(i, &v)| Dual64::new(v, if i == k { 1.0 } else { 0.0 })).collect()
+}
+
+/// Lifts a vector into dual numbers with zero derivative.
+pub(crate) fn constant(x: &[f64]) -> Vec<Dual64> {
+    x.iter().map(|&v| Dual64::from(v)).collect()
+}
+
+/// Exact partial derivatives of inverse dynamics: (∂ID/∂q, ∂ID/∂q̇) at (q, q̇, q̈), with gravity.
+pub fn inverse_dynamics_derivatives(robot: &Robot, q: &[f64], qd: &[f64], qdd: &[f64]) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = robot.dof();
+    let (mut dq, mut dqd) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+    let (cq, cqd, cqdd) = (constant(q), constant(qd), constant(qdd));
+    for k in 0..n {
+        let t = inverse_dynamics(robot, &seeded(q, k), &cqd, &cqdd, true);
+        dq.set_column(k, &t.map(|x| x.eps));
+        let t = inverse_dynamics(robot, &cq, &seeded(qd, k), &cqdd, true);
+        dqd.set_column(k, &t.map(|x| x.eps));
+    }
+    (dq, dqd)
+}
+
+/// ∂M/∂q_k for every k, exact.
+pub fn mass_matrix_derivatives(robot: &Robot, q: &[f64]) -> Vec<DMatrix<f64>> {
+    (0..robot.dof()).map(|k| mass_matrix(robot, &seeded(q, k)).map(|x| x.eps)).collect()
+}
+
+/// The Coriolis/centrifugal matrix from the Christoffel symbols of M,
+/// C_ij = Σ_k ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k, the factorization with Ṁ − 2C skew.
+pub fn coriolis_matrix(robot: &Robot, q: &[f64], qd: &[f64]) -> DMatrix<f64> {
+    let n = robot.dof();
+    let dm = mass_matrix_derivatives(robot, q);
+    DMatrix::from_fn(n, n, |i, j| (0..n).map(|k| 0.5 * (dm[k][(i, j)] + dm[j][(i, k)] - dm[i][(j, k)]) * qd[k]).sum())
+}

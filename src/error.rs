@@ -1,0 +1,85 @@
+//! The library's error type: every failure names what went wrong and where.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in dexplore, with the numbers that tell why.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A robot name that is neither a built-in nor a file.
+    #[error("unknown robot `{name}`: not a built-in ({builtins}) and no such file")]
+    UnknownRobot { name: String, builtins: String },
+
+    /// A robot description file that cannot be used.
+    #[error("robot file {}: {reason}", path.display())]
+    RobotFile { path: PathBuf, reason: String },
+
+    /// A robot model that is inconsistent (from a file or built in code).
+    #[error("invalid robot `{robot}`: {reason}")]
+    InvalidRobot { robot: String, reason: String },
+
+    /// A vector with the wrong number of entries.
+    #[error("{what}: expected {expected} values, got {got}")]
+    Dimension { what: String, expected: usize, got: usize },
+
+    /// A value that is NaN or infinite, or outside its allowed range.
+    #[error("{what}: {reason}")]
+    InvalidValue { what: String, reason: String },
+
+    /// A matrix that should be symmetric positive definite is not.
+    #[error("{what} is not positive definite (pivot {pivot} = {value:e})")]
+    NotPositiveDefinite { what: String, pivot: usize, value: f64 },
+
+    /// A configuration at which a requested quantity does not exist.
+    #[error("{what} is singular at this configuration (smallest singular value {sigma_min:e})")]
+    Singular { what: String, sigma_min: f64 },
+
+    /// A scenario file or built-in scenario that cannot be used.
+    #[error("scenario {name}: {reason}")]
+    Scenario { name: String, reason: String },
+
+    /// An iterative solver that stopped before reaching its tolerance.
+    #[error(
+        "{solver} did not converge after {iterations} iterations: residual {residual:e} > tolerance {tolerance:e}{context}"
+    )]
+    NotConverged { solver: String, iterations: usize, residual: f64, tolerance: f64, context: String },
+
+    /// No usable GPU adapter for a job that requires one.
+    #[error("no GPU adapter: {reason}")]
+    NoAdapter { reason: String },
+
+    /// A failure inside the GPU backend (shader validation, device loss, mapping).
+    #[error("GPU: {reason}")]
+    Gpu { reason: String },
+
+    /// A request that would need more memory than allowed.
+    #[error("{what} would need {needed_bytes} bytes ({:.1} GiB), more than the limit of {limit_bytes} bytes", *needed_bytes as f64 / (1u64 << 30) as f64)]
+    TooLarge { what: String, needed_bytes: u64, limit_bytes: u64 },
+
+    /// A file or folder that cannot be read or written.
+    #[error("{}: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+}
+
+/// Result with the library's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// Shorthand for [`Error::InvalidValue`].
+    pub fn invalid(what: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::InvalidValue { what: what.into(), reason: reason.into() }
+    }
+
+    /// Shorthand for [`Error::Io`].
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io { path: path.into(), source }
+    }
+}
+
+/// Checks that every value is finite; names the first offender.
+pub fn check_finite(what: &str, values: &[f64]) -> Result<()> {
+    match values.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(Error::invalid(what, format!("entry {} is {}", i + 1, values[i]))),
+    }
+}

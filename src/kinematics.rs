@@ -1,0 +1,143 @@
+//! Forward kinematics, the geometric Jacobian (5.1), the task Jacobian and J̇q̇, generic over
+//! [`Real`] scalars.
+
+use crate::robot::{JointKind, Robot, Task};
+use crate::spatial::{Frame, Real, lift, rotation_vector};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+/// The frames of a configuration, in base coordinates.
+#[derive(Clone, Debug)]
+pub struct Chain<T: Real> {
+    /// Moving frame of each joint (its z axis is the joint axis, its origin on the axis).
+    pub joint: Vec<Frame<T>>,
+    /// Frame of the operation point.
+    pub tool: Frame<T>,
+}
+
+/// Forward kinematics (2.1): every joint's moving frame and the operation point.
+pub fn forward<T: Real>(robot: &Robot, q: &[T]) -> Chain<T> {
+    debug_assert_eq!(q.len(), robot.dof());
+    let mut frame: Frame<T> = robot.base.cast();
+    let mut joint = Vec::with_capacity(robot.dof());
+    for (j, &qi) in robot.joints.iter().zip(q) {
+        let moving = match j.kind {
+            JointKind::Revolute => frame.rotated_z(qi),
+            JointKind::Prismatic => frame.translated_z(qi),
+        };
+        joint.push(moving);
+        frame = moving.compose(&j.next.cast());
+    }
+    Chain { joint, tool: frame }
+}
+
+impl<T: Real> Chain<T> {
+    /// Position of the operation point.
+    pub fn position(&self) -> Vector3<T> {
+        self.tool.pos
+    }
+
+    /// The geometric Jacobian (5.1), 6 × n: rows 1–3 the velocity of the operation point,
+    /// rows 4–6 the angular velocity, both in base coordinates.
+    pub fn geometric_jacobian(&self, robot: &Robot) -> DMatrix<T> {
+        let n = self.joint.len();
+        let p = self.tool.pos;
+        let mut j = DMatrix::zeros(6, n);
+        for (i, (f, jt)) in self.joint.iter().zip(&robot.joints).enumerate() {
+            let z = f.rot.column(2).into_owned();
+            let (lin, ang) = match jt.kind {
+                JointKind::Revolute => (z.cross(&(p - f.pos)), z),
+                JointKind::Prismatic => (z, Vector3::zeros()),
+            };
+            j.fixed_view_mut::<3, 1>(0, i).copy_from(&lin);
+            j.fixed_view_mut::<3, 1>(3, i).copy_from(&ang);
+        }
+        j
+    }
+}
+
+/// The task Jacobian that the dexterity measures use (§2, §5.3): 2 × n (planar), 3 × n
+/// (position) or the normalized 6 × n `J_N = [(eᵢ × rᵢ)/L ; eᵢ]` (pose; L = 1 without a
+/// characteristic length).
+pub fn measure_jacobian<T: Real>(robot: &Robot, chain: &Chain<T>) -> DMatrix<T> {
+    let j = chain.geometric_jacobian(robot);
+    match robot.task {
+        Task::Planar => j.rows(0, 2).into_owned(),
+        Task::Position => j.rows(0, 3).into_owned(),
+        Task::Pose => {
+            let mut j = j;
+            let inv_l = lift::<T>(1.0 / robot.length_scale());
+            j.rows_mut(0, 3).iter_mut().for_each(|x| *x *= inv_l);
+            j
+        }
+    }
+}
+
+/// Task coordinates x(q) of a configuration (SPEC §7): (x, y) planar, (x, y, z) position, or for
+/// the pose (p, L·θ) with θ the rotation vector of R·R₀ᵀ and `r0` the reference orientation.
+pub fn task_coordinates<T: Real>(robot: &Robot, chain: &Chain<T>, r0: &Matrix3<f64>) -> DVector<T> {
+    let p = chain.tool.pos;
+    match robot.task {
+        Task::Planar => DVector::from_vec(vec![p.x, p.y]),
+        Task::Position => DVector::from_vec(vec![p.x, p.y, p.z]),
+        Task::Pose => {
+            let th = rotation_vector(&(chain.tool.rot * r0.transpose().map(lift::<T>)));
+            let l = lift::<T>(robot.length_scale());
+            DVector::from_vec(vec![p.x, p.y, p.z, th.x * l, th.y * l, th.z * l])
+        }
+    }
+}
+
+/// Velocities and accelerations of every link for given q̇, q̈ and base acceleration: the
+/// forward pass shared by the Newton–Euler recursion and J̇q̇.
+#[derive(Clone, Debug)]
+pub(crate) struct Motion<T: Real> {
+    /// Angular velocity of link i.
+    pub omega: Vec<Vector3<T>>,
+    /// Angular acceleration of link i.
+    pub alpha: Vec<Vector3<T>>,
+    /// Linear acceleration of the origin of joint i's moving frame.
+    pub accel: Vec<Vector3<T>>,
+}
+
+/// Forward Newton–Euler pass in base coordinates.
+pub(crate) fn motion<T: Real>(
+    robot: &Robot,
+    chain: &Chain<T>,
+    qd: &[T],
+    qdd: &[T],
+    base_accel: Vector3<T>,
+) -> Motion<T> {
+    let n = robot.dof();
+    let mut m = Motion { omega: Vec::with_capacity(n), alpha: Vec::with_capacity(n), accel: Vec::with_capacity(n) };
+    let two = lift::<T>(2.0);
+    let (mut w, mut dw, mut a, mut o) = (Vector3::zeros(), Vector3::zeros(), base_accel, chain.joint[0].pos);
+    for i in 0..n {
+        let f = &chain.joint[i];
+        let z = f.rot.column(2).into_owned();
+        let r = f.pos - o;
+        let mut acc = a + dw.cross(&r) + w.cross(&w.cross(&r));
+        let (wi, dwi) = match robot.joints[i].kind {
+            JointKind::Revolute => (w + z * qd[i], dw + z * qdd[i] + w.cross(&z) * qd[i]),
+            JointKind::Prismatic => {
+                acc += z * qdd[i] + w.cross(&z) * (qd[i] * two);
+                (w, dw)
+            }
+        };
+        m.omega.push(wi);
+        m.alpha.push(dwi);
+        m.accel.push(acc);
+        (w, dw, a, o) = (wi, dwi, acc, f.pos);
+    }
+    m
+}
+
+/// J̇q̇ of the geometric Jacobian: the acceleration of the operation point and the angular
+/// acceleration of the last link when q̈ = 0 (the term of (2.3)).
+pub fn jdot_qdot<T: Real>(robot: &Robot, chain: &Chain<T>, qd: &[T]) -> [Vector3<T>; 2] {
+    let zeros = vec![T::zero(); robot.dof()];
+    let m = motion(robot, chain, qd, &zeros, Vector3::zeros());
+    let n = robot.dof();
+    let r = chain.tool.pos - chain.joint[n - 1].pos;
+    let (w, dw) = (m.omega[n - 1], m.alpha[n - 1]);
+    [m.accel[n - 1] + dw.cross(&r) + w.cross(&w.cross(&r)), dw]
+}

@@ -1,0 +1,147 @@
+//! The `dexplore` command line: parses flags into checked arguments and calls the library.
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use dexplore::robot::{LoadOptions, Task, load};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "dexplore",
+    version,
+    about = "Redundancy resolution by kinematic and dynamic conditioning (Shao 1995): RROKM, RRODM, GPU batch evaluation"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the built-in robots.
+    Robots,
+    /// Print every measure of SPEC §2 at one configuration, as JSON.
+    Measures {
+        #[command(flatten)]
+        robot: RobotArgs,
+        #[command(flatten)]
+        q: JointArgs,
+        /// Joint velocities (rad/s, m/s), comma-separated: adds `bias` = C q̇ + g.
+        #[arg(long, allow_hyphen_values = true, value_name = "V1,V2,…")]
+        qdot_rad: Option<String>,
+    },
+    /// Run every built-in experiment and write results and REPORT.md.
+    Reproduce {
+        /// Output folder.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
+}
+
+#[derive(Args)]
+struct RobotArgs {
+    /// Built-in name (see `dexplore robots`) or a file: `.toml` DH table or `.urdf`.
+    #[arg(long)]
+    robot: String,
+    /// URDF only: the link whose origin is the operation point (default: the last link).
+    #[arg(long)]
+    tip: Option<String>,
+    /// Override the task: planar, position or pose.
+    #[arg(long)]
+    task: Option<String>,
+}
+
+impl RobotArgs {
+    fn load(&self) -> Result<dexplore::Robot> {
+        let task = self.task.as_deref().map(Task::parse).transpose()?;
+        Ok(load(&self.robot, &LoadOptions { tip: self.tip.clone(), task })?)
+    }
+}
+
+#[derive(Args)]
+struct JointArgs {
+    /// Joint values in degrees (prismatic joints in m), comma-separated.
+    #[arg(long, allow_hyphen_values = true, value_name = "Q1,Q2,…", conflicts_with = "q_rad")]
+    q_deg: Option<String>,
+    /// Joint values in radians (prismatic joints in m), comma-separated.
+    #[arg(long, allow_hyphen_values = true, value_name = "Q1,Q2,…")]
+    q_rad: Option<String>,
+}
+
+impl JointArgs {
+    /// The joint vector in SI units, or an error naming what is wrong.
+    fn values(&self, robot: &dexplore::Robot) -> Result<Vec<f64>> {
+        let (text, flag, deg) = match (&self.q_deg, &self.q_rad) {
+            (Some(t), None) => (t, "--q-deg", true),
+            (None, Some(t)) => (t, "--q-rad", false),
+            _ => bail!("give the joint values with --q-deg or --q-rad"),
+        };
+        let mut q = parse_list(text, flag)?;
+        if deg {
+            for (x, j) in q.iter_mut().zip(&robot.joints) {
+                if j.kind == dexplore::robot::JointKind::Revolute {
+                    *x = x.to_radians();
+                }
+            }
+        }
+        robot.check_q(flag, &q)?;
+        Ok(q)
+    }
+}
+
+/// Parses `a,b,c` into numbers, rejecting NaN and infinities.
+fn parse_list(text: &str, flag: &str) -> Result<Vec<f64>> {
+    let mut v = Vec::new();
+    for (i, s) in text.split(',').enumerate() {
+        let x: f64 =
+            s.trim().parse().with_context(|| format!("{flag}: entry {} `{}` is not a number", i + 1, s.trim()))?;
+        if !x.is_finite() {
+            bail!("{flag}: entry {} is {x}; joint values must be finite", i + 1);
+        }
+        v.push(x);
+    }
+    Ok(v)
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Robots => print!("{}", dexplore::commands::robots_table()),
+        Command::Measures { robot, q, qdot_rad } => {
+            let robot = robot.load()?;
+            let qv = q.values(&robot)?;
+            let qd = qdot_rad.map(|t| parse_list(&t, "--qdot-rad")).transpose()?;
+            let report = dexplore::commands::measures(&robot, &qv, qd.as_deref())?;
+            println!("{}", serde_json::to_string_pretty(&report)?);
+        }
+        Command::Reproduce { out } => {
+            let dir = dexplore::commands::reproduce(&out)?;
+            eprintln!("results in {}", dir.display());
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            // One line: clap's message without the usage block.
+            let text = e.render().to_string();
+            let first = text.lines().next().unwrap_or("error: bad arguments").trim_start_matches("error: ");
+            eprintln!("error: {first} (see --help)");
+            return ExitCode::from(2);
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,123 @@
+//! Bad input through the real binary: a one-line error and a non-zero exit, never a panic.
+
+mod common;
+
+use common::data;
+use std::process::Command;
+
+fn dexplore(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_dexplore")).args(args).output().expect("run dexplore");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+/// Asserts a clean failure whose one-line message contains `needle`.
+fn fails_with(args: &[&str], needle: &str) {
+    let (code, stdout, stderr) = dexplore(args);
+    assert!(code != 0 && code != 101, "{args:?}: exit {code}, stderr {stderr}");
+    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    assert!(stdout.is_empty(), "{args:?} printed to stdout: {stdout}");
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.contains("XDG_RUNTIME_DIR")).collect();
+    assert_eq!(lines.len(), 1, "{args:?}: expected one line, got {stderr:?}");
+    assert!(lines[0].starts_with("error: "), "{args:?}: {}", lines[0]);
+    assert!(lines[0].contains(needle), "{args:?}: `{}` does not mention `{needle}`", lines[0]);
+}
+
+#[test]
+fn measures_prints_the_spec_json() {
+    let (code, stdout, _) =
+        dexplore(&["measures", "--robot", "planar3", "--q-deg", "-35,135,-135", "--qdot-rad", "0.1,0.2,-0.3"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    for key in [
+        "q",
+        "position",
+        "rotation",
+        "jacobian",
+        "singular_values",
+        "m1",
+        "m2",
+        "m3",
+        "m4",
+        "mass_matrix",
+        "cond_m",
+        "dci",
+        "gravity",
+        "bias",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["position"].as_array().unwrap().len(), 2);
+    assert_eq!(v["jacobian"].as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn measures_at_a_singularity_writes_null_condition_number() {
+    let (code, stdout, _) = dexplore(&["measures", "--robot", "planar3", "--q-rad", "0,0,0"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert!(v["m2"].is_null(), "M2 at a singularity is +inf, written null");
+    assert_eq!(v["m1"].as_f64().unwrap().abs() < 1e-12, true);
+    assert_eq!(v["m3"].as_f64().unwrap(), 0.0);
+    assert!(v["m4"].as_f64().unwrap().abs() < 1e-12);
+}
+
+#[test]
+fn robots_lists_the_builtins() {
+    let (code, stdout, _) = dexplore(&["robots"]);
+    assert_eq!(code, 0);
+    assert!(stdout.contains("planar3") && stdout.contains("rediestro"));
+}
+
+#[test]
+fn unknown_robot() {
+    fails_with(&["measures", "--robot", "puma9000", "--q-deg", "0,0,0"], "unknown robot `puma9000`");
+}
+
+#[test]
+fn wrong_number_of_joint_values() {
+    fails_with(&["measures", "--robot", "rediestro", "--q-deg", "0,1,2"], "expected 7 values, got 3");
+}
+
+#[test]
+fn nan_joint_value() {
+    fails_with(&["measures", "--robot", "planar3", "--q-rad", "0,nan,1"], "NaN");
+    fails_with(&["measures", "--robot", "planar3", "--q-rad", "0,x,1"], "not a number");
+}
+
+#[test]
+fn missing_joint_values() {
+    fails_with(&["measures", "--robot", "planar3"], "--q-deg or --q-rad");
+}
+
+#[test]
+fn malformed_toml() {
+    fails_with(&["measures", "--robot", data("bad_syntax.toml").to_str().unwrap(), "--q-rad", "0"], "bad_syntax.toml");
+    fails_with(&["measures", "--robot", data("bad_unknown_key.toml").to_str().unwrap(), "--q-rad", "0"], "alpah");
+}
+
+#[test]
+fn urdf_with_a_loop() {
+    fails_with(&["measures", "--robot", data("bad_loop.urdf").to_str().unwrap(), "--q-rad", "0,0"], "loop");
+}
+
+#[test]
+fn urdf_with_an_unknown_joint_type() {
+    fails_with(&["measures", "--robot", data("bad_joint_type.urdf").to_str().unwrap(), "--q-rad", "0"], "ballsocket");
+}
+
+#[test]
+fn tip_link_that_does_not_exist() {
+    fails_with(
+        &["measures", "--robot", data("planar3.urdf").to_str().unwrap(), "--tip", "hand", "--q-rad", "0,0,0"],
+        "tip link `hand` does not exist",
+    );
+}
+
+#[test]
+fn unknown_flag_is_one_line() {
+    fails_with(&["measures", "--robot", "planar3", "--q-deg", "0,0,0", "--frobnicate"], "frobnicate");
+}

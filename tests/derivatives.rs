@@ -1,0 +1,176 @@
+//! Every derivative against central finite differences, at ≥ 100 random configurations of each
+//! robot (planar3, rediestro, and the random URDF arm with prismatic joints).
+
+mod common;
+
+use common::*;
+use dexplore::dynamics::{inverse_dynamics, inverse_dynamics_derivatives, mass_matrix};
+use dexplore::kinematics::{forward, jdot_qdot, measure_jacobian};
+use dexplore::measures::{DciWeights, KinematicMeasures, Measure, dci, dci_gradient, measure_gradient};
+use dexplore::util::SplitMix64;
+use nalgebra::DMatrix;
+
+const CONFIGS: usize = 100;
+
+#[test]
+fn jacobian_matches_finite_differences_of_forward_kinematics() {
+    let mut rng = SplitMix64::new(21);
+    let h = 1e-6;
+    for robot in robots() {
+        for _ in 0..CONFIGS {
+            let (q, _, _) = random_state(&robot, &mut rng);
+            let j = forward(&robot, &q).geometric_jacobian(&robot);
+            for k in 0..robot.dof() {
+                let (fp, fm) = (forward(&robot, &bump(&q, k, h)), forward(&robot, &bump(&q, k, -h)));
+                let dp = (fp.tool.pos - fm.tool.pos) / (2.0 * h);
+                // Angular rows: R(q + h e_k) R(q − h e_k)ᵀ ≈ I + 2h[ω]×; read ω from its skew part.
+                let d = fp.tool.rot * fm.tool.rot.transpose();
+                let dr = nalgebra::Vector3::new(d[(2, 1)] - d[(1, 2)], d[(0, 2)] - d[(2, 0)], d[(1, 0)] - d[(0, 1)])
+                    / (4.0 * h);
+                for i in 0..3 {
+                    assert!((j[(i, k)] - dp[i]).abs() < 1e-7, "{} linear ({i},{k})", robot.name);
+                    assert!(
+                        (j[(3 + i, k)] - dr[i]).abs() < 1e-7,
+                        "{} angular ({i},{k}): {} vs {}",
+                        robot.name,
+                        j[(3 + i, k)],
+                        dr[i]
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn jdot_qdot_matches_finite_differences() {
+    let mut rng = SplitMix64::new(22);
+    let h = 1e-6;
+    for robot in robots() {
+        for _ in 0..CONFIGS {
+            let (q, qd, _) = random_state(&robot, &mut rng);
+            let [a, dw] = jdot_qdot(&robot, &forward(&robot, &q), &qd);
+            let jp = forward(&robot, &along(&q, &qd, h)).geometric_jacobian(&robot);
+            let jm = forward(&robot, &along(&q, &qd, -h)).geometric_jacobian(&robot);
+            let fd = (jp - jm) / (2.0 * h) * nalgebra::DVector::from_column_slice(&qd);
+            let scale = 1.0 + fd.amax();
+            for i in 0..3 {
+                assert!((a[i] - fd[i]).abs() < 1e-6 * scale, "{}: J̇q̇ linear {i}: {} vs {}", robot.name, a[i], fd[i]);
+                assert!((dw[i] - fd[3 + i]).abs() < 1e-6 * scale, "{}: J̇q̇ angular {i}", robot.name);
+            }
+        }
+    }
+}
+
+#[test]
+fn inverse_dynamics_derivatives_match_finite_differences() {
+    let mut rng = SplitMix64::new(23);
+    let h = 1e-6;
+    for robot in robots() {
+        let n = robot.dof();
+        for _ in 0..CONFIGS {
+            let (q, qd, qdd) = random_state(&robot, &mut rng);
+            let (dq, dqd) = inverse_dynamics_derivatives(&robot, &q, &qd, &qdd);
+            for k in 0..n {
+                let fq = (inverse_dynamics(&robot, &bump(&q, k, h), &qd, &qdd, true)
+                    - inverse_dynamics(&robot, &bump(&q, k, -h), &qd, &qdd, true))
+                    / (2.0 * h);
+                let fqd = (inverse_dynamics(&robot, &q, &bump(&qd, k, h), &qdd, true)
+                    - inverse_dynamics(&robot, &q, &bump(&qd, k, -h), &qdd, true))
+                    / (2.0 * h);
+                let scale = 1.0 + fq.amax().max(fqd.amax());
+                assert!((dq.column(k) - &fq).amax() < 1e-6 * scale, "{}: ∂ID/∂q col {k}", robot.name);
+                assert!((dqd.column(k) - &fqd).amax() < 1e-6 * scale, "{}: ∂ID/∂q̇ col {k}", robot.name);
+            }
+        }
+    }
+}
+
+fn measure_at(robot: &dexplore::Robot, q: &[f64], m: Measure) -> f64 {
+    KinematicMeasures::of(&measure_jacobian(robot, &forward(robot, q))).get(m)
+}
+
+#[test]
+fn measure_gradients_match_finite_differences() {
+    let mut rng = SplitMix64::new(24);
+    let h = 1e-6;
+    for robot in robots() {
+        let mut tested = 0;
+        while tested < CONFIGS {
+            let (q, _, _) = random_state(&robot, &mut rng);
+            let km = KinematicMeasures::of(&measure_jacobian(&robot, &forward(&robot, &q)));
+            // Stay away from singularities and from (nearly) repeated σ₁ or σ_m, where M2 and M4
+            // are not differentiable.
+            let sv = &km.singular_values;
+            let m = sv.len();
+            if km.m2 > 1e3 || (m > 1 && ((sv[0] - sv[1]) < 1e-3 * sv[0] || (sv[m - 2] - sv[m - 1]) < 1e-3 * sv[0])) {
+                continue;
+            }
+            tested += 1;
+            for measure in Measure::ALL {
+                let g = measure_gradient(&robot, &q, measure).unwrap();
+                for k in 0..robot.dof() {
+                    let fd = (measure_at(&robot, &bump(&q, k, h), measure)
+                        - measure_at(&robot, &bump(&q, k, -h), measure))
+                        / (2.0 * h);
+                    let scale = 1.0 + g.amax();
+                    assert!(
+                        (g[k] - fd).abs() < 1e-6 * scale,
+                        "{} {}: ∂/∂q{k} = {} but finite differences give {fd}",
+                        robot.name,
+                        measure.name(),
+                        g[k]
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn m1_and_m3_gradients_are_exact_where_singular_values_repeat() {
+    // At REDIESTRO's home all six singular values are (nearly) equal; M1 and M3 stay smooth.
+    let robot = dexplore::robot::rediestro();
+    let q = robot.home.clone().unwrap();
+    let h = 1e-6;
+    for measure in [Measure::M1, Measure::M3] {
+        let g = measure_gradient(&robot, &q, measure).unwrap();
+        for k in 0..7 {
+            let fd = (measure_at(&robot, &bump(&q, k, h), measure) - measure_at(&robot, &bump(&q, k, -h), measure))
+                / (2.0 * h);
+            assert!((g[k] - fd).abs() < 1e-7, "{}: {} vs {fd}", measure.name(), g[k]);
+        }
+    }
+}
+
+#[test]
+fn dci_gradient_matches_finite_differences() {
+    let mut rng = SplitMix64::new(25);
+    let h = 1e-6;
+    for robot in robots() {
+        let n = robot.dof();
+        let weights: Vec<f64> = (0..n * (n + 1) / 2).map(|_| rng.range(0.1, 2.0)).collect();
+        for q_weights in [DciWeights::identity(), DciWeights(Some(weights))] {
+            for _ in 0..CONFIGS {
+                let (q, _, _) = random_state(&robot, &mut rng);
+                let g = dci_gradient(&robot, &q, &q_weights);
+                let mu = |q: &[f64]| dci::<f64>(&mass_matrix(&robot, q), &q_weights);
+                for k in 0..n {
+                    let fd = (mu(&bump(&q, k, h)) - mu(&bump(&q, k, -h))) / (2.0 * h);
+                    assert!((g[k] - fd).abs() < 1e-6 * (1.0 + g.amax()), "{}: ∂μ/∂q{k}", robot.name);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn dci_of_an_isotropic_mass_matrix_is_zero_and_matches_its_definition() {
+    let m = DMatrix::<f64>::identity(4, 4) * 3.0;
+    assert_eq!(dci(&m, &DciWeights::identity()), 0.0);
+    // A hand-computed case: M = [[2, 1], [1, 4]]: ε = 3, η = (−1, 1, 1), μ = ½(1 + 1 + 1).
+    let m = DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 4.0]);
+    assert!((dci(&m, &DciWeights::identity()) - 1.5).abs() < 1e-15);
+    let w = DciWeights(Some(vec![1.0, 2.0, 3.0]));
+    assert!((dci(&m, &w) - 0.5 * (1.0 + 2.0 + 3.0)).abs() < 1e-15);
+}
