@@ -1,5 +1,6 @@
 #![doc = include_str!("../README.md")]
 
+pub mod batch;
 pub mod commands;
 pub mod dynamics;
 pub mod error;

@@ -4,6 +4,8 @@
 use dexplore::Robot;
 use dexplore::robot::{LoadOptions, load, planar3, rediestro};
 use dexplore::util::SplitMix64;
+
+pub mod gpu;
 use std::path::PathBuf;
 
 /// Path of a fixture in tests/data.

@@ -1,0 +1,349 @@
+// Batch evaluation of the dexterity measures, one configuration per invocation.
+//
+// For each configuration q (n joint values): forward kinematics of the canonical chain
+// (src/robot/mod.rs), the task Jacobian the measures use (2 × n, 3 × n or the normalized 6 × n
+// J_N), its singular values by one-sided Jacobi rotations of its rows (no J·Jᵀ: that would square
+// the conditioning), M1–M4 (3.7, 3.9–3.11), the CRBA mass matrix, the DCI with Q = I (4.9) and
+// cond(M) by cyclic Jacobi. The robot's parameters come in a buffer, so one pipeline serves every
+// robot with up to MAX_DOF joints. The same source compiles in f32 and in f64: the host replaces
+// the `alias real` line and TOL (see src/batch/gpu.rs); no transcendental builtin is used on
+// `real` values, since Vulkan has no 64-bit sin, cos, log, exp or pow.
+
+alias real = f32;
+const TOL: real = 2e-7;
+
+const MAX_DOF: u32 = 16u;
+const OUT_STRIDE: u32 = 10u;
+const JOINT_STRIDE: u32 = 24u;
+const BASE_STRIDE: u32 = 16u;
+const FLAG_KINEMATIC: u32 = 1u;
+const FLAG_DYNAMIC: u32 = 2u;
+// Written for +∞ (cond of a singular matrix); the host turns it back into +∞.
+const INFINITE: real = -1.0;
+
+struct Params {
+    n: u32,
+    task: u32,      // 0 planar (x, y), 1 position, 2 pose
+    count: u32,     // configurations in this dispatch
+    flags: u32,     // FLAG_KINEMATIC | FLAG_DYNAMIC
+    _pad0: u32,
+    _pad3: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+// base rotation (9, row-major), base origin (3), 1 / characteristic length, padding (3), then per joint: next rotation (9, row-major),
+// next origin (3), mass, com (3), inertia about the com (xx, yy, zz, xy, yz, xz), kind (0
+// revolute, 1 prismatic), padding.
+@group(0) @binding(1) var<storage, read> robot: array<real>;
+@group(0) @binding(2) var<storage, read> qs: array<real>;
+// Per configuration: position (3), M1, M2, M3, M4, DCI, cond(M), padding.
+@group(0) @binding(3) var<storage, read_write> out: array<real>;
+
+var<private> frame_rot: array<mat3x3<real>, 16>;
+var<private> frame_org: array<vec3<real>, 16>;
+var<private> jac: array<array<real, 16>, 6>;
+var<private> mass: array<array<real, 16>, 16>;
+
+// sin and cos by Cody–Waite reduction to |r| ≤ π/4 and Taylor polynomials (error < 1e-16).
+fn sincos(x: real) -> vec2<real> {
+    let k = round(x * 0.63661977236758134308);
+    let r = (x - k * 1.5707963267341256) - k * 6.0771005065061922e-11;
+    let r2 = r * r;
+    let s = r * (1.0 + r2 * (-1.6666666666666666e-1 + r2 * (8.3333333333333333e-3 + r2 * (-1.9841269841269841e-4
+        + r2 * (2.7557319223985891e-6 + r2 * (-2.5052108385441719e-8 + r2 * (1.6059043836821615e-10
+        + r2 * (-7.6471637318198165e-13))))))));
+    let c = 1.0 + r2 * (-0.5 + r2 * (4.1666666666666667e-2 + r2 * (-1.3888888888888889e-3 + r2 * (2.4801587301587302e-5
+        + r2 * (-2.7557319223985891e-7 + r2 * (2.0876756987868099e-9 + r2 * (-1.1470745597729725e-11
+        + r2 * 4.7794773323873853e-14)))))));
+    let quadrant = i32(k) & 3;
+    if (quadrant == 0) { return vec2<real>(s, c); }
+    if (quadrant == 1) { return vec2<real>(c, -s); }
+    if (quadrant == 2) { return vec2<real>(-s, -c); }
+    return vec2<real>(-c, s);
+}
+
+fn load_rot(at: u32) -> mat3x3<real> {
+    // Row-major in the buffer; WGSL matrices are built from columns.
+    return mat3x3<real>(
+        vec3<real>(robot[at], robot[at + 3u], robot[at + 6u]),
+        vec3<real>(robot[at + 1u], robot[at + 4u], robot[at + 7u]),
+        vec3<real>(robot[at + 2u], robot[at + 5u], robot[at + 8u]));
+}
+
+fn load_vec(at: u32) -> vec3<real> {
+    return vec3<real>(robot[at], robot[at + 1u], robot[at + 2u]);
+}
+
+// Forward kinematics: fills frame_rot/frame_org with the joints' moving frames, returns the tool.
+fn forward(cfg: u32, n: u32) -> vec3<real> {
+    var r = load_rot(0u);
+    var p = load_vec(9u);
+    for (var i = 0u; i < n; i++) {
+        let at = BASE_STRIDE + i * JOINT_STRIDE;
+        let q = qs[cfg * n + i];
+        if (robot[at + 22u] == 0.0) {
+            let sc = sincos(q);
+            r = mat3x3<real>(r[0] * sc.y + r[1] * sc.x, r[1] * sc.y - r[0] * sc.x, r[2]);
+        } else {
+            p = p + r[2] * q;
+        }
+        frame_rot[i] = r;
+        frame_org[i] = p;
+        p = r * load_vec(at + 9u) + p;
+        r = r * load_rot(at);
+    }
+    return p;
+}
+
+// The task Jacobian into `jac`; returns its number of rows m.
+fn jacobian(n: u32, tool: vec3<real>) -> u32 {
+    let inv_l = robot[12u];
+    for (var i = 0u; i < n; i++) {
+        let z = frame_rot[i][2];
+        var lin = z;
+        var ang = vec3<real>(0.0, 0.0, 0.0);
+        if (robot[BASE_STRIDE + i * JOINT_STRIDE + 22u] == 0.0) {
+            lin = cross(z, tool - frame_org[i]);
+            ang = z;
+        }
+        if (params.task == 2u) {
+            lin = lin * inv_l;
+        }
+        jac[0][i] = lin.x;
+        jac[1][i] = lin.y;
+        jac[2][i] = lin.z;
+        jac[3][i] = ang.x;
+        jac[4][i] = ang.y;
+        jac[5][i] = ang.z;
+    }
+    if (params.task == 0u) { return 2u; }
+    if (params.task == 1u) { return 3u; }
+    return 6u;
+}
+
+// Singular values of the m × n Jacobian: one-sided Jacobi (Hestenes) rotations of its rows until
+// they are mutually orthogonal; the row norms are the singular values.
+fn row_dot(a: u32, b: u32, n: u32) -> real {
+    var s: real = 0.0;
+    for (var k = 0u; k < n; k++) {
+        s += jac[a][k] * jac[b][k];
+    }
+    return s;
+}
+
+fn orthogonalize_rows(m: u32, n: u32) {
+    for (var sweep = 0u; sweep < 40u; sweep++) {
+        var rotated = false;
+        for (var p = 0u; p < m; p++) {
+            for (var q = p + 1u; q < m; q++) {
+                let alpha = row_dot(p, p, n);
+                let beta = row_dot(q, q, n);
+                let gamma = row_dot(p, q, n);
+                if (abs(gamma) <= TOL * sqrt(alpha * beta) || gamma == 0.0) {
+                    continue;
+                }
+                rotated = true;
+                let zeta = (beta - alpha) / (2.0 * gamma);
+                var t: real = 1.0;
+                if (zeta != 0.0) {
+                    t = sign(zeta) / (abs(zeta) + sqrt(1.0 + zeta * zeta));
+                }
+                let c = 1.0 / sqrt(1.0 + t * t);
+                let s = c * t;
+                for (var k = 0u; k < n; k++) {
+                    let x = jac[p][k];
+                    let y = jac[q][k];
+                    jac[p][k] = c * x - s * y;
+                    jac[q][k] = s * x + c * y;
+                }
+            }
+        }
+        if (!rotated) {
+            break;
+        }
+    }
+}
+
+// x^(1/m) for x > 0: an f32 estimate refined by Newton steps in `real`.
+fn root(x: real, m: u32) -> real {
+    var y = real(pow(f32(x), 1.0 / f32(m)));
+    for (var it = 0u; it < 3u; it++) {
+        var ym1: real = 1.0;
+        for (var k = 1u; k < m; k++) {
+            ym1 *= y;
+        }
+        y = y - (ym1 * y - x) / (real(m) * ym1);
+    }
+    return y;
+}
+
+// Composite-rigid-body mass matrix into `mass` (see src/dynamics.rs, mass_matrix_at).
+fn crba(n: u32) {
+    var m_c: real = 0.0;
+    var h = vec3<real>(0.0, 0.0, 0.0);
+    var io = mat3x3<real>(vec3<real>(0.0, 0.0, 0.0), vec3<real>(0.0, 0.0, 0.0), vec3<real>(0.0, 0.0, 0.0));
+    for (var jj = 0u; jj < n; jj++) {
+        let j = n - 1u - jj;
+        let at = BASE_STRIDE + j * JOINT_STRIDE;
+        let r = frame_rot[j];
+        let mj = robot[at + 12u];
+        let c = r * load_vec(at + 13u) + frame_org[j];
+        let il = mat3x3<real>(
+            vec3<real>(robot[at + 16u], robot[at + 19u], robot[at + 21u]),
+            vec3<real>(robot[at + 19u], robot[at + 17u], robot[at + 20u]),
+            vec3<real>(robot[at + 21u], robot[at + 20u], robot[at + 18u]));
+        let iw = r * il * transpose(r);
+        let cc = dot(c, c);
+        let shift = mat3x3<real>(
+            vec3<real>(cc - c.x * c.x, -c.y * c.x, -c.z * c.x),
+            vec3<real>(-c.x * c.y, cc - c.y * c.y, -c.z * c.y),
+            vec3<real>(-c.x * c.z, -c.y * c.z, cc - c.z * c.z));
+        m_c += mj;
+        h += c * mj;
+        io += iw + shift * mj;
+        let zj = r[2];
+        let oj = frame_org[j];
+        var w = zj;
+        var v = cross(oj, zj);
+        if (robot[at + 22u] != 0.0) {
+            w = vec3<real>(0.0, 0.0, 0.0);
+            v = zj;
+        }
+        let lin = v * m_c + cross(w, h);
+        let ang = io * w + cross(h, v);
+        for (var i = 0u; i <= j; i++) {
+            let zi = frame_rot[i][2];
+            var mij = dot(zi, lin);
+            if (robot[BASE_STRIDE + i * JOINT_STRIDE + 22u] == 0.0) {
+                mij = dot(zi, ang - cross(frame_org[i], lin));
+            }
+            mass[i][j] = mij;
+            mass[j][i] = mij;
+        }
+    }
+}
+
+// DCI with Q = I: ½ Σ over the upper triangle of (M − (tr M / n) I)².
+fn dci(n: u32) -> real {
+    var tr: real = 0.0;
+    for (var i = 0u; i < n; i++) {
+        tr += mass[i][i];
+    }
+    let eps = tr / real(n);
+    var mu: real = 0.0;
+    for (var i = 0u; i < n; i++) {
+        let d = mass[i][i] - eps;
+        mu += 0.5 * d * d;
+        for (var j = i + 1u; j < n; j++) {
+            mu += 0.5 * mass[i][j] * mass[i][j];
+        }
+    }
+    return mu;
+}
+
+// λmax/λmin of `mass` by cyclic Jacobi rotations (destroys `mass`).
+fn cond_spd(n: u32) -> real {
+    for (var sweep = 0u; sweep < 40u; sweep++) {
+        var off: real = 0.0;
+        var diag: real = 0.0;
+        for (var i = 0u; i < n; i++) {
+            diag += mass[i][i] * mass[i][i];
+            for (var j = i + 1u; j < n; j++) {
+                off += mass[i][j] * mass[i][j];
+            }
+        }
+        if (off <= TOL * TOL * diag) {
+            break;
+        }
+        for (var p = 0u; p < n; p++) {
+            for (var q = p + 1u; q < n; q++) {
+                let apq = mass[p][q];
+                if (apq == 0.0) {
+                    continue;
+                }
+                let theta = (mass[q][q] - mass[p][p]) / (2.0 * apq);
+                var t: real = 1.0;
+                if (theta != 0.0) {
+                    t = sign(theta) / (abs(theta) + sqrt(theta * theta + 1.0));
+                }
+                let c = 1.0 / sqrt(t * t + 1.0);
+                let s = t * c;
+                for (var k = 0u; k < n; k++) {
+                    let mkp = mass[k][p];
+                    let mkq = mass[k][q];
+                    mass[k][p] = c * mkp - s * mkq;
+                    mass[k][q] = s * mkp + c * mkq;
+                }
+                for (var k = 0u; k < n; k++) {
+                    let mpk = mass[p][k];
+                    let mqk = mass[q][k];
+                    mass[p][k] = c * mpk - s * mqk;
+                    mass[q][k] = s * mpk + c * mqk;
+                }
+            }
+        }
+    }
+    var lo = mass[0][0];
+    var hi = mass[0][0];
+    for (var i = 1u; i < n; i++) {
+        lo = min(lo, mass[i][i]);
+        hi = max(hi, mass[i][i]);
+    }
+    if (lo <= 0.0) {
+        return INFINITE;
+    }
+    return hi / lo;
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let cfg = gid.x;
+    if (cfg >= params.count) {
+        return;
+    }
+    let n = min(params.n, MAX_DOF);
+    let tool = forward(cfg, n);
+    let o = cfg * OUT_STRIDE;
+    out[o] = tool.x;
+    out[o + 1u] = tool.y;
+    out[o + 2u] = tool.z;
+    out[o + 9u] = 0.0;
+    if ((params.flags & FLAG_KINEMATIC) != 0u) {
+        let m = jacobian(n, tool);
+        orthogonalize_rows(m, n);
+        var smax: real = 0.0;
+        var smin: real = 0.0;
+        var prod: real = 1.0;
+        var sumsq: real = 0.0;
+        for (var i = 0u; i < m; i++) {
+            let s2 = row_dot(i, i, n);
+            let s = sqrt(s2);
+            if (i == 0u || s > smax) { smax = s; }
+            if (i == 0u || s < smin) { smin = s; }
+            prod *= s;
+            sumsq += s2;
+        }
+        out[o + 3u] = prod;
+        out[o + 6u] = smin;
+        if (smin > 0.0) {
+            out[o + 4u] = smax / smin;
+            // M3 = (Π σᵢ²)^(1/m) / mean σ², computed as the m-th root of Π (σᵢ² / mean σ²).
+            let mean = sumsq / real(m);
+            var scaled: real = 1.0;
+            for (var i = 0u; i < m; i++) {
+                scaled *= row_dot(i, i, n) / mean;
+            }
+            out[o + 5u] = root(scaled, m);
+        } else {
+            out[o + 4u] = INFINITE;
+            out[o + 5u] = 0.0;
+        }
+    }
+    if ((params.flags & FLAG_DYNAMIC) != 0u) {
+        crba(n);
+        out[o + 7u] = dci(n);
+        out[o + 8u] = cond_spd(n);
+    }
+}

@@ -1,0 +1,489 @@
+//! The GPU backend: `shaders/measures.wgsl` through wgpu, one invocation per configuration.
+//!
+//! Memory is bounded: a batch is streamed in chunks of at most [`MAX_CHUNK`] configurations, and
+//! each chunk holds one input buffer (chunk · n reals), one output buffer and one read-back buffer
+//! (chunk · 10 reals each): at most 2²⁰ · 42 · 4 B ≈ 176 MB in f32 for 16 joints, 88 MB for
+//! REDIESTRO; never more than the adapter's storage-binding limit per buffer.
+
+use super::cpu::check_batch;
+use super::{Eval, Evaluator, Outputs};
+use crate::error::{Error, Result};
+use crate::robot::{JointKind, MAX_DOF, Robot, Task};
+use bytemuck::{Pod, Zeroable};
+use std::sync::mpsc;
+use wgpu::util::DeviceExt;
+
+/// The kernel's source.
+const SHADER: &str = include_str!("../../shaders/measures.wgsl");
+/// Reals per configuration in the output.
+const OUT_STRIDE: usize = 10;
+/// Reals per joint in the robot buffer.
+const JOINT_STRIDE: usize = 24;
+/// Reals before the first joint in the robot buffer.
+const BASE_STRIDE: usize = 16;
+/// Threads per workgroup (`@workgroup_size` in the shader).
+const WORKGROUP: u32 = 64;
+/// Largest chunk of configurations per dispatch.
+pub const MAX_CHUNK: usize = 1 << 20;
+
+/// Floating-point precision of the GPU kernel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Precision {
+    /// 32-bit: every adapter.
+    F32,
+    /// 64-bit: adapters with `SHADER_F64`.
+    F64,
+}
+
+impl Precision {
+    fn bytes(self) -> usize {
+        match self {
+            Precision::F32 => 4,
+            Precision::F64 => 8,
+        }
+    }
+
+    /// `f32` or `f64`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::F64 => "f64",
+        }
+    }
+}
+
+/// The kernel's uniform parameters; layout shared with `struct Params` in the shader.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct GpuParams {
+    /// Number of joints.
+    pub n: u32,
+    /// 0 planar, 1 position, 2 pose.
+    pub task: u32,
+    /// Configurations in this dispatch.
+    pub count: u32,
+    /// Bit 0: kinematic measures; bit 1: dynamic measures.
+    pub flags: u32,
+    /// Padding to 32 bytes (uniform buffers are 16-byte aligned).
+    pub pad: [u32; 4],
+}
+
+/// The WGSL source for a precision: the `alias real` line and the tolerance are replaced.
+pub fn shader_source(precision: Precision) -> String {
+    match precision {
+        Precision::F32 => SHADER.to_string(),
+        Precision::F64 => SHADER.replacen("alias real = f32;", "alias real = f64;", 1).replacen(
+            "const TOL: real = 2e-7;",
+            "const TOL: real = 4e-16;",
+            1,
+        ),
+    }
+}
+
+/// The robot's parameters as the shader reads them (module doc of `measures.wgsl`).
+fn pack_robot(robot: &Robot) -> Vec<f64> {
+    let mut v = vec![0.0; BASE_STRIDE + JOINT_STRIDE * robot.dof()];
+    let put_frame = |v: &mut [f64], f: &crate::spatial::Frame<f64>| {
+        for r in 0..3 {
+            for c in 0..3 {
+                v[3 * r + c] = f.rot[(r, c)];
+            }
+            v[9 + r] = f.pos[r];
+        }
+    };
+    put_frame(&mut v[0..12], &robot.base);
+    v[12] = 1.0 / robot.length_scale();
+    for (i, j) in robot.joints.iter().enumerate() {
+        let s = &mut v[BASE_STRIDE + JOINT_STRIDE * i..BASE_STRIDE + JOINT_STRIDE * (i + 1)];
+        put_frame(&mut s[0..12], &j.next);
+        s[12] = j.inertial.mass;
+        s[13..16].copy_from_slice(j.inertial.com.as_slice());
+        let t = &j.inertial.inertia;
+        s[16..22].copy_from_slice(&[t[(0, 0)], t[(1, 1)], t[(2, 2)], t[(0, 1)], t[(1, 2)], t[(0, 2)]]);
+        s[22] = if j.kind == JointKind::Revolute { 0.0 } else { 1.0 };
+    }
+    v
+}
+
+fn to_bytes(v: &[f64], precision: Precision) -> Vec<u8> {
+    match precision {
+        Precision::F64 => bytemuck::cast_slice(v).to_vec(),
+        Precision::F32 => {
+            let f: Vec<f32> = v.iter().map(|&x| x as f32).collect();
+            bytemuck::cast_slice(&f).to_vec()
+        }
+    }
+}
+
+fn from_bytes(b: &[u8], precision: Precision) -> Vec<f64> {
+    match precision {
+        Precision::F64 => bytemuck::pod_collect_to_vec::<u8, f64>(b),
+        Precision::F32 => bytemuck::pod_collect_to_vec::<u8, f32>(b).into_iter().map(f64::from).collect(),
+    }
+}
+
+fn instance() -> wgpu::Instance {
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+    desc.backends = wgpu::Backends::PRIMARY;
+    wgpu::Instance::new(desc)
+}
+
+fn rank(t: wgpu::DeviceType) -> u8 {
+    match t {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Other => 3,
+        wgpu::DeviceType::Cpu => 4,
+    }
+}
+
+/// The adapters found, best first.
+fn sorted_adapters() -> Vec<wgpu::Adapter> {
+    let mut a = pollster::block_on(instance().enumerate_adapters(wgpu::Backends::PRIMARY));
+    a.sort_by_key(|a| rank(a.get_info().device_type));
+    a
+}
+
+/// One line per adapter found: name, backend, device type, f64 support.
+pub fn adapters_found() -> Vec<String> {
+    sorted_adapters().iter().map(describe_adapter).collect()
+}
+
+fn describe_adapter(a: &wgpu::Adapter) -> String {
+    let i = a.get_info();
+    let f64s = if a.features().contains(wgpu::Features::SHADER_F64) { ", f64" } else { "" };
+    format!("{} ({:?}, {:?}{f64s})", i.name, i.backend, i.device_type)
+}
+
+/// Evaluates batches with the WGSL kernel on one adapter.
+pub struct GpuEvaluator {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    adapter: String,
+    fallback: bool,
+    precision: Precision,
+    layout: wgpu::BindGroupLayout,
+    pipeline: wgpu::ComputePipeline,
+    max_binding: u64,
+    max_chunk: usize,
+}
+
+impl GpuEvaluator {
+    /// The best adapter: a hardware GPU, else the fallback (CPU) adapter.
+    pub fn new(precision: Precision) -> Result<Self> {
+        let adapters = sorted_adapters();
+        if adapters.is_empty() {
+            return Err(Error::NoAdapter {
+                reason: "wgpu found no Vulkan, Metal or DX12 adapter (install mesa-vulkan-drivers for lavapipe)".into(),
+            });
+        }
+        let usable: Vec<&wgpu::Adapter> = adapters
+            .iter()
+            .filter(|a| precision == Precision::F32 || a.features().contains(wgpu::Features::SHADER_F64))
+            .collect();
+        let Some(adapter) = usable.first() else {
+            return Err(Error::NoAdapter {
+                reason: format!(
+                    "no adapter supports SHADER_F64 (found: {})",
+                    adapters.iter().map(describe_adapter).collect::<Vec<_>>().join("; ")
+                ),
+            });
+        };
+        Self::with_adapter(adapter, precision)
+    }
+
+    /// Every usable adapter, each with its own evaluator (for `dexplore bench`).
+    pub fn all(precision: Precision) -> Vec<Result<Self>> {
+        sorted_adapters().iter().map(|a| Self::with_adapter(a, precision)).collect()
+    }
+
+    /// An evaluator on a given adapter.
+    pub fn with_adapter(adapter: &wgpu::Adapter, precision: Precision) -> Result<Self> {
+        let name = describe_adapter(adapter);
+        let mut features = wgpu::Features::empty();
+        if precision == Precision::F64 {
+            if !adapter.features().contains(wgpu::Features::SHADER_F64) {
+                return Err(Error::NoAdapter { reason: format!("{name} has no SHADER_F64") });
+            }
+            features |= wgpu::Features::SHADER_F64;
+        }
+        let limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("dexplore"),
+            required_features: features,
+            required_limits: limits.clone(),
+            ..Default::default()
+        }))
+        .map_err(|e| Error::Gpu { reason: format!("{name}: cannot open the device: {e}") })?;
+
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("measures.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(shader_source(precision).into()),
+        });
+        let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("measures"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<GpuParams>() as u64),
+                    },
+                    count: None,
+                },
+                storage(1, true),
+                storage(2, true),
+                storage(3, false),
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("measures"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("measures"),
+            layout: Some(&pipeline_layout),
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        if let Some(err) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu { reason: format!("shader measures.wgsl ({}) rejected: {err}", precision.name()) });
+        }
+        let info = adapter.get_info();
+        Ok(Self {
+            device,
+            queue,
+            adapter: name,
+            fallback: info.device_type == wgpu::DeviceType::Cpu,
+            precision,
+            layout,
+            pipeline,
+            max_binding: limits.max_storage_buffer_binding_size.min(limits.max_buffer_size),
+            max_chunk: MAX_CHUNK,
+        })
+    }
+
+    /// True on a software (CPU) adapter such as lavapipe.
+    pub fn is_fallback(&self) -> bool {
+        self.fallback
+    }
+
+    /// The adapter's description.
+    pub fn adapter(&self) -> &str {
+        &self.adapter
+    }
+
+    /// Configurations per dispatch for a robot: bounded by the chunk limit ([`MAX_CHUNK`] unless
+    /// lowered), the workgroup-count limit and the adapter's storage-binding size.
+    pub fn chunk_size(&self, n: usize) -> usize {
+        let per = (n.max(OUT_STRIDE) * self.precision.bytes()) as u64;
+        let by_binding = (self.max_binding / per) as usize;
+        self.max_chunk.min(by_binding).min(65535 * WORKGROUP as usize).max(1)
+    }
+
+    /// Lowers the chunk limit (to bound memory further, or to test streaming).
+    pub fn with_max_chunk(mut self, configs: usize) -> Self {
+        self.max_chunk = configs.clamp(1, MAX_CHUNK);
+        self
+    }
+
+    fn params(robot: &Robot, count: usize, outputs: Outputs) -> GpuParams {
+        GpuParams {
+            n: robot.dof() as u32,
+            task: match robot.task {
+                Task::Planar => 0,
+                Task::Position => 1,
+                Task::Pose => 2,
+            },
+            count: count as u32,
+            flags: outputs.kinematic as u32 | (outputs.dynamic as u32) << 1,
+            pad: [0; 4],
+        }
+    }
+
+    /// Runs the kernel `reps` times on one chunk already resident on the GPU and returns the
+    /// seconds per run: the kernel time without transfers.
+    pub fn kernel_seconds(&self, robot: &Robot, qs: &[f64], outputs: Outputs, reps: usize) -> Result<f64> {
+        check_batch(robot, qs)?;
+        let n = robot.dof();
+        let count = (qs.len() / n).min(self.chunk_size(n));
+        let bufs = self.buffers(robot, count)?;
+        self.queue.write_buffer(&bufs.q, 0, &to_bytes(&qs[..count * n], self.precision));
+        self.queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&Self::params(robot, count, outputs)));
+        self.run(&bufs, count, false)?;
+        let t = std::time::Instant::now();
+        for _ in 0..reps {
+            self.run(&bufs, count, false)?;
+        }
+        Ok(t.elapsed().as_secs_f64() / reps.max(1) as f64)
+    }
+
+    fn buffers(&self, robot: &Robot, chunk: usize) -> Result<Buffers> {
+        let n = robot.dof();
+        if n > MAX_DOF {
+            return Err(Error::invalid("robot", format!("{n} joints; the GPU kernel supports {MAX_DOF}")));
+        }
+        let b = self.precision.bytes() as u64;
+        let robot_buf = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("robot"),
+            contents: &to_bytes(&pack_robot(robot), self.precision),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let make = |label, size: u64, usage| {
+            self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        use wgpu::BufferUsages as U;
+        let q = make("q", chunk as u64 * n as u64 * b, U::STORAGE | U::COPY_DST);
+        let out_size = chunk as u64 * OUT_STRIDE as u64 * b;
+        let out = make("out", out_size, U::STORAGE | U::COPY_SRC);
+        let readback = make("readback", out_size, U::MAP_READ | U::COPY_DST);
+        let params = make("params", std::mem::size_of::<GpuParams>() as u64, U::UNIFORM | U::COPY_DST);
+        let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("measures"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: params.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: robot_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: q.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: out.as_entire_binding() },
+            ],
+        });
+        Ok(Buffers { q, out, readback, params, bind, _robot: robot_buf })
+    }
+
+    /// Dispatches `count` configurations; with `read`, copies the results to the read-back buffer.
+    fn run(&self, bufs: &Buffers, count: usize, read: bool) -> Result<()> {
+        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("measures") });
+        {
+            let mut pass = enc
+                .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("measures"), timestamp_writes: None });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &bufs.bind, &[]);
+            pass.dispatch_workgroups((count as u32).div_ceil(WORKGROUP), 1, 1);
+        }
+        if read {
+            let size = (count * OUT_STRIDE * self.precision.bytes()) as u64;
+            enc.copy_buffer_to_buffer(&bufs.out, 0, &bufs.readback, 0, size);
+        }
+        self.queue.submit([enc.finish()]);
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| Error::Gpu { reason: format!("{}: {e}", self.adapter) })?;
+        Ok(())
+    }
+}
+
+struct Buffers {
+    q: wgpu::Buffer,
+    out: wgpu::Buffer,
+    readback: wgpu::Buffer,
+    params: wgpu::Buffer,
+    bind: wgpu::BindGroup,
+    _robot: wgpu::Buffer,
+}
+
+impl Evaluator for GpuEvaluator {
+    fn describe(&self) -> String {
+        format!("gpu: {}, {}", self.adapter, self.precision.name())
+    }
+
+    fn kind(&self) -> &'static str {
+        "gpu"
+    }
+
+    fn evaluate(&self, robot: &Robot, qs: &[f64], outputs: Outputs) -> Result<Vec<Eval>> {
+        check_batch(robot, qs)?;
+        let n = robot.dof();
+        let total = qs.len() / n;
+        let chunk = self.chunk_size(n).min(total.max(1));
+        let bufs = self.buffers(robot, chunk)?;
+        let mut evals = Vec::with_capacity(total);
+        for start in (0..total).step_by(chunk) {
+            let count = chunk.min(total - start);
+            self.queue.write_buffer(&bufs.q, 0, &to_bytes(&qs[start * n..(start + count) * n], self.precision));
+            self.queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&Self::params(robot, count, outputs)));
+            self.run(&bufs, count, true)?;
+            let size = (count * OUT_STRIDE * self.precision.bytes()) as u64;
+            let slice = bufs.readback.slice(..size);
+            let (tx, rx) = mpsc::channel();
+            slice.map_async(wgpu::MapMode::Read, move |r| {
+                let _ = tx.send(r);
+            });
+            self.device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .map_err(|e| Error::Gpu { reason: format!("{}: {e}", self.adapter) })?;
+            rx.recv()
+                .map_err(|e| Error::Gpu { reason: e.to_string() })?
+                .map_err(|e| Error::Gpu { reason: format!("read-back failed: {e}") })?;
+            let raw = from_bytes(
+                &slice.get_mapped_range().map_err(|e| Error::Gpu { reason: e.to_string() })?,
+                self.precision,
+            );
+            bufs.readback.unmap();
+            let inf = |x: f64| if x < 0.0 { f64::INFINITY } else { x };
+            for r in raw.chunks_exact(OUT_STRIDE) {
+                let mut e = Eval::empty();
+                e.position = [r[0], r[1], r[2]];
+                if outputs.kinematic {
+                    e.m = [r[3], inf(r[4]), r[5], r[6]];
+                }
+                if outputs.dynamic {
+                    e.dci = r[7];
+                    e.cond_m = inf(r[8]);
+                }
+                evals.push(e);
+            }
+        }
+        Ok(evals)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn params_match_the_wgsl_struct_size() {
+        assert_eq!(std::mem::size_of::<GpuParams>(), 32);
+    }
+
+    #[test]
+    fn f64_source_replaces_the_precision_lines() {
+        let s = shader_source(Precision::F64);
+        assert!(s.contains("alias real = f64;") && !s.contains("alias real = f32;"));
+        assert!(s.contains("const TOL: real = 4e-16;"));
+    }
+
+    #[test]
+    fn packed_robot_has_the_shader_layout() {
+        let r = crate::robot::rediestro();
+        let v = pack_robot(&r);
+        assert_eq!(v.len(), BASE_STRIDE + 7 * JOINT_STRIDE);
+        assert!((v[12] - 1.0 / 0.2206505).abs() < 1e-12);
+        let j = &v[BASE_STRIDE..BASE_STRIDE + JOINT_STRIDE];
+        assert_eq!(j[12], 17.313);
+        assert_eq!(j[22], 0.0);
+    }
+}

@@ -1,0 +1,117 @@
+//! Batch evaluation of the measures over many configurations: one interface, two backends.
+//!
+//! The CPU backend ([`CpuEvaluator`]) runs the core's f64 code on rayon and is the reference; the
+//! GPU backend ([`GpuEvaluator`]) runs `shaders/measures.wgsl` through wgpu in f32 (or f64 where the
+//! adapter has `SHADER_F64` and the caller asks). Both return the same [`Eval`] records.
+
+mod cpu;
+mod gpu;
+
+pub use cpu::CpuEvaluator;
+pub use gpu::{GpuEvaluator, GpuParams, MAX_CHUNK, Precision, adapters_found, shader_source};
+
+use crate::error::{Error, Result};
+use crate::robot::Robot;
+
+/// What to compute per configuration (the position is always computed).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Outputs {
+    /// M1–M4 of the task Jacobian (cond(J) = M2).
+    pub kinematic: bool,
+    /// DCI (Q = I) and cond(M).
+    pub dynamic: bool,
+}
+
+impl Outputs {
+    /// Everything: the full measure set.
+    pub const ALL: Outputs = Outputs { kinematic: true, dynamic: true };
+    /// Kinematic measures only.
+    pub const KINEMATIC: Outputs = Outputs { kinematic: true, dynamic: false };
+}
+
+/// The measures of one configuration. Fields not requested are NaN.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Eval {
+    /// Position of the operation point (m).
+    pub position: [f64; 3],
+    /// M1, M2 (= cond J, +∞ at a singularity), M3, M4.
+    pub m: [f64; 4],
+    /// DCI with Q = I (4.9).
+    pub dci: f64,
+    /// cond(M).
+    pub cond_m: f64,
+}
+
+impl Eval {
+    /// A record with nothing computed.
+    pub fn empty() -> Self {
+        Eval { position: [f64::NAN; 3], m: [f64::NAN; 4], dci: f64::NAN, cond_m: f64::NAN }
+    }
+}
+
+/// A batch evaluator: a robot and N configurations in, one [`Eval`] per configuration out.
+pub trait Evaluator: Send + Sync {
+    /// What runs the batch, for logs and benchmarks (e.g. `gpu: llvmpipe (Vulkan, Cpu), f32`).
+    fn describe(&self) -> String;
+
+    /// Short backend name: `cpu` or `gpu`.
+    fn kind(&self) -> &'static str;
+
+    /// Evaluates `qs` (N × n, row by row). Large batches are streamed in chunks internally.
+    fn evaluate(&self, robot: &Robot, qs: &[f64], outputs: Outputs) -> Result<Vec<Eval>>;
+}
+
+/// Which backend runs a batch (`--backend`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// A hardware GPU if there is one, else the fallback adapter (lavapipe), else the CPU.
+    Auto,
+    /// A GPU adapter (hardware or fallback); an error if there is none.
+    Gpu,
+    /// The CPU (rayon, f64).
+    Cpu,
+}
+
+impl Backend {
+    /// Parses `auto`, `gpu` or `cpu`.
+    pub fn parse(s: &str) -> Result<Backend> {
+        match s {
+            "auto" => Ok(Backend::Auto),
+            "gpu" => Ok(Backend::Gpu),
+            "cpu" => Ok(Backend::Cpu),
+            _ => Err(Error::invalid("--backend", format!("`{s}` is not one of auto, gpu, cpu"))),
+        }
+    }
+}
+
+/// Builds the evaluator for a backend, saying on stderr which one was chosen and why.
+pub fn evaluator(backend: Backend, precision: Precision) -> Result<Box<dyn Evaluator>> {
+    match backend {
+        Backend::Cpu => {
+            let e = CpuEvaluator::new();
+            eprintln!("batch backend: {} (requested)", e.describe());
+            Ok(Box::new(e))
+        }
+        Backend::Gpu => {
+            let e = GpuEvaluator::new(precision)?;
+            eprintln!("batch backend: {} (requested)", e.describe());
+            Ok(Box::new(e))
+        }
+        Backend::Auto => match GpuEvaluator::new(precision) {
+            Ok(e) => {
+                let why = if e.is_fallback() {
+                    "no hardware GPU found; using the fallback adapter"
+                } else {
+                    "hardware GPU found"
+                };
+                eprintln!("batch backend: {} ({why})", e.describe());
+                Ok(Box::new(e))
+            }
+            Err(err) => {
+                let e = CpuEvaluator::new();
+                eprintln!("batch backend: {} (no GPU adapter: {err})", e.describe());
+                Ok(Box::new(e))
+            }
+        },
+    }
+}

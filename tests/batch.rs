@@ -1,0 +1,295 @@
+//! The batch evaluator: one suite run against both backends (closed forms, SPEC values,
+//! singularities, streaming), and GPU (f32) against CPU (f64) on 10⁵ random configurations.
+
+mod common;
+
+use common::gpu::gpu;
+use common::*;
+use dexplore::batch::{CpuEvaluator, Eval, Evaluator, GpuEvaluator, Outputs};
+use dexplore::robot::{DhConvention, DhRow, Inertial, JointKind, Task, from_dh, planar3, rediestro};
+use dexplore::spatial::Frame;
+use dexplore::util::SplitMix64;
+use nalgebra::{Matrix3, Vector3};
+
+/// Relative error, with a floor for values that are zero.
+fn rel(a: f64, b: f64) -> f64 {
+    if a == b { 0.0 } else { (a - b).abs() / b.abs().max(1e-300) }
+}
+
+fn random_configs(robot: &dexplore::Robot, count: usize, seed: u64) -> Vec<f64> {
+    let mut rng = SplitMix64::new(seed);
+    (0..count).flat_map(|_| random_state(robot, &mut rng).0).collect()
+}
+
+/// planar3 against the thesis's closed forms (3.14), (3.17)–(3.18), (3.21)–(3.25).
+fn planar3_matches_closed_forms(ev: &dyn Evaluator) {
+    let r = planar3();
+    let qs = random_configs(&r, 10_000, 41);
+    let out = ev.evaluate(&r, &qs, Outputs::KINEMATIC).unwrap();
+    for (q, e) in qs.chunks(3).zip(&out) {
+        let (c1, s1) = (q[0].cos(), q[0].sin());
+        let (c12, s12) = ((q[0] + q[1]).cos(), (q[0] + q[1]).sin());
+        let (c123, s123) = ((q[0] + q[1] + q[2]).cos(), (q[0] + q[1] + q[2]).sin());
+        assert!((e.position[0] - (c1 + c12 + c123)).abs() < 1e-5);
+        assert!((e.position[1] - (s1 + s12 + s123)).abs() < 1e-5);
+        let (s2, s3, s23) = (q[1].sin(), q[2].sin(), (q[1] + q[2]).sin());
+        let (c2, c3, c23) = (q[1].cos(), q[2].cos(), (q[1] + q[2]).cos());
+        let t = 6.0 + 2.0 * c2 + 2.0 * c23 + 4.0 * c3;
+        let d = (s2 + s23).powi(2) + (s23 + s3).powi(2) + s3 * s3;
+        let disc = (t * t - 4.0 * d).max(0.0).sqrt();
+        let (l1, l2) = ((t + disc) / 2.0, (t - disc) / 2.0);
+        let cond = (l1 / l2).sqrt();
+        if cond > 1e3 {
+            continue;
+        }
+        let tol = 1e-5 * cond;
+        assert!(rel(e.m[0], d.sqrt()) < tol, "M1 {} vs {}", e.m[0], d.sqrt());
+        assert!(rel(e.m[1], cond) < tol, "M2 {} vs {cond}", e.m[1]);
+        assert!(rel(e.m[2], d.sqrt() / (t / 2.0)) < tol, "M3 (3.18)");
+        assert!(rel(e.m[3], l2.sqrt()) < tol, "M4");
+    }
+}
+
+/// planar3's DCI and cond(M) against the corrected closed form (4.56) of M.
+fn planar3_dynamic_measures_match_4_56(ev: &dyn Evaluator) {
+    let r = planar3();
+    let qs = random_configs(&r, 10_000, 42);
+    let out = ev.evaluate(&r, &qs, Outputs::ALL).unwrap();
+    for (q, e) in qs.chunks(3).zip(&out) {
+        let (c2, c3, c23) = (q[1].cos(), q[2].cos(), (q[1] + q[2]).cos());
+        let m13 = 10.0 + 10.0 * c23 + 10.0 * c3;
+        let m = Matrix3::new(
+            60.0 + 40.0 * c2 + 20.0 * c23 + 20.0 * c3,
+            30.0 + 20.0 * c2 + 10.0 * c23 + 20.0 * c3,
+            m13,
+            30.0 + 20.0 * c2 + 10.0 * c23 + 20.0 * c3,
+            30.0 + 20.0 * c3,
+            10.0 + 10.0 * c3,
+            m13,
+            10.0 + 10.0 * c3,
+            10.0,
+        );
+        let ev3 = m.symmetric_eigen().eigenvalues;
+        let cond = ev3.max() / ev3.min();
+        let eps = m.trace() / 3.0;
+        let mut dci = 0.0;
+        for i in 0..3 {
+            for j in i..3 {
+                let x = if i == j { m[(i, j)] - eps } else { m[(i, j)] };
+                dci += 0.5 * x * x;
+            }
+        }
+        if cond > 1e3 {
+            continue;
+        }
+        assert!(rel(e.cond_m, cond) < 1e-5 * cond, "cond M {} vs {cond}", e.cond_m);
+        assert!(rel(e.dci, dci) < 1e-5 * cond, "DCI {} vs {dci}", e.dci);
+    }
+}
+
+/// REDIESTRO at home: SPEC §1.
+fn rediestro_home_matches_spec(ev: &dyn Evaluator) {
+    let r = rediestro();
+    let out = ev.evaluate(&r, &r.home.clone().unwrap(), Outputs::ALL).unwrap();
+    let e = out[0];
+    for (k, v) in [0.0618, 0.2314, 0.1747].iter().enumerate() {
+        assert!((e.position[k] - v).abs() < 1e-4);
+    }
+    assert!((e.m[1] - 1.0002).abs() < 2e-4, "cond J_N {}", e.m[1]);
+    assert!((e.m[2] - 1.0).abs() < 1e-6, "M3 {}", e.m[2]);
+    assert!((e.m[3] - (7.0f64 / 3.0).sqrt()).abs() < 1e-3);
+    assert!((e.cond_m - 873.15).abs() < 0.05 * 873.15 * 1e-2, "cond M {}", e.cond_m);
+}
+
+/// At a singular configuration M2 is +∞ and M1, M3, M4 vanish, never NaN.
+fn singularity_gives_defined_values(ev: &dyn Evaluator) {
+    let r = planar3();
+    let out = ev.evaluate(&r, &[0.0, 0.0, 0.0, 0.3, 0.0, 0.0], Outputs::ALL).unwrap();
+    // q = 0: the Jacobian's first row is exactly zero, so σ₂ = 0 exactly and M2 = +∞.
+    assert_eq!(out[0].m[1], f64::INFINITY);
+    assert_eq!(out[0].m[2], 0.0);
+    for e in &out {
+        // Outstretched (q₂ = q₃ = 0): rounding may leave σ₂ ~ 1e-17 instead of 0.
+        assert!(e.m[1] > 1e5, "M2 {}", e.m[1]);
+        assert!(e.m[0].abs() < 1e-5 && e.m[2].abs() < 1e-5 && e.m[3].abs() < 1e-5, "{:?}", e.m);
+        assert!(e.m.iter().all(|x| !x.is_nan()));
+        assert!(e.dci.is_finite() && e.cond_m.is_finite());
+    }
+}
+
+/// Bad batches are refused with a clear error.
+fn bad_batches_are_refused(ev: &dyn Evaluator) {
+    let r = planar3();
+    assert!(ev.evaluate(&r, &[0.0, 1.0], Outputs::ALL).is_err());
+    let err = ev.evaluate(&r, &[0.0, f64::NAN, 1.0], Outputs::ALL).unwrap_err().to_string();
+    assert!(err.contains("configuration 1 joint 2 is NaN"), "{err}");
+}
+
+macro_rules! backend_suite {
+    ($name:ident, $ev:expr) => {
+        mod $name {
+            use super::*;
+            fn ev() -> Option<&'static dyn Evaluator> {
+                $ev
+            }
+            #[test]
+            fn planar3_closed_forms() {
+                if let Some(e) = ev() {
+                    planar3_matches_closed_forms(e)
+                }
+            }
+            #[test]
+            fn planar3_mass_matrix_closed_form() {
+                if let Some(e) = ev() {
+                    planar3_dynamic_measures_match_4_56(e)
+                }
+            }
+            #[test]
+            fn rediestro_home() {
+                if let Some(e) = ev() {
+                    rediestro_home_matches_spec(e)
+                }
+            }
+            #[test]
+            fn singularity() {
+                if let Some(e) = ev() {
+                    singularity_gives_defined_values(e)
+                }
+            }
+            #[test]
+            fn bad_batches() {
+                if let Some(e) = ev() {
+                    bad_batches_are_refused(e)
+                }
+            }
+        }
+    };
+}
+
+static CPU: std::sync::LazyLock<CpuEvaluator> = std::sync::LazyLock::new(CpuEvaluator::new);
+backend_suite!(cpu, Some(&*CPU as &dyn Evaluator));
+backend_suite!(gpu_f32, gpu().map(|g| g as &dyn Evaluator));
+
+/// A random 16-joint arm (the kernel's maximum) with prismatic joints, for GPU/CPU agreement.
+fn random_dh_arm(n: usize, seed: u64) -> dexplore::Robot {
+    let mut rng = SplitMix64::new(seed);
+    let rows: Vec<DhRow> = (0..n)
+        .map(|i| {
+            let (a, b, c) = (rng.range(0.01, 0.05), rng.range(0.01, 0.05), rng.range(0.01, 0.05));
+            DhRow {
+                kind: if i % 5 == 2 { JointKind::Prismatic } else { JointKind::Revolute },
+                a: rng.range(0.0, 0.3),
+                d: rng.range(-0.2, 0.2),
+                alpha: rng.range(-3.0, 3.0),
+                theta: rng.range(-1.0, 1.0),
+                inertial: Inertial {
+                    mass: rng.range(0.5, 3.0),
+                    com: Vector3::new(rng.range(-0.1, 0.1), rng.range(-0.1, 0.1), rng.range(-0.1, 0.1)),
+                    inertia: Matrix3::from_diagonal(&Vector3::new(b + c, a + c, a + b)),
+                },
+                limits: if i % 5 == 2 { Some([-0.3, 0.3]) } else { None },
+            }
+        })
+        .collect();
+    let mut r = from_dh("random16", DhConvention::Standard, &rows, Frame::identity());
+    r.task = Task::Pose;
+    r.characteristic_length = Some(0.5);
+    r
+}
+
+/// Worst relative error divided by cond, per decade of cond, for each measure.
+struct Worst {
+    names: [&'static str; 6],
+    by_decade: [[f64; 6]; 3],
+    count: [usize; 3],
+}
+
+#[test]
+fn gpu_f32_agrees_with_cpu_f64_on_random_configurations() {
+    let Some(g) = gpu() else { return };
+    let cpu = CpuEvaluator::new();
+    for (robot, count) in
+        [(planar3(), 100_000), (rediestro(), 100_000), (random_arm(), 100_000), (random_dh_arm(16, 5), 20_000)]
+    {
+        let qs = random_configs(&robot, count, 43);
+        let a = cpu.evaluate(&robot, &qs, Outputs::ALL).unwrap();
+        let b = g.evaluate(&robot, &qs, Outputs::ALL).unwrap();
+        assert_eq!(a.len(), b.len());
+        let mut w = Worst { names: ["m1", "m2", "m3", "m4", "dci", "cond_m"], by_decade: [[0.0; 6]; 3], count: [0; 3] };
+        let mut worst_position = 0.0f64;
+        let mut compared = [0usize; 2];
+        for (x, y) in a.iter().zip(&b) {
+            worst_position = worst_position.max(amax((0..3).map(|i| x.position[i] - y.position[i])));
+            let cj = x.m[1];
+            if cj < 1e3 {
+                let d = cj.log10().floor().clamp(0.0, 2.0) as usize;
+                w.count[d] += 1;
+                compared[0] += 1;
+                for k in 0..4 {
+                    let e = rel(y.m[k], x.m[k]) / cj;
+                    w.by_decade[d][k] = w.by_decade[d][k].max(e);
+                    assert!(e <= 1e-5, "{}: {} GPU {} CPU {} (cond J {cj})", robot.name, w.names[k], y.m[k], x.m[k]);
+                }
+            }
+            let cm = x.cond_m;
+            if cm < 1e3 {
+                let d = cm.log10().floor().clamp(0.0, 2.0) as usize;
+                compared[1] += 1;
+                for (k, (gv, cv)) in [(4, (y.dci, x.dci)), (5, (y.cond_m, x.cond_m))] {
+                    let e = rel(gv, cv) / cm;
+                    w.by_decade[d][k] = w.by_decade[d][k].max(e);
+                    assert!(e <= 1e-5, "{}: {} GPU {gv} CPU {cv} (cond M {cm})", robot.name, w.names[k]);
+                }
+            }
+        }
+        eprintln!(
+            "{} ({} configurations, {} with cond J < 1e3, {} with cond M < 1e3): worst |relative error| / cond, by decade of cond; worst position error {worst_position:.1e} m",
+            robot.name, count, compared[0], compared[1]
+        );
+        eprintln!("  decade      {}", w.names.map(|n| format!("{n:>9}")).join(""));
+        for d in 0..3 {
+            let cells: Vec<String> = w.by_decade[d].iter().map(|v| format!("{v:>9.1e}")).collect();
+            eprintln!("  [1e{d}, 1e{}) {}", d + 1, cells.join(""));
+        }
+        assert!(worst_position < 1e-4 * (1.0 + robot.reach_bound()), "position error {worst_position}");
+        assert!(compared[0] > count / 4, "too few well-conditioned samples to test");
+    }
+}
+
+#[test]
+fn gpu_streams_batches_larger_than_one_chunk() {
+    let Some(_) = gpu() else { return };
+    // A separate evaluator with a 1000-configuration chunk limit: 10 500 configurations need 11 chunks.
+    let small = GpuEvaluator::new(dexplore::batch::Precision::F32).unwrap().with_max_chunk(1000);
+    assert_eq!(small.chunk_size(7), 1000);
+    let r = rediestro();
+    let qs = random_configs(&r, 10_500, 44);
+    let a = CpuEvaluator::new().evaluate(&r, &qs, Outputs::ALL).unwrap();
+    let b: Vec<Eval> = small.evaluate(&r, &qs, Outputs::ALL).unwrap();
+    assert_eq!(b.len(), 10_500);
+    for (x, y) in a.iter().zip(&b) {
+        assert!(amax((0..3).map(|i| x.position[i] - y.position[i])) < 1e-5, "chunk boundaries must not shift results");
+        if x.m[1] < 1e3 {
+            assert!(rel(y.m[2], x.m[2]) < 1e-5 * x.m[1]);
+        }
+    }
+}
+
+#[test]
+fn f64_kernel_matches_cpu_to_rounding_where_the_adapter_supports_it() {
+    let Some(g) = gpu() else { return };
+    let Ok(g64) = GpuEvaluator::new(dexplore::batch::Precision::F64) else {
+        eprintln!("!!!!!!!! {} has no SHADER_F64: f64 kernel not tested !!!!!!!!", g.adapter());
+        return;
+    };
+    let r = rediestro();
+    let qs = random_configs(&r, 5_000, 45);
+    let a = CpuEvaluator::new().evaluate(&r, &qs, Outputs::ALL).unwrap();
+    let b = g64.evaluate(&r, &qs, Outputs::ALL).unwrap();
+    for (x, y) in a.iter().zip(&b) {
+        for k in 0..4 {
+            assert!(rel(y.m[k], x.m[k]) < 1e-11 * x.m[1].min(1e4), "{k}: {} vs {}", y.m[k], x.m[k]);
+        }
+        assert!(rel(y.cond_m, x.cond_m) < 1e-11 * x.cond_m);
+    }
+}
