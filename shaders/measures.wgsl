@@ -134,12 +134,17 @@ fn row_dot(a: u32, b: u32, n: u32) -> real {
 }
 
 fn orthogonalize_rows(m: u32, n: u32) {
+    var norms: array<real, 6>;
     for (var sweep = 0u; sweep < 40u; sweep++) {
+        // Squared row norms, recomputed each sweep and updated exactly by each rotation.
+        for (var p = 0u; p < m; p++) {
+            norms[p] = row_dot(p, p, n);
+        }
         var rotated = false;
         for (var p = 0u; p < m; p++) {
             for (var q = p + 1u; q < m; q++) {
-                let alpha = row_dot(p, p, n);
-                let beta = row_dot(q, q, n);
+                let alpha = norms[p];
+                let beta = norms[q];
                 let gamma = row_dot(p, q, n);
                 if (abs(gamma) <= TOL * sqrt(alpha * beta) || gamma == 0.0) {
                     continue;
@@ -158,6 +163,8 @@ fn orthogonalize_rows(m: u32, n: u32) {
                     jac[p][k] = c * x - s * y;
                     jac[q][k] = s * x + c * y;
                 }
+                norms[p] = alpha - t * gamma;
+                norms[q] = beta + t * gamma;
             }
         }
         if (!rotated) {
@@ -260,7 +267,7 @@ fn cond_spd(n: u32) -> real {
         for (var p = 0u; p < n; p++) {
             for (var q = p + 1u; q < n; q++) {
                 let apq = mass[p][q];
-                if (apq == 0.0) {
+                if (abs(apq) <= TOL * sqrt(abs(mass[p][p] * mass[q][q]))) {
                     continue;
                 }
                 let theta = (mass[q][q] - mass[p][p]) / (2.0 * apq);

@@ -4,6 +4,7 @@ pub mod batch;
 pub mod commands;
 pub mod dynamics;
 pub mod error;
+pub mod explore;
 pub mod kinematics;
 pub mod linalg;
 pub mod measures;

@@ -97,21 +97,24 @@ pub fn singular_values(a: &DMatrix<f64>) -> Vec<f64> {
         rows = (0..n).map(|j| a.column(j).iter().copied().collect()).collect();
     }
     let k = rows.len();
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mut norms = vec![0.0; k];
     for _sweep in 0..60 {
+        // Squared row norms, recomputed each sweep and updated exactly by each rotation.
+        for (nr, r) in norms.iter_mut().zip(&rows) {
+            *nr = dot(r, r);
+        }
         let mut rotated = false;
         for p in 0..k {
             for q in p + 1..k {
-                let (alpha, beta, gamma) = rows[p]
-                    .iter()
-                    .zip(&rows[q])
-                    .fold((0.0, 0.0, 0.0), |(a, b, g), (x, y)| (a + x * x, b + y * y, g + x * y));
+                let (alpha, beta) = (norms[p], norms[q]);
+                let gamma = dot(&rows[p], &rows[q]);
                 if gamma.abs() <= 1e-15 * (alpha * beta).sqrt() || gamma == 0.0 {
                     continue;
                 }
                 rotated = true;
                 let zeta = (beta - alpha) / (2.0 * gamma);
-                let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
-                let t = if zeta == 0.0 { 1.0 } else { t };
+                let t = if zeta == 0.0 { 1.0 } else { zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt()) };
                 let c = 1.0 / (1.0 + t * t).sqrt();
                 let s = c * t;
                 let (lo, hi) = rows.split_at_mut(q);
@@ -120,6 +123,8 @@ pub fn singular_values(a: &DMatrix<f64>) -> Vec<f64> {
                     *x = c * xp - s * yq;
                     *y = s * xp + c * yq;
                 }
+                norms[p] = alpha - t * gamma;
+                norms[q] = beta + t * gamma;
             }
         }
         if !rotated {
@@ -147,7 +152,7 @@ pub fn symmetric_eigenvalues(a: &DMatrix<f64>) -> Vec<f64> {
         for p in 0..n {
             for q in p + 1..n {
                 let apq = m[(p, q)];
-                if apq == 0.0 {
+                if apq.abs() <= 1e-16 * (m[(p, p)] * m[(q, q)]).abs().sqrt() {
                     continue;
                 }
                 let theta = (m[(q, q)] - m[(p, p)]) / (2.0 * apq);

@@ -31,6 +31,43 @@ enum Command {
         #[arg(long, allow_hyphen_values = true, value_name = "V1,V2,…")]
         qdot_rad: Option<String>,
     },
+    /// Workspace dexterity map: planar grid (planar 3R arms) or voxels (any robot).
+    Map {
+        #[command(flatten)]
+        robot: RobotArgs,
+        /// Measure shown first: m1, m2 (cond_j), m3, m4, dci, cond_m (all are computed).
+        #[arg(long, default_value = "m3")]
+        measure: String,
+        /// Cell size (m): planar grid spacing (default 0.01) or voxel edge (default 0.05).
+        #[arg(long, alias = "voxel", alias = "resolution", allow_hyphen_values = true)]
+        cell: Option<f64>,
+        /// Voxel maps: number of quasi-random configurations.
+        #[arg(long, default_value_t = 1_000_000)]
+        samples: u64,
+        /// Planar maps: samples of the tip orientation φ per elbow branch.
+        #[arg(long, default_value_t = 720)]
+        phi_samples: usize,
+        /// Seed of the quasi-random sequence.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[command(flatten)]
+        batch: BatchArgs,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Configurations per second of the full measure set on every backend.
+    Bench {
+        /// Print the table as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Configurations per batch.
+        #[arg(long, default_value_t = 1 << 17)]
+        configs: usize,
+        /// Minimum seconds per measurement.
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+    },
     /// Run every built-in experiment and write results and REPORT.md.
     Reproduce {
         /// Output folder.
@@ -56,6 +93,28 @@ impl RobotArgs {
     fn load(&self) -> Result<dexplore::Robot> {
         let task = self.task.as_deref().map(Task::parse).transpose()?;
         Ok(load(&self.robot, &LoadOptions { tip: self.tip.clone(), task })?)
+    }
+}
+
+#[derive(Args)]
+struct BatchArgs {
+    /// Batch backend: auto (hardware GPU, else lavapipe, else CPU), gpu or cpu.
+    #[arg(long, default_value = "auto")]
+    backend: String,
+    /// GPU precision: f32 or f64 (needs SHADER_F64).
+    #[arg(long, default_value = "f32")]
+    precision: String,
+}
+
+impl BatchArgs {
+    fn evaluator(&self) -> Result<Box<dyn dexplore::batch::Evaluator>> {
+        let backend = dexplore::batch::Backend::parse(&self.backend)?;
+        let precision = match self.precision.as_str() {
+            "f32" => dexplore::batch::Precision::F32,
+            "f64" => dexplore::batch::Precision::F64,
+            p => bail!("--precision: `{p}` is not f32 or f64"),
+        };
+        Ok(dexplore::batch::evaluator(backend, precision)?)
     }
 }
 
@@ -113,6 +172,39 @@ fn run(cli: Cli) -> Result<()> {
             let qd = qdot_rad.map(|t| parse_list(&t, "--qdot-rad")).transpose()?;
             let report = dexplore::commands::measures(&robot, &qv, qd.as_deref())?;
             println!("{}", serde_json::to_string_pretty(&report)?);
+        }
+        Command::Map { robot, measure, cell, samples, phi_samples, seed, batch, out } => {
+            let robot = robot.load()?;
+            let cfg = dexplore::commands::MapConfig {
+                measure: dexplore::explore::map::MapMeasure::parse(&measure)?,
+                cell,
+                phi_samples,
+                samples,
+                seed,
+            };
+            cfg.check(&robot)?;
+            let ev = batch.evaluator()?;
+            let s = dexplore::commands::map(&robot, ev.as_ref(), &cfg, &out)?;
+            eprintln!(
+                "{} map of {}: {} cells from {} configurations in {:.1} s → {}",
+                s.kind,
+                s.robot,
+                s.cells,
+                s.configurations,
+                s.seconds,
+                out.display()
+            );
+        }
+        Command::Bench { json, configs, seconds } => {
+            if configs == 0 || !(seconds > 0.0) {
+                bail!("--configs and --seconds must be positive");
+            }
+            let rows = dexplore::commands::bench(configs, seconds)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&rows)?);
+            } else {
+                print!("{}", dexplore::commands::bench_table(&rows));
+            }
         }
         Command::Reproduce { out } => {
             let dir = dexplore::commands::reproduce(&out)?;

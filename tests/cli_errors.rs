@@ -121,3 +121,54 @@ fn tip_link_that_does_not_exist() {
 fn unknown_flag_is_one_line() {
     fails_with(&["measures", "--robot", "planar3", "--q-deg", "0,0,0", "--frobnicate"], "frobnicate");
 }
+
+#[test]
+fn map_with_a_bad_cell_size() {
+    let out = std::env::temp_dir().join(format!("dexplore-map-bad-{}", std::process::id()));
+    let o = out.to_str().unwrap();
+    fails_with(&["map", "--robot", "rediestro", "--cell", "0", "--out", o, "--backend", "cpu"], "positive");
+    fails_with(&["map", "--robot", "rediestro", "--cell", "-0.05", "--out", o, "--backend", "cpu"], "positive");
+    fails_with(&["map", "--robot", "rediestro", "--cell", "0.00001", "--out", o, "--backend", "cpu"], "would need");
+    assert!(!out.exists(), "nothing may be left behind");
+}
+
+#[test]
+fn gpu_backend_without_an_adapter() {
+    // Point the Vulkan loader at no driver: no adapter exists.
+    let out = std::env::temp_dir().join(format!("dexplore-map-noadapter-{}", std::process::id()));
+    let res = Command::new(env!("CARGO_BIN_EXE_dexplore"))
+        .args(["map", "--robot", "planar3", "--cell", "0.5", "--backend", "gpu", "--out", out.to_str().unwrap()])
+        .env("VK_ICD_FILENAMES", "/nonexistent.json")
+        .env("VK_DRIVER_FILES", "/nonexistent.json")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&res.stderr);
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.contains("XDG_RUNTIME_DIR")).collect();
+    assert!(!res.status.success());
+    assert_eq!(lines.len(), 1, "{stderr}");
+    assert!(lines[0].contains("no GPU adapter"), "{stderr}");
+    assert!(!out.exists());
+    // auto falls back to the CPU and says so.
+    let res = Command::new(env!("CARGO_BIN_EXE_dexplore"))
+        .args([
+            "map",
+            "--robot",
+            "planar3",
+            "--cell",
+            "0.5",
+            "--phi-samples",
+            "8",
+            "--backend",
+            "auto",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("VK_ICD_FILENAMES", "/nonexistent.json")
+        .env("VK_DRIVER_FILES", "/nonexistent.json")
+        .output()
+        .unwrap();
+    assert!(res.status.success(), "{}", String::from_utf8_lossy(&res.stderr));
+    assert!(String::from_utf8_lossy(&res.stderr).contains("batch backend: cpu"));
+    assert!(out.join("map.csv").exists());
+    std::fs::remove_dir_all(&out).ok();
+}

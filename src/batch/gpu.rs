@@ -218,10 +218,22 @@ impl GpuEvaluator {
         .map_err(|e| Error::Gpu { reason: format!("{name}: cannot open the device: {e}") })?;
 
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("measures.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(shader_source(precision).into()),
-        });
+        // SAFETY: every loop of the kernel has a bound (n ≤ MAX_DOF, m ≤ 6, at most 40 sweeps),
+        // so wgpu's loop-bounding counters are not needed; bounds checks stay on. Dropping the
+        // counters makes lavapipe's code about 40 % faster (measured with the full measure set).
+        let module = unsafe {
+            device.create_shader_module_trusted(
+                wgpu::ShaderModuleDescriptor {
+                    label: Some("measures.wgsl"),
+                    source: wgpu::ShaderSource::Wgsl(shader_source(precision).into()),
+                },
+                {
+                    let mut checks = wgpu::ShaderRuntimeChecks::checked();
+                    checks.force_loop_bounding = false;
+                    checks
+                },
+            )
+        };
         let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,

@@ -1,8 +1,12 @@
 //! The jobs behind the command-line verbs; `main.rs` only turns flags into their arguments.
 
+mod bench;
+mod map;
 mod measures;
 mod reproduce;
 
+pub use bench::{BenchRow, bench, bench_table, cpu_peak, flops_per_config};
+pub use map::{MapConfig, MapSummary, map, write_map};
 pub use measures::{MeasuresReport, measures};
 pub use reproduce::{Experiment, reproduce};
 

@@ -1,4 +1,6 @@
-//! Writing results: output folders that appear whole or not at all, CSV, JSON and the report.
+//! Writing results: output folders that appear whole or not at all, CSV, JSON, PNG and the report.
+
+pub mod plot;
 
 use crate::error::{Error, Result};
 use std::fs;

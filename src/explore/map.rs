@@ -1,0 +1,510 @@
+//! Workspace dexterity maps: where in the workspace a robot can be dexterous.
+//!
+//! - [`planar_map`]: for a planar 3R arm, the best value over the self-motion of every (x, y) cell
+//!   (tip orientation φ sampled finely, both elbow branches, closed-form inverse kinematics), and
+//!   the joint-space map over (q₂, q₃), on which the measures do not depend on q₁.
+//! - [`voxel_map`]: for any robot, quasi-random samples of the joint ranges binned into voxels of
+//!   the operation-point position: per voxel the count and the best of every measure.
+
+use crate::batch::{Eval, Evaluator, Outputs};
+use crate::error::{Error, Result};
+use crate::kinematics::forward;
+use crate::robot::{JointKind, Robot, Task};
+use crate::util::{Halton, progress};
+use std::collections::HashMap;
+use std::f64::consts::PI;
+
+/// Memory a map may use (bytes); larger grids are refused before any work.
+pub const MEMORY_LIMIT: u64 = 4 << 30;
+
+/// A measure whose best value a map records.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MapMeasure {
+    /// Manipulability (3.7), larger is better.
+    M1,
+    /// cond(J) = M2 (3.9), smaller is better.
+    CondJ,
+    /// Kim–Khosla isotropy (3.10), larger is better.
+    M3,
+    /// Smallest singular value (3.11), larger is better.
+    M4,
+    /// DCI with Q = I (4.9), smaller is better.
+    Dci,
+    /// cond(M), smaller is better.
+    CondM,
+}
+
+impl MapMeasure {
+    /// Every measure, in column order.
+    pub const ALL: [MapMeasure; 6] =
+        [MapMeasure::M1, MapMeasure::CondJ, MapMeasure::M3, MapMeasure::M4, MapMeasure::Dci, MapMeasure::CondM];
+
+    /// Column name: `m1`, `cond_j`, `m3`, `m4`, `dci`, `cond_m`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MapMeasure::M1 => "m1",
+            MapMeasure::CondJ => "cond_j",
+            MapMeasure::M3 => "m3",
+            MapMeasure::M4 => "m4",
+            MapMeasure::Dci => "dci",
+            MapMeasure::CondM => "cond_m",
+        }
+    }
+
+    /// Parses a name (`m2` is accepted for `cond_j`).
+    pub fn parse(s: &str) -> Result<MapMeasure> {
+        let s = s.to_ascii_lowercase();
+        if s == "m2" {
+            return Ok(MapMeasure::CondJ);
+        }
+        MapMeasure::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
+            Error::invalid("--measure", format!("`{s}` is not one of m1, m2 (cond_j), m3, m4, dci, cond_m"))
+        })
+    }
+
+    /// A label for plots.
+    pub fn label(self) -> &'static str {
+        match self {
+            MapMeasure::M1 => "M1 manipulability",
+            MapMeasure::CondJ => "cond(J) = M2",
+            MapMeasure::M3 => "M3 Kim–Khosla isotropy",
+            MapMeasure::M4 => "M4 smallest singular value",
+            MapMeasure::Dci => "DCI (Q = I)",
+            MapMeasure::CondM => "cond(M)",
+        }
+    }
+
+    /// The measure's value in an evaluation.
+    pub fn value(self, e: &Eval) -> f64 {
+        match self {
+            MapMeasure::M1 => e.m[0],
+            MapMeasure::CondJ => e.m[1],
+            MapMeasure::M3 => e.m[2],
+            MapMeasure::M4 => e.m[3],
+            MapMeasure::Dci => e.dci,
+            MapMeasure::CondM => e.cond_m,
+        }
+    }
+
+    /// True when larger values are better.
+    pub fn maximized(self) -> bool {
+        matches!(self, MapMeasure::M1 | MapMeasure::M3 | MapMeasure::M4)
+    }
+
+    /// True when `a` is better than `b` (NaN is never better; anything beats NaN).
+    pub fn better(self, a: f64, b: f64) -> bool {
+        if a.is_nan() {
+            return false;
+        }
+        if b.is_nan() {
+            return true;
+        }
+        if self.maximized() { a > b } else { a < b }
+    }
+
+    /// True for measures best shown on a logarithmic colour scale.
+    pub fn log_scale(self) -> bool {
+        matches!(self, MapMeasure::CondJ | MapMeasure::CondM | MapMeasure::Dci)
+    }
+}
+
+/// Checks a map request before any work: a positive cell size and a grid that fits in
+/// [`MEMORY_LIMIT`] (planar maps for planar 3R arms, voxel maps otherwise).
+pub fn check_request(robot: &Robot, cell: f64) -> Result<()> {
+    check_cell("--cell", cell)?;
+    if let Ok(l) = planar3r_lengths(robot) {
+        let nx = 2.0 * (l.iter().sum::<f64>() / cell).ceil() + 1.0;
+        check_memory("planar map grid", nx * nx * 6.0 * 8.0)
+    } else {
+        let side = 2.0 * robot.reach_bound() / cell + 2.0;
+        check_memory("voxel grid", side.powi(3) * 64.0)
+    }
+}
+
+fn check_cell(what: &str, h: f64) -> Result<()> {
+    if !(h.is_finite() && h > 0.0) {
+        return Err(Error::invalid(what, format!("must be a positive length, got {h}")));
+    }
+    Ok(())
+}
+
+fn check_memory(what: &str, bytes: f64) -> Result<()> {
+    if bytes > MEMORY_LIMIT as f64 {
+        return Err(Error::TooLarge {
+            what: what.into(),
+            needed_bytes: bytes.min(u64::MAX as f64) as u64,
+            limit_bytes: MEMORY_LIMIT,
+        });
+    }
+    Ok(())
+}
+
+/// The link lengths of a planar 3R arm (three revolute joints about parallel z axes, each link a
+/// translation along its x axis), or an error saying why the robot is not one.
+pub fn planar3r_lengths(robot: &Robot) -> Result<[f64; 3]> {
+    let not =
+        |why: &str| Error::invalid(format!("planar map of {}", robot.name), format!("needs a planar 3R arm: {why}"));
+    if robot.task != Task::Planar || robot.dof() != 3 {
+        return Err(not("the robot must have 3 joints and a planar task"));
+    }
+    if (robot.base.rot - nalgebra::Matrix3::identity()).amax() > 1e-12 || robot.base.pos.norm() > 1e-12 {
+        return Err(not("the base frame must be the world frame"));
+    }
+    let mut l = [0.0; 3];
+    for (i, j) in robot.joints.iter().enumerate() {
+        let p = j.next.pos;
+        if j.kind != JointKind::Revolute
+            || (j.next.rot - nalgebra::Matrix3::identity()).amax() > 1e-12
+            || p.y.abs() > 1e-12
+            || p.z.abs() > 1e-12
+        {
+            return Err(not("every link must be a revolute joint followed by a translation along x"));
+        }
+        l[i] = p.x;
+    }
+    Ok(l)
+}
+
+/// Closed-form inverse kinematics of a planar 3R arm: the tip at (x, y) with the last link at
+/// angle φ (= q₁ + q₂ + q₃); `elbow` +1 or −1 picks the sign of q₂. `None` if out of reach.
+pub fn planar3r_ik(l: &[f64; 3], x: f64, y: f64, phi: f64, elbow: f64) -> Option<[f64; 3]> {
+    let (wx, wy) = (x - l[2] * phi.cos(), y - l[2] * phi.sin());
+    let c2 = (wx * wx + wy * wy - l[0] * l[0] - l[1] * l[1]) / (2.0 * l[0] * l[1]);
+    if !(-1.0 - 1e-12..=1.0 + 1e-12).contains(&c2) {
+        return None;
+    }
+    let q2 = elbow * c2.clamp(-1.0, 1.0).acos();
+    let q1 = wy.atan2(wx) - (l[1] * q2.sin()).atan2(l[0] + l[1] * q2.cos());
+    Some([q1, q2, phi - q1 - q2])
+}
+
+/// Options of [`planar_map`].
+#[derive(Clone, Debug)]
+pub struct PlanarMapOptions {
+    /// Grid spacing in the workspace (m).
+    pub cell: f64,
+    /// Samples of the tip orientation φ over [0, 2π) per branch.
+    pub phi_samples: usize,
+    /// Grid spacing of the joint-space map over (q₂, q₃) (rad).
+    pub joint_cell: f64,
+}
+
+impl Default for PlanarMapOptions {
+    fn default() -> Self {
+        Self { cell: 0.01, phi_samples: 720, joint_cell: 0.01 }
+    }
+}
+
+/// A regular 2-D map: cell centres `x0 + i·dx`, `y0 + j·dy`; per measure, values row by row.
+#[derive(Clone, Debug)]
+pub struct Map2 {
+    /// First cell centre (x).
+    pub x0: f64,
+    /// First cell centre (y).
+    pub y0: f64,
+    /// Cell size along x.
+    pub dx: f64,
+    /// Cell size along y.
+    pub dy: f64,
+    /// Columns.
+    pub nx: usize,
+    /// Rows.
+    pub ny: usize,
+    /// `values[k][j * nx + i]` is the best of `MapMeasure::ALL[k]` in cell (i, j); NaN: none.
+    pub values: Vec<Vec<f64>>,
+}
+
+impl Map2 {
+    /// The values of one measure.
+    pub fn of(&self, m: MapMeasure) -> &[f64] {
+        &self.values[MapMeasure::ALL.iter().position(|x| *x == m).expect("measure")]
+    }
+
+    /// The plot grid of one measure.
+    pub fn grid(&self, m: MapMeasure) -> crate::report::plot::Grid2 {
+        crate::report::plot::Grid2 {
+            x0: self.x0,
+            dx: self.dx,
+            nx: self.nx,
+            y0: self.y0,
+            dy: self.dy,
+            ny: self.ny,
+            values: self.of(m).to_vec(),
+        }
+    }
+}
+
+/// The result of [`planar_map`].
+#[derive(Clone, Debug)]
+pub struct PlanarMap {
+    /// Best value over the self-motion of each (x, y) cell.
+    pub workspace: Map2,
+    /// Measures over (q₂, q₃) with q₁ = 0.
+    pub joint: Map2,
+    /// Link lengths.
+    pub lengths: [f64; 3],
+    /// Configurations evaluated.
+    pub configurations: u64,
+}
+
+/// Updates `best` (one entry per measure) with an evaluation.
+fn improve(best: &mut [f64], e: &Eval) {
+    for (b, m) in best.iter_mut().zip(MapMeasure::ALL) {
+        let v = m.value(e);
+        if m.better(v, *b) {
+            *b = v;
+        }
+    }
+}
+
+/// The planar workspace and joint-space maps of a planar 3R arm.
+///
+/// The measures are invariant under q₁ (J rotates rigidly, M does not depend on q₁), so every
+/// cell at the same distance from the base has the same best value: the self-motion is evaluated
+/// once per distinct cell radius (i² + j²), at (r, 0), and copied to its cells.
+pub fn planar_map(robot: &Robot, ev: &dyn Evaluator, opts: &PlanarMapOptions) -> Result<PlanarMap> {
+    check_cell("--cell", opts.cell)?;
+    check_cell("joint-space cell", opts.joint_cell)?;
+    if opts.phi_samples == 0 {
+        return Err(Error::invalid("--phi-samples", "must be at least 1"));
+    }
+    let l = planar3r_lengths(robot)?;
+    let reach = l.iter().sum::<f64>();
+    let inner = (l[0] - l[1] - l[2]).max(l[1] - l[0] - l[2]).max(l[2] - l[0] - l[1]).max(0.0);
+    let h = opts.cell;
+    let half = (reach / h).ceil() as i64;
+    let nx = (2 * half + 1) as usize;
+    let nq = (2.0 * PI / opts.joint_cell).round().max(1.0) as usize;
+    check_memory("planar map grid", (nx as f64).powi(2) * 6.0 * 8.0 + (nq as f64).powi(2) * 6.0 * 8.0)?;
+
+    // Distinct squared radii (in cells) of the reachable cells.
+    let mut keys: Vec<i64> = Vec::new();
+    {
+        let mut seen = std::collections::HashSet::new();
+        for i in 0..=half {
+            for j in 0..=i {
+                let k = i * i + j * j;
+                let r = (k as f64).sqrt() * h;
+                if r <= reach + 1e-12 && r >= inner - 1e-12 && seen.insert(k) {
+                    keys.push(k);
+                }
+            }
+        }
+        keys.sort_unstable();
+    }
+    let per_key = 2 * opts.phi_samples;
+    let mut best_by_key: HashMap<i64, Vec<f64>> = HashMap::with_capacity(keys.len());
+    let bar = progress(keys.len() as u64, "planar map: self-motion of each radius");
+    let mut configurations = 0u64;
+    let keys_per_batch = (1 << 18) / per_key.max(1) + 1;
+    for batch in keys.chunks(keys_per_batch) {
+        let mut qs = Vec::with_capacity(batch.len() * per_key * 3);
+        let mut owner = Vec::with_capacity(batch.len() * per_key);
+        for &k in batch {
+            let r = (k as f64).sqrt() * h;
+            for s in 0..opts.phi_samples {
+                let phi = 2.0 * PI * s as f64 / opts.phi_samples as f64;
+                for elbow in [1.0, -1.0] {
+                    if let Some(q) = planar3r_ik(&l, r, 0.0, phi, elbow) {
+                        qs.extend_from_slice(&q);
+                        owner.push(k);
+                    }
+                }
+            }
+        }
+        let evals = ev.evaluate(robot, &qs, Outputs::ALL)?;
+        configurations += evals.len() as u64;
+        for (e, k) in evals.iter().zip(&owner) {
+            improve(best_by_key.entry(*k).or_insert_with(|| vec![f64::NAN; 6]), e);
+        }
+        bar.inc(batch.len() as u64);
+    }
+    bar.finish_and_clear();
+
+    let mut values = vec![vec![f64::NAN; nx * nx]; 6];
+    for j in 0..nx {
+        for i in 0..nx {
+            let (a, b) = (i as i64 - half, j as i64 - half);
+            if let Some(best) = best_by_key.get(&(a * a + b * b)) {
+                for (k, v) in best.iter().enumerate() {
+                    values[k][j * nx + i] = *v;
+                }
+            }
+        }
+    }
+    let x0 = -(half as f64) * h;
+    let workspace = Map2 { x0, y0: x0, dx: h, dy: h, nx, ny: nx, values };
+
+    // Joint space: q₂, q₃ at cell centres over [−π, π).
+    let dq = 2.0 * PI / nq as f64;
+    let mut qs = Vec::with_capacity(nq * nq * 3);
+    for j in 0..nq {
+        for i in 0..nq {
+            qs.extend_from_slice(&[0.0, -PI + (i as f64 + 0.5) * dq, -PI + (j as f64 + 0.5) * dq]);
+        }
+    }
+    let evals = ev.evaluate(robot, &qs, Outputs::ALL)?;
+    configurations += evals.len() as u64;
+    let joint = Map2 {
+        x0: -PI + dq / 2.0,
+        y0: -PI + dq / 2.0,
+        dx: dq,
+        dy: dq,
+        nx: nq,
+        ny: nq,
+        values: MapMeasure::ALL.iter().map(|m| evals.iter().map(|e| m.value(e)).collect()).collect(),
+    };
+    Ok(PlanarMap { workspace, joint, lengths: l, configurations })
+}
+
+/// Options of [`voxel_map`].
+#[derive(Clone, Debug)]
+pub struct VoxelMapOptions {
+    /// Voxel edge (m).
+    pub voxel: f64,
+    /// Number of quasi-random configurations.
+    pub samples: u64,
+    /// Seed of the sequence's random shift.
+    pub seed: u64,
+}
+
+impl Default for VoxelMapOptions {
+    fn default() -> Self {
+        Self { voxel: 0.05, samples: 1_000_000, seed: 1 }
+    }
+}
+
+/// One voxel of a [`VoxelMap`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Voxel {
+    /// Samples whose operation point fell in the voxel.
+    pub count: u64,
+    /// Best value of each measure (order of [`MapMeasure::ALL`]), evaluated in f64.
+    pub best: [f64; 6],
+    /// The configuration with the best M3.
+    pub best_m3_q: Vec<f64>,
+}
+
+/// A voxel map: voxel (i, j, k) is the cube [i·h, (i+1)·h) × [j·h, (j+1)·h) × [k·h, (k+1)·h).
+#[derive(Clone, Debug)]
+pub struct VoxelMap {
+    /// Voxel edge (m).
+    pub voxel: f64,
+    /// Reachable voxels by index.
+    pub voxels: HashMap<[i32; 3], Voxel>,
+    /// Samples evaluated.
+    pub samples: u64,
+    /// Largest distance of a sampled operation point from the base origin (m).
+    pub max_distance: f64,
+}
+
+impl VoxelMap {
+    /// The voxel containing a point.
+    pub fn index_of(&self, p: [f64; 3]) -> [i32; 3] {
+        p.map(|x| (x / self.voxel).floor() as i32)
+    }
+
+    /// The centre of a voxel.
+    pub fn center(&self, idx: [i32; 3]) -> [f64; 3] {
+        idx.map(|i| (i as f64 + 0.5) * self.voxel)
+    }
+
+    /// Smallest and largest voxel index along each axis.
+    pub fn bounds(&self) -> ([i32; 3], [i32; 3]) {
+        let mut lo = [i32::MAX; 3];
+        let mut hi = [i32::MIN; 3];
+        for k in self.voxels.keys() {
+            for d in 0..3 {
+                lo[d] = lo[d].min(k[d]);
+                hi[d] = hi[d].max(k[d]);
+            }
+        }
+        (lo, hi)
+    }
+}
+
+/// Maps joint-range fractions u ∈ [0, 1)ⁿ to a configuration.
+fn configuration(ranges: &[[f64; 2]], u: &[f64], q: &mut [f64]) {
+    for ((qi, ui), [lo, hi]) in q.iter_mut().zip(u).zip(ranges) {
+        *qi = lo + (hi - lo) * ui;
+    }
+}
+
+/// Samples `opts.samples` quasi-random configurations (Halton over the joint ranges), evaluates
+/// them in chunks on `ev`, bins their operation points into voxels (f64 forward kinematics, so
+/// binning is exact) and keeps, per voxel and measure, the best sample; the winners are
+/// re-evaluated in f64 on the CPU, so every stored value is the f64 value of a real configuration.
+pub fn voxel_map(robot: &Robot, ev: &dyn Evaluator, opts: &VoxelMapOptions) -> Result<VoxelMap> {
+    check_request(robot, opts.voxel)?;
+    if opts.samples == 0 {
+        return Err(Error::invalid("--samples", "must be at least 1"));
+    }
+    let n = robot.dof();
+    let ranges = robot.joint_ranges();
+    let halton = Halton::new(n, opts.seed);
+    let chunk = 1u64 << 16;
+    // Per voxel: count and, per measure, (value, sample index).
+    let mut acc: HashMap<[i32; 3], (u64, [(f64, u64); 6])> = HashMap::new();
+    let bar = progress(opts.samples, "voxel map: sampling");
+    let mut max_distance = 0.0f64;
+    let inv = 1.0 / opts.voxel;
+    let mut u = vec![0.0; n];
+    for start in (0..opts.samples).step_by(chunk as usize) {
+        let count = chunk.min(opts.samples - start) as usize;
+        let mut qs = vec![0.0; count * n];
+        for (k, q) in qs.chunks_mut(n).enumerate() {
+            halton.point(start + k as u64, &mut u);
+            configuration(&ranges, &u, q);
+        }
+        let evals = ev.evaluate(robot, &qs, Outputs::ALL)?;
+        let positions: Vec<[f64; 3]> = if ev.kind() == "cpu" {
+            evals.iter().map(|e| e.position).collect()
+        } else {
+            use rayon::prelude::*;
+            qs.par_chunks(n)
+                .map(|q| {
+                    let p = forward(robot, q).tool.pos;
+                    [p.x, p.y, p.z]
+                })
+                .collect()
+        };
+        for (k, (e, p)) in evals.iter().zip(&positions).enumerate() {
+            let idx = p.map(|x| (x * inv).floor() as i32);
+            max_distance = max_distance.max((p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt());
+            let entry = acc.entry(idx).or_insert((0, [(f64::NAN, 0); 6]));
+            entry.0 += 1;
+            for (slot, m) in entry.1.iter_mut().zip(MapMeasure::ALL) {
+                let v = m.value(e);
+                if m.better(v, slot.0) {
+                    *slot = (v, start + k as u64);
+                }
+            }
+        }
+        bar.inc(count as u64);
+    }
+    bar.finish_and_clear();
+
+    // Re-evaluate every winner in f64.
+    let mut winners: Vec<u64> = acc.values().flat_map(|(_, w)| w.iter().map(|s| s.1)).collect();
+    winners.sort_unstable();
+    winners.dedup();
+    let mut qs = vec![0.0; winners.len() * n];
+    for (q, &i) in qs.chunks_mut(n).zip(&winners) {
+        halton.point(i, &mut u);
+        configuration(&ranges, &u, q);
+    }
+    let exact = crate::batch::CpuEvaluator::new().evaluate(robot, &qs, Outputs::ALL)?;
+    let lookup: HashMap<u64, usize> = winners.iter().enumerate().map(|(k, i)| (*i, k)).collect();
+    let voxels = acc
+        .into_iter()
+        .map(|(idx, (count, w))| {
+            let mut best = [f64::NAN; 6];
+            for (b, (m, s)) in best.iter_mut().zip(MapMeasure::ALL.iter().zip(&w)) {
+                *b = m.value(&exact[lookup[&s.1]]);
+            }
+            let k = lookup[&w[2].1];
+            (idx, Voxel { count, best, best_m3_q: qs[k * n..(k + 1) * n].to_vec() })
+        })
+        .collect();
+    Ok(VoxelMap { voxel: opts.voxel, voxels, samples: opts.samples, max_distance })
+}

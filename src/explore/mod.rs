@@ -1,0 +1,3 @@
+//! Exploration built on the batch evaluator: workspace dexterity maps, seeding, weight sweeps.
+
+pub mod map;
