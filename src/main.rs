@@ -73,6 +73,9 @@ enum Command {
         /// Output folder.
         #[arg(long, default_value = "results")]
         out: PathBuf,
+        /// Batch backend for the maps: auto, gpu or cpu.
+        #[arg(long, default_value = "auto")]
+        backend: String,
     },
 }
 
@@ -206,8 +209,8 @@ fn run(cli: Cli) -> Result<()> {
                 print!("{}", dexplore::commands::bench_table(&rows));
             }
         }
-        Command::Reproduce { out } => {
-            let dir = dexplore::commands::reproduce(&out)?;
+        Command::Reproduce { out, backend } => {
+            let dir = dexplore::commands::reproduce(&out, dexplore::batch::Backend::parse(&backend)?)?;
             eprintln!("results in {}", dir.display());
         }
     }

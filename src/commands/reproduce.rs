@@ -1,13 +1,34 @@
 //! `dexplore reproduce`: runs every built-in experiment, writes its files and its section of
 //! `REPORT.md`, with a progress line per experiment.
 
-use super::measures;
+use super::{MapConfig, bench, bench_table, measures, write_map};
+use crate::batch::{Backend, Evaluator, Precision, evaluator};
 use crate::error::Result;
 use crate::report::{StagedDir, write_json, write_text};
 use crate::robot::{planar3, rediestro};
+use std::cell::OnceCell;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// What the experiments share: the output folder and the batch evaluator (made on first use).
+pub struct Context {
+    /// The output folder being written.
+    pub dir: StagedDir,
+    backend: Backend,
+    evaluator: OnceCell<Box<dyn Evaluator>>,
+}
+
+impl Context {
+    /// The batch evaluator (`--backend`, default auto).
+    pub fn evaluator(&self) -> Result<&dyn Evaluator> {
+        if self.evaluator.get().is_none() {
+            let e = evaluator(self.backend, Precision::F32)?;
+            let _ = self.evaluator.set(e);
+        }
+        Ok(self.evaluator.get().expect("set").as_ref())
+    }
+}
 
 /// One experiment of `reproduce`: writes files under the output folder and returns its section
 /// of the report (Markdown).
@@ -17,17 +38,21 @@ pub struct Experiment {
     /// What it reproduces.
     pub title: &'static str,
     /// Runs it.
-    pub run: fn(&StagedDir) -> Result<String>,
+    pub run: fn(&Context) -> Result<String>,
 }
 
 /// The experiments, in report order.
 pub fn experiments() -> Vec<Experiment> {
-    vec![Experiment { name: "core", title: "Robot models and measures at the reference configurations", run: core }]
+    vec![
+        Experiment { name: "core", title: "Robot models and measures at the reference configurations", run: core },
+        Experiment { name: "maps", title: "Workspace dexterity maps", run: maps },
+        Experiment { name: "bench", title: "Batch evaluation throughput", run: bench_section },
+    ]
 }
 
 /// Runs every experiment into `out` and writes `REPORT.md`; returns the folder.
-pub fn reproduce(out: &Path) -> Result<PathBuf> {
-    let dir = StagedDir::new(out)?;
+pub fn reproduce(out: &Path, backend: Backend) -> Result<PathBuf> {
+    let ctx = Context { dir: StagedDir::new(out)?, backend, evaluator: OnceCell::new() };
     let all = experiments();
     let mut report = String::from(
         "# dexplore — reproduction of Shao (1995)\n\n\
@@ -36,15 +61,15 @@ pub fn reproduce(out: &Path) -> Result<PathBuf> {
     );
     let start = Instant::now();
     for (i, e) in all.iter().enumerate() {
-        eprint!("[{}/{}] {} — {} … ", i + 1, all.len(), e.name, e.title);
+        eprintln!("[{}/{}] {}: {} …", i + 1, all.len(), e.name, e.title);
         let t = Instant::now();
-        let section = (e.run)(&dir)?;
-        eprintln!("done in {:.1} s", t.elapsed().as_secs_f64());
+        let section = (e.run)(&ctx)?;
+        eprintln!("[{}/{}] {} done in {:.1} s", i + 1, all.len(), e.name, t.elapsed().as_secs_f64());
         writeln!(report, "## {}\n\n{}\n", e.title, section.trim_end()).ok();
     }
     writeln!(report, "_Total time of this run: {:.1} s._", start.elapsed().as_secs_f64()).ok();
-    write_text(&dir.file("REPORT.md")?, &report)?;
-    dir.commit()
+    write_text(&ctx.dir.file("REPORT.md")?, &report)?;
+    ctx.dir.commit()
 }
 
 /// A row of a check table: quantity, reference, measured, |difference|.
@@ -52,7 +77,8 @@ fn check_row(s: &mut String, what: &str, reference: f64, measured: f64) {
     writeln!(s, "| {what} | {reference} | {measured:.6} | {:.1e} |", (measured - reference).abs()).ok();
 }
 
-fn core(dir: &StagedDir) -> Result<String> {
+fn core(ctx: &Context) -> Result<String> {
+    let dir = &ctx.dir;
     let mut s = String::new();
     let p3 = planar3();
     let q = p3.home.clone().expect("home");
@@ -95,5 +121,80 @@ fn core(dir: &StagedDir) -> Result<String> {
     }
     s += "\nErratum (SPEC §1): (4.56) prints M13 = a3 + b·c23 + 2d·c3; the model (and the value above) \
           gives a3 + b·c23 + d·c3. All dynamics are computed from the model by RNEA/CRBA.\n";
+    Ok(s)
+}
+
+fn maps(ctx: &Context) -> Result<String> {
+    let ev = ctx.evaluator()?;
+    let mut s = String::new();
+    let p3 = planar3();
+    let cfg = MapConfig::default();
+    let d = ctx.dir.file("maps/planar3/x")?.parent().expect("dir").to_path_buf();
+    let sp = write_map(&p3, ev, &cfg, &d)?;
+    let r7 = rediestro();
+    let d = ctx.dir.file("maps/rediestro/x")?.parent().expect("dir").to_path_buf();
+    let sr = write_map(&r7, ev, &cfg, &d)?;
+    writeln!(
+        s,
+        "Backend: {}. Files: `maps/planar3/` and `maps/rediestro/` (`map.csv`, `summary.json`, PNGs; \
+         `map.vtk` for ParaView).\n",
+        ev.describe()
+    )
+    .ok();
+    writeln!(
+        s,
+        "**planar3**: best value over the self-motion (φ sampled every 0.5°, both elbows, closed-form IK) on a \
+         0.01 m grid: {} cells from {} configurations in {:.1} s. The thesis's isotropic optimum (M3 = 1, \
+         cond J = 1) is reachable wherever the best cond(J) is 1 in the map:\n",
+        sp.cells, sp.configurations, sp.seconds
+    )
+    .ok();
+    // The radii at which the best cond(J) is (numerically) 1.
+    let text = std::fs::read_to_string(d.parent().expect("maps").join("planar3/map.csv"))
+        .map_err(|e| crate::Error::io("map.csv", e))?;
+    let (mut rmin, mut rmax) = (f64::INFINITY, 0.0f64);
+    for line in text.lines().skip(1) {
+        let f: Vec<f64> = line.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect();
+        if f[3] < 1.05 {
+            let r = (f[0] * f[0] + f[1] * f[1]).sqrt();
+            rmin = rmin.min(r);
+            rmax = rmax.max(r);
+        }
+    }
+    writeln!(s, "- best cond(J) ≤ 1.05 (M3 ≥ 0.9988) for {rmin:.2} m ≤ r ≤ {rmax:.2} m from the base.\n").ok();
+    s +=
+        "| best M3 over the self-motion | cond(J) over (q2, q3) | best cond(M) over the self-motion |\n|---|---|---|\n";
+    s += "| ![](maps/planar3/map_m3.png) | ![](maps/planar3/joint_map_cond_j.png) | ![](maps/planar3/map_cond_m.png) |\n\n";
+    writeln!(
+        s,
+        "**rediestro**: {} configurations (Halton over [−π, π]⁷) binned into {} reachable 5 cm voxels in {:.1} s; \
+         largest reach sampled {:.4} m (Table 5.1: 1.488 m). The voxel of the home point holds {} samples; \
+         its best sample has cond(J) = {:.3} (M3 = {:.4}).\n",
+        sr.configurations,
+        sr.cells,
+        sr.seconds,
+        sr.details["max_distance_m"].as_f64().unwrap_or(f64::NAN),
+        sr.details["home_voxel"]["voxel"]["count"],
+        sr.details["home_voxel"]["voxel"]["best_cond_j"].as_f64().unwrap_or(f64::NAN),
+        sr.details["home_voxel"]["voxel"]["best_m3"].as_f64().unwrap_or(f64::NAN),
+    )
+    .ok();
+    s += "| best M3, x–z plane through the base | best cond(J), layer of the home point | best cond(M), x–z plane |\n|---|---|---|\n";
+    s += "| ![](maps/rediestro/slice_base_m3.png) | ![](maps/rediestro/slice_z_cond_j.png) | ![](maps/rediestro/slice_base_cond_m.png) |\n";
+    Ok(s)
+}
+
+fn bench_section(ctx: &Context) -> Result<String> {
+    let rows = bench(1 << 17, 2.0)?;
+    write_json(&ctx.dir.file("bench/bench.json")?, &rows)?;
+    let mut s = String::from(
+        "`dexplore bench` in this run (`bench/bench.json`); the same figures as `cargo bench --bench batch`.\n\n",
+    );
+    s += &bench_table(&rows);
+    s += "\nFLOP/config counts the algorithm's additions, multiplications, divisions and square roots (5 Jacobi \
+          sweeps each for the singular values and for the eigenvalues of M). The CPU peak assumes two FMA units \
+          per core at the vector width of the CPU's widest ISA. lavapipe runs on the same two cores as the CPU \
+          path, so parity is the most it can reach here; on the fallback adapter the fraction of peak is taken \
+          against the f32 peak of those cores.\n";
     Ok(s)
 }
