@@ -38,6 +38,12 @@ pub enum Error {
     #[error("scenario {name}: {reason}")]
     Scenario { name: String, reason: String },
 
+    /// A desired path point that the robot cannot reach.
+    #[error(
+        "path point out of reach at sample {sample} (t = {t:.4} s): the closest configuration found misses it by {distance:.3e} m"
+    )]
+    OutOfReach { sample: usize, t: f64, distance: f64 },
+
     /// An iterative solver that stopped before reaching its tolerance.
     #[error(
         "{solver} did not converge after {iterations} iterations: residual {residual:e} > tolerance {tolerance:e}{context}"

@@ -9,8 +9,12 @@ pub mod kinematics;
 pub mod linalg;
 pub mod measures;
 pub mod report;
+pub mod resolve;
 pub mod robot;
+pub mod scenario;
+pub mod solver;
 pub mod spatial;
+pub mod trajectory;
 pub mod util;
 
 pub use error::{Error, Result};

@@ -56,6 +56,40 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// RROKM along a scenario's path (§3.2.2): trajectory.csv, summary.json, plots.
+    Rrokm {
+        /// Built-in scenario name or a scenario TOML file.
+        #[arg(long)]
+        scenario: String,
+        /// Objective: m1, m2, m3 or m4 (default: the scenario's).
+        #[arg(long)]
+        objective: Option<String>,
+        /// Number of samples (default: the scenario's).
+        #[arg(long)]
+        samples: Option<usize>,
+        #[command(flatten)]
+        batch: BatchArgs,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// A chapter-2 local method along a scenario's path.
+    Local {
+        /// Built-in scenario name or a scenario TOML file.
+        #[arg(long)]
+        scenario: String,
+        /// pinv, wpinv, gp, deb, dls, nakamura, kelmar or chan (default: the scenario's [local]).
+        #[arg(long)]
+        method: Option<String>,
+        /// Number of samples (default: the scenario's).
+        #[arg(long)]
+        samples: Option<usize>,
+        #[command(flatten)]
+        batch: BatchArgs,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Configurations per second of the full measure set on every backend.
     Bench {
         /// Print the table as JSON.
@@ -76,6 +110,9 @@ enum Command {
         /// Batch backend for the maps: auto, gpu or cpu.
         #[arg(long, default_value = "auto")]
         backend: String,
+        /// Run only these experiments (comma-separated names; for development).
+        #[arg(long, value_delimiter = ',')]
+        only: Option<Vec<String>>,
     },
 }
 
@@ -110,6 +147,17 @@ struct BatchArgs {
 }
 
 impl BatchArgs {
+    /// The evaluator a scenario needs: the chosen backend to screen an optimal start, else none
+    /// is used (the CPU stands in, silently).
+    fn for_scenario(&self, s: &dexplore::scenario::Scenario) -> Result<Box<dyn dexplore::batch::Evaluator>> {
+        s.check()?;
+        if matches!(s.initial, dexplore::scenario::Initial::Optimal) {
+            self.evaluator()
+        } else {
+            Ok(Box::new(dexplore::batch::CpuEvaluator::new()))
+        }
+    }
+
     fn evaluator(&self) -> Result<Box<dyn dexplore::batch::Evaluator>> {
         let backend = dexplore::batch::Backend::parse(&self.backend)?;
         let precision = match self.precision.as_str() {
@@ -198,6 +246,48 @@ fn run(cli: Cli) -> Result<()> {
                 out.display()
             );
         }
+        Command::Rrokm { scenario, objective, samples, batch, out } => {
+            let mut s = dexplore::scenario::load_scenario(&scenario)?;
+            if let Some(k) = samples {
+                s = s.with_samples(k)?;
+            }
+            let objective = objective.as_deref().map(dexplore::measures::Measure::parse).transpose()?;
+            let ev = batch.for_scenario(&s)?;
+            let summary = dexplore::commands::rrokm_command(&s, objective, ev.as_ref(), &out)?;
+            eprintln!(
+                "rrokm {}: {} samples in {:.1} ms ({} SQP iterations), max constraint error {:.1e} m → {}",
+                s.name,
+                summary["samples"],
+                summary["seconds"].as_f64().unwrap_or(0.0) * 1e3,
+                summary["iterations_total"],
+                summary["constraint_max"].as_f64().unwrap_or(f64::NAN),
+                out.display()
+            );
+        }
+        Command::Local { scenario, method, samples, batch, out } => {
+            let mut s = dexplore::scenario::load_scenario(&scenario)?;
+            if let Some(k) = samples {
+                s = s.with_samples(k)?;
+            }
+            let opts = match (&s.method, method) {
+                (_, Some(name)) => dexplore::resolve::local::LocalOptions {
+                    method: dexplore::resolve::local::LocalMethod::by_name(&name)?,
+                    ..Default::default()
+                },
+                (dexplore::scenario::Method::Local(o), None) => o.clone(),
+                _ => bail!("--method is required: the scenario is not a local-method scenario"),
+            };
+            let ev = batch.for_scenario(&s)?;
+            let summary = dexplore::commands::local_command(&s, &opts, ev.as_ref(), &out)?;
+            eprintln!(
+                "local {} ({}): {} samples, max tracking error {:.1e} m → {}",
+                s.name,
+                opts.method.name(),
+                summary["samples"],
+                summary["constraint_max"].as_f64().unwrap_or(f64::NAN),
+                out.display()
+            );
+        }
         Command::Bench { json, configs, seconds } => {
             if configs == 0 || !(seconds > 0.0) {
                 bail!("--configs and --seconds must be positive");
@@ -209,8 +299,8 @@ fn run(cli: Cli) -> Result<()> {
                 print!("{}", dexplore::commands::bench_table(&rows));
             }
         }
-        Command::Reproduce { out, backend } => {
-            let dir = dexplore::commands::reproduce(&out, dexplore::batch::Backend::parse(&backend)?)?;
+        Command::Reproduce { out, backend, only } => {
+            let dir = dexplore::commands::reproduce(&out, dexplore::batch::Backend::parse(&backend)?, only.as_deref())?;
             eprintln!("results in {}", dir.display());
         }
     }

@@ -181,8 +181,14 @@ pub fn inertia_ellipsoid(j: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<DMatrix<f
 /// Exact wherever the measure is differentiable: everywhere off singularities for M1 and M3
 /// (repeated singular values included), and where σ₁ and σ_m are simple for M2 and M4.
 pub fn measure_gradient(robot: &Robot, q: &[f64], measure: Measure) -> Result<DVector<f64>> {
-    let n = robot.dof();
     let j = measure_jacobian(robot, &forward(robot, q));
+    let dj: Vec<DMatrix<f64>> =
+        (0..robot.dof()).map(|k| measure_jacobian(robot, &forward(robot, &seeded(q, k))).map(|x| x.eps)).collect();
+    measure_gradient_from(&j, &dj, measure)
+}
+
+/// [`measure_gradient`] from the Jacobian J and its partial derivatives ∂J/∂q_k.
+pub fn measure_gradient_from(j: &DMatrix<f64>, dj: &[DMatrix<f64>], measure: Measure) -> Result<DVector<f64>> {
     let m = j.nrows();
     let svd = j.clone().svd(true, true);
     let (u, vt) = (svd.u.as_ref().expect("u"), svd.v_t.as_ref().expect("v"));
@@ -194,10 +200,9 @@ pub fn measure_gradient(robot: &Robot, q: &[f64], measure: Measure) -> Result<DV
         return Err(Error::Singular { what: format!("the gradient of {}", measure.name()), sigma_min: smin });
     }
     let value = measure.from_singular_values(&sv);
-    let mut grad = DVector::zeros(n);
-    for k in 0..n {
-        let dj = measure_jacobian(robot, &forward(robot, &seeded(q, k))).map(|x| x.eps);
-        let ds: Vec<f64> = order.iter().map(|&i| (u.column(i).transpose() * &dj * vt.row(i).transpose())[0]).collect();
+    let mut grad = DVector::zeros(dj.len());
+    for (k, djk) in dj.iter().enumerate() {
+        let ds: Vec<f64> = order.iter().map(|&i| (u.column(i).transpose() * djk * vt.row(i).transpose())[0]).collect();
         let rel: f64 = ds.iter().zip(&sv).map(|(d, s)| d / s).sum();
         grad[k] = match measure {
             Measure::M1 => value * rel,

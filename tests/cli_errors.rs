@@ -172,3 +172,112 @@ fn gpu_backend_without_an_adapter() {
     assert!(out.join("map.csv").exists());
     std::fs::remove_dir_all(&out).ok();
 }
+
+fn temp_out(tag: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("dexplore-{tag}-{}", std::process::id()))
+}
+
+#[test]
+fn rrokm_writes_the_spec_outputs() {
+    let out = temp_out("rrokm-ok");
+    let (code, _, stderr) = dexplore(&[
+        "rrokm",
+        "--scenario",
+        "planar-rrokm-line-b",
+        "--samples",
+        "21",
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for col in ["t", "q_1", "q_3", "x_1", "x_2", "xdes_1", "xdes_2", "m1", "m2", "m3", "m4"] {
+        assert!(header.contains(&col), "missing column {col}");
+    }
+    assert_eq!(csv.lines().count(), 22);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(summary["iterations_total"].as_u64().unwrap() > 0);
+    for png in ["configurations.png", "joints.png", "cond_j.png", "perturbation.png"] {
+        assert!(out.join(png).exists(), "{png}");
+    }
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn rrokm_path_out_of_reach_names_the_sample_and_the_distance() {
+    let out = temp_out("reach");
+    fails_with(
+        &[
+            "rrokm",
+            "--scenario",
+            data("out_of_reach.toml").to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "out of reach at sample 38 (t = 0.7600 s)",
+    );
+    fails_with(
+        &[
+            "rrokm",
+            "--scenario",
+            data("out_of_reach.toml").to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "misses it by",
+    );
+    assert!(!out.exists(), "nothing half-written");
+}
+
+#[test]
+fn scenario_with_an_unknown_key() {
+    let out = temp_out("badkey");
+    fails_with(
+        &["rrokm", "--scenario", data("bad_scenario_key.toml").to_str().unwrap(), "--out", out.to_str().unwrap()],
+        "speeed",
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn sample_count_of_zero() {
+    let out = temp_out("zero");
+    fails_with(
+        &["rrokm", "--scenario", "planar-rrokm-line-a", "--samples", "0", "--out", out.to_str().unwrap()],
+        "sample count of 0",
+    );
+    fails_with(
+        &[
+            "local",
+            "--scenario",
+            "planar-rrokm-line-a",
+            "--method",
+            "dls",
+            "--samples",
+            "0",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "sample count of 0",
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn unknown_scenario_and_method() {
+    let out = temp_out("unknown");
+    fails_with(&["rrokm", "--scenario", "nowhere", "--out", out.to_str().unwrap()], "not a built-in");
+    fails_with(
+        &["local", "--scenario", "planar-rrokm-line-a", "--method", "magic", "--out", out.to_str().unwrap()],
+        "`magic` is not one of",
+    );
+    assert!(!out.exists());
+}

@@ -3,11 +3,16 @@
 mod bench;
 mod map;
 mod measures;
+mod motion;
 mod reproduce;
 
 pub use bench::{BenchRow, bench, bench_table, cpu_peak, flops_per_config};
 pub use map::{MapConfig, MapSummary, map, write_map};
 pub use measures::{MeasuresReport, measures};
+pub use motion::{
+    Motion, MotionRows, local_command, motion_rows, perturbation, recompute_kkt, rrokm_command, run_local, run_rrokm,
+    start_configuration, write_motion,
+};
 pub use reproduce::{Experiment, reproduce};
 
 use crate::robot::{Robot, builtin, builtin_names};

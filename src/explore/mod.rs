@@ -1,3 +1,4 @@
 //! Exploration built on the batch evaluator: workspace dexterity maps, seeding, weight sweeps.
 
 pub mod map;
+pub mod seed;

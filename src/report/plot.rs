@@ -97,6 +97,9 @@ pub fn line_plot(path: &Path, title: &str, xlabel: &str, ylabel: &str, series: &
     let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path, e))?;
     let (x0, x1) = range(series.iter().flat_map(|s| s.x.iter().copied()), false);
+    // A logarithmic axis over less than a decade shows almost no ticks: use a linear one.
+    let (l0, l1) = range(series.iter().flat_map(|s| s.y.iter().copied()), true);
+    let log_y = log_y && l1 / l0 > 20.0;
     let (y0, y1) = range(series.iter().flat_map(|s| s.y.iter().copied()), log_y);
     let mut builder = ChartBuilder::on(&root);
     builder.caption(title, (FONT, 30)).margin(25).x_label_area_size(70).y_label_area_size(110);

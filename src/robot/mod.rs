@@ -15,6 +15,7 @@ mod dh;
 mod urdf;
 
 pub use builtin::{builtin, builtin_names, planar3, rediestro};
+pub(crate) use dh::one_line;
 pub use dh::{DhConvention, DhFile, DhRow, InertiaReference, ProductsConvention, from_dh};
 
 use crate::error::{Error, Result};

@@ -1,0 +1,5 @@
+//! Redundancy resolution along a path: the chapter-2 local methods, RROKM and RRODM.
+
+pub mod local;
+pub mod rrokm;
+pub mod task;

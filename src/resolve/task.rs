@@ -1,0 +1,103 @@
+//! The task error e(q, t) = x(q) − x_d(t) and its exact Jacobian: (x, y) planar, p position, and
+//! (p − p_d, L·θ) for the pose, θ the rotation vector of R·R_dᵀ (SPEC §5).
+
+use crate::dynamics::seeded;
+use crate::kinematics::{Chain, forward, measure_jacobian};
+use crate::robot::{Robot, Task};
+use crate::spatial::{Real, lift, rotation_vector};
+use crate::trajectory::Target;
+use nalgebra::{DMatrix, DVector};
+
+/// e = x(q) − x_d: m entries, all lengths (m).
+pub fn task_error<T: Real>(robot: &Robot, chain: &Chain<T>, target: &Target) -> DVector<T> {
+    let p = chain.tool.pos;
+    let pd = target.p.map(lift::<T>);
+    match robot.task {
+        Task::Planar => DVector::from_vec(vec![p.x - pd.x, p.y - pd.y]),
+        Task::Position => DVector::from_vec(vec![p.x - pd.x, p.y - pd.y, p.z - pd.z]),
+        Task::Pose => {
+            let th = rotation_vector(&(chain.tool.rot * target.r.transpose().map(lift::<T>)));
+            let l = lift::<T>(robot.length_scale());
+            DVector::from_vec(vec![p.x - pd.x, p.y - pd.y, p.z - pd.z, th.x * l, th.y * l, th.z * l])
+        }
+    }
+}
+
+/// Everything the per-sample problems need at one configuration, from one forward pass and n
+/// dual-number passes: the measure Jacobian J and ∂J/∂q_k, the task error e and ∂e/∂q.
+#[derive(Clone, Debug)]
+pub struct KinematicPoint {
+    /// The measure Jacobian (J_N for a pose task).
+    pub j: DMatrix<f64>,
+    /// ∂J/∂q_k for k = 1…n.
+    pub dj: Vec<DMatrix<f64>>,
+    /// Task error e.
+    pub e: DVector<f64>,
+    /// ∂e/∂q (m × n).
+    pub de: DMatrix<f64>,
+}
+
+/// Evaluates a [`KinematicPoint`].
+pub fn kinematic_point(robot: &Robot, q: &[f64], target: &Target) -> KinematicPoint {
+    let n = robot.dof();
+    let chain = forward(robot, q);
+    let j = measure_jacobian(robot, &chain);
+    let e = task_error(robot, &chain, target);
+    let mut dj = Vec::with_capacity(n);
+    let mut de = DMatrix::zeros(e.len(), n);
+    for k in 0..n {
+        let c = forward(robot, &seeded(q, k));
+        dj.push(measure_jacobian(robot, &c).map(|x| x.eps));
+        de.set_column(k, &task_error(robot, &c, target).map(|x| x.eps));
+    }
+    KinematicPoint { j, dj, e, de }
+}
+
+/// Task coordinates x(q) for output (SPEC §7): position, and L·θ of R·R₀ᵀ for a pose.
+pub fn coordinates(robot: &Robot, q: &[f64], r0: &nalgebra::Matrix3<f64>) -> DVector<f64> {
+    crate::kinematics::task_coordinates(robot, &forward(robot, q), r0)
+}
+
+/// Desired task coordinates x_d(t) for output, on the same reference orientation.
+pub fn desired_coordinates(robot: &Robot, target: &Target, r0: &nalgebra::Matrix3<f64>) -> DVector<f64> {
+    let p = target.p;
+    match robot.task {
+        Task::Planar => DVector::from_vec(vec![p.x, p.y]),
+        Task::Position => DVector::from_vec(vec![p.x, p.y, p.z]),
+        Task::Pose => {
+            let th = rotation_vector(&(target.r * r0.transpose())) * robot.length_scale();
+            DVector::from_vec(vec![p.x, p.y, p.z, th.x, th.y, th.z])
+        }
+    }
+}
+
+/// Projects q onto the task x(q) = x_d by Gauss–Newton steps with minimum-norm corrections;
+/// returns the configuration and the remaining ‖e‖∞.
+pub fn project(robot: &Robot, q: &[f64], target: &Target, iterations: usize, tol: f64) -> (Vec<f64>, f64) {
+    let n = robot.dof();
+    let mut q = q.to_vec();
+    let mut it = 0;
+    loop {
+        it += 1;
+        let e = task_error(robot, &forward(robot, &q), target);
+        let err = e.amax();
+        if err <= tol || it > iterations {
+            return (q, err);
+        }
+        let mut de = DMatrix::zeros(e.len(), n);
+        for k in 0..n {
+            de.set_column(k, &task_error(robot, &forward(robot, &seeded(&q, k)), target).map(|x| x.eps));
+        }
+        // Levenberg-damped minimum-norm step, limited to 0.5 rad per iteration.
+        let jjt = &de * de.transpose() + DMatrix::identity(e.len(), e.len()) * 1e-10;
+        let Some(y) = jjt.lu().solve(&e) else { return (q, err) };
+        let mut dq = de.transpose() * y;
+        let big = dq.amax();
+        if big > 0.5 {
+            dq *= 0.5 / big;
+        }
+        for (qi, d) in q.iter_mut().zip(dq.iter()) {
+            *qi -= d;
+        }
+    }
+}

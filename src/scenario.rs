@@ -1,0 +1,426 @@
+//! Scenarios: a robot, a path, samples, an initial configuration and a method. The thesis's
+//! experiments are built in (SPEC §6); users write TOML files (see the README).
+
+use crate::error::{Error, Result};
+use crate::kinematics::forward;
+use crate::measures::Measure;
+use crate::resolve::local::{LocalMethod, LocalOptions, Weighting};
+use crate::resolve::rrokm::RrokmOptions;
+use crate::robot::{LoadOptions, Robot, Task, load, planar3, rediestro};
+use crate::trajectory::{OrientationPath, TaskPath};
+use nalgebra::{Matrix3, Vector3};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Where the motion starts.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Initial {
+    /// The best point of the self-motion set of x_d(t₀) for the objective (screened, polished).
+    Optimal,
+    /// A given configuration, used as is (it must lie on the path).
+    Given(Vec<f64>),
+    /// The local optimum of the objective on the self-motion set nearest a given configuration
+    /// (SQP from it at t₀): the thesis's "initial configuration at a local optimum" (§3.3) for a
+    /// configuration, such as REDIESTRO's home, that is printed rounded.
+    Near(Vec<f64>),
+}
+
+/// How the motion is resolved.
+#[derive(Clone, Debug)]
+pub enum Method {
+    /// RROKM (§3.2.2).
+    Rrokm(RrokmOptions),
+    /// A chapter-2 local method.
+    Local(LocalOptions),
+}
+
+/// A complete experiment.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// Name.
+    pub name: String,
+    /// The robot.
+    pub robot: Robot,
+    /// The desired motion.
+    pub path: TaskPath,
+    /// Number of equally spaced samples over [0, duration] (≥ 2).
+    pub samples: usize,
+    /// Start.
+    pub initial: Initial,
+    /// Method.
+    pub method: Method,
+}
+
+impl Scenario {
+    /// The sample times.
+    pub fn times(&self) -> Vec<f64> {
+        (0..self.samples).map(|k| self.path.duration * k as f64 / (self.samples - 1) as f64).collect()
+    }
+
+    /// Checks, before any solve, that every sample's path point is within the reach bound.
+    pub fn check(&self) -> Result<()> {
+        crate::resolve::rrokm::check_reach(&self.robot, &self.path, &self.times())
+    }
+
+    /// Replaces the sample count (`--samples`).
+    pub fn with_samples(mut self, samples: usize) -> Result<Self> {
+        if samples < 2 {
+            return Err(Error::Scenario {
+                name: self.name,
+                reason: format!("a sample count of {samples}: need at least 2"),
+            });
+        }
+        self.samples = samples;
+        Ok(self)
+    }
+}
+
+/// Names of the built-in scenarios.
+pub fn builtin_scenario_names() -> Vec<&'static str> {
+    vec!["planar-rrokm-line-a", "planar-rrokm-line-b", "rediestro-rrokm-line", "rediestro-rrokm-circle"]
+}
+
+fn planar_line(name: &str, from: [f64; 2], to: [f64; 2]) -> Scenario {
+    Scenario {
+        name: name.into(),
+        robot: planar3(),
+        path: TaskPath::line(
+            Vector3::new(from[0], from[1], 0.0),
+            Vector3::new(to[0], to[1], 0.0),
+            Matrix3::identity(),
+            1.0,
+        ),
+        samples: 101,
+        initial: Initial::Optimal,
+        method: Method::Rrokm(RrokmOptions { objective: Measure::M3, ..Default::default() }),
+    }
+}
+
+/// A built-in scenario of SPEC §6 by name.
+pub fn builtin_scenario(name: &str) -> Option<Scenario> {
+    let home_pose = || {
+        let r = rediestro();
+        let h = r.home.clone().expect("home");
+        let c = forward(&r, &h);
+        (r, h, c.tool.pos, c.tool.rot)
+    };
+    Some(match name {
+        "planar-rrokm-line-a" => planar_line(name, [0.8, 0.0], [2.5, 0.0]),
+        "planar-rrokm-line-b" => planar_line(name, [1.0, 0.25], [2.0, 0.5]),
+        "rediestro-rrokm-line" => {
+            // From the home point (5.6) itself, so that the home configuration lies on the path.
+            let (robot, home, p, r) = home_pose();
+            Scenario {
+                name: name.into(),
+                robot,
+                path: TaskPath::line(p, Vector3::new(0.5618, 0.7314, 0.1747), r, 1.0),
+                samples: 101,
+                initial: Initial::Near(home),
+                method: Method::Rrokm(RrokmOptions::default()),
+            }
+        }
+        "rediestro-rrokm-circle" => {
+            // (5.8)–(5.9) with the centre 0.25 m from the computed home point (0.04 mm from the
+            // printed (0.3118, 0.2314, 0.1747)), so that the circle starts at home.
+            let (robot, home, p, r) = home_pose();
+            Scenario {
+                name: name.into(),
+                robot,
+                path: TaskPath::thesis_circle(p + Vector3::new(0.25, 0.0, 0.0), 0.25, r, 4.0),
+                samples: 201,
+                initial: Initial::Near(home),
+                method: Method::Rrokm(RrokmOptions::default()),
+            }
+        }
+        _ => return None,
+    })
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioFile {
+    name: Option<String>,
+    robot: String,
+    tip: Option<String>,
+    task: Option<String>,
+    samples: Option<usize>,
+    method: Option<String>,
+    path: PathEntry,
+    initial: Option<InitialEntry>,
+    rrokm: Option<RrokmEntry>,
+    local: Option<LocalEntry>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PathEntry {
+    kind: String,
+    duration: Option<f64>,
+    from: Option<Vec<f64>>,
+    to: Option<Vec<f64>>,
+    center: Option<Vec<f64>>,
+    radius: Option<f64>,
+    phase_deg: Option<f64>,
+    rate_deg_per_s: Option<f64>,
+    file: Option<String>,
+    orientation_rpy_deg: Option<[f64; 3]>,
+    turn_axis: Option<[f64; 3]>,
+    turn_deg: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InitialEntry {
+    optimal: Option<bool>,
+    polish: Option<bool>,
+    home: Option<bool>,
+    q_deg: Option<Vec<f64>>,
+    q_rad: Option<Vec<f64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RrokmEntry {
+    objective: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LocalEntry {
+    method: Option<String>,
+    measure: Option<String>,
+    gain: Option<f64>,
+    damping: Option<f64>,
+    omega0: Option<f64>,
+    w0: Option<f64>,
+    zeta: Option<f64>,
+    weights: Option<Vec<f64>>,
+    feedback: Option<f64>,
+    substeps: Option<usize>,
+}
+
+fn vec3(v: &[f64], what: &str, task: Task) -> Result<Vector3<f64>> {
+    match (v.len(), task) {
+        (2, Task::Planar) => Ok(Vector3::new(v[0], v[1], 0.0)),
+        (3, _) => Ok(Vector3::new(v[0], v[1], v[2])),
+        (k, _) => Err(Error::invalid(
+            what,
+            format!("expected {} coordinates, got {k}", if task == Task::Planar { 2 } else { 3 }),
+        )),
+    }
+}
+
+/// Loads a scenario: a built-in name or a TOML file.
+pub fn load_scenario(spec: &str) -> Result<Scenario> {
+    if let Some(s) = builtin_scenario(spec) {
+        return Ok(s);
+    }
+    let path = Path::new(spec);
+    if !path.exists() {
+        return Err(Error::Scenario {
+            name: spec.into(),
+            reason: format!("not a built-in ({}) and no such file", builtin_scenario_names().join(", ")),
+        });
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bad = |reason: String| Error::Scenario { name: path.display().to_string(), reason };
+    let file: ScenarioFile = toml::from_str(&text).map_err(|e| bad(crate::robot::one_line(&e.to_string())))?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let rel = |p: &str| -> PathBuf {
+        let p = Path::new(p);
+        if p.is_absolute() || p.exists() { p.to_path_buf() } else { dir.join(p) }
+    };
+    let robot_spec = if crate::robot::builtin(&file.robot).is_some() {
+        file.robot.clone()
+    } else {
+        rel(&file.robot).display().to_string()
+    };
+    let task = file.task.as_deref().map(Task::parse).transpose()?;
+    let robot = load(&robot_spec, &LoadOptions { tip: file.tip.clone(), task })?;
+    let deg = std::f64::consts::PI / 180.0;
+    let initial = match &file.initial {
+        None => Initial::Optimal,
+        Some(i) => match (i.optimal, i.home, &i.q_deg, &i.q_rad) {
+            (Some(true), None, None, None) => Initial::Optimal,
+            (None, Some(true), None, None) => Initial::Given(
+                robot.home.clone().ok_or_else(|| bad(format!("robot {} has no home configuration", robot.name)))?,
+            ),
+            (None, None, Some(q), None) => Initial::Given(
+                q.iter()
+                    .zip(&robot.joints)
+                    .map(|(v, j)| if j.kind == crate::robot::JointKind::Revolute { v * deg } else { *v })
+                    .chain(q.iter().skip(robot.dof()).copied())
+                    .collect(),
+            ),
+            (None, None, None, Some(q)) => Initial::Given(q.clone()),
+            _ => return Err(bad("[initial] takes exactly one of optimal = true, home = true, q_deg, q_rad".into())),
+        },
+    };
+    let initial = match (initial, file.initial.as_ref().and_then(|i| i.polish)) {
+        (Initial::Given(q), Some(true)) => Initial::Near(q),
+        (Initial::Optimal, Some(true)) => return Err(bad("[initial] polish = true needs a configuration".into())),
+        (i, _) => i,
+    };
+    if let Initial::Given(q) | Initial::Near(q) = &initial {
+        robot.check_q("[initial]", q)?;
+    }
+    let start_pose = match &initial {
+        Initial::Given(q) | Initial::Near(q) => Some(forward(&robot, q).tool),
+        Initial::Optimal => None,
+    };
+    let p = &file.path;
+    let duration = p.duration.unwrap_or(1.0);
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(bad(format!("path duration must be positive, got {duration}")));
+    }
+    let orientation = match (p.orientation_rpy_deg, &start_pose) {
+        (Some(rpy), _) => crate::spatial::Frame::from_xyz_rpy([0.0; 3], rpy.map(|a| a * deg)).rot,
+        (None, Some(f)) => f.rot,
+        (None, None) if robot.task == Task::Pose => {
+            return Err(bad("a pose task needs path.orientation_rpy_deg or a given [initial] configuration".into()));
+        }
+        (None, None) => Matrix3::identity(),
+    };
+    let orient = match (p.turn_axis, p.turn_deg) {
+        (Some(axis), Some(angle)) => TaskPath::turn(orientation, Vector3::from(axis), angle * deg),
+        (None, None) => OrientationPath::Fixed(orientation),
+        _ => return Err(bad("path.turn_axis and path.turn_deg go together".into())),
+    };
+    let need = |v: &Option<Vec<f64>>, what: &str| -> Result<Vector3<f64>> {
+        match v {
+            Some(v) => vec3(v, what, robot.task),
+            None => Err(bad(format!("path.{what} is missing"))),
+        }
+    };
+    let position = match p.kind.as_str() {
+        "line" => {
+            let from = match (&p.from, &start_pose) {
+                (Some(v), _) => vec3(v, "path.from", robot.task)?,
+                (None, Some(f)) => f.pos,
+                (None, None) => return Err(bad("path.from is missing (or give an [initial] configuration)".into())),
+            };
+            TaskPath {
+                position: crate::trajectory::PositionPath::Line { from, to: need(&p.to, "to")? },
+                orientation: orient,
+                duration,
+            }
+        }
+        "circle" => {
+            let center = need(&p.center, "center")?;
+            let radius = p.radius.ok_or_else(|| bad("path.radius is missing".into()))?;
+            TaskPath {
+                position: crate::trajectory::PositionPath::Circle {
+                    center,
+                    radius,
+                    phase: p.phase_deg.unwrap_or(0.0) * deg,
+                    rate: p.rate_deg_per_s.unwrap_or(360.0 / duration) * deg,
+                },
+                orientation: orient,
+                duration,
+            }
+        }
+        "waypoints" => {
+            let f = rel(p.file.as_deref().ok_or_else(|| bad("path.file is missing".into()))?);
+            let text = std::fs::read_to_string(&f).map_err(|e| Error::io(&f, e))?;
+            let (mut times, mut points) = (Vec::new(), Vec::new());
+            for (i, line) in text.lines().enumerate() {
+                let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+                if i == 0 && fields.first().is_some_and(|s| s.parse::<f64>().is_err()) {
+                    continue;
+                }
+                let v: std::result::Result<Vec<f64>, _> = fields.iter().map(|s| s.parse::<f64>()).collect();
+                let v = v.map_err(|_| bad(format!("{} line {}: not numbers", f.display(), i + 1)))?;
+                if v.len() < 3 {
+                    return Err(bad(format!("{} line {}: expected t, x, y[, z]", f.display(), i + 1)));
+                }
+                times.push(v[0]);
+                points.push(Vector3::new(v[1], v[2], v.get(3).copied().unwrap_or(0.0)));
+            }
+            let tp = TaskPath::waypoints(times, points, orient)?;
+            if p.duration.is_some() && (tp.duration - duration).abs() > 1e-12 {
+                return Err(bad("path.duration does not match the last waypoint time".into()));
+            }
+            tp
+        }
+        k => return Err(bad(format!("path.kind `{k}` is not line, circle or waypoints"))),
+    };
+    let samples = file.samples.unwrap_or(101);
+    let method = match file.method.as_deref().unwrap_or("rrokm") {
+        "rrokm" => Method::Rrokm(RrokmOptions {
+            objective: file
+                .rrokm
+                .as_ref()
+                .and_then(|r| r.objective.as_deref())
+                .map(Measure::parse)
+                .transpose()?
+                .unwrap_or(Measure::M3),
+            ..Default::default()
+        }),
+        "local" => {
+            let l = file.local.as_ref().ok_or_else(|| bad("method = \"local\" needs a [local] table".into()))?;
+            Method::Local(local_options(l)?)
+        }
+        m => return Err(bad(format!("method `{m}` is not rrokm or local"))),
+    };
+    Scenario {
+        name: file
+            .name
+            .unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()),
+        robot,
+        path: position,
+        samples: 2,
+        initial,
+        method,
+    }
+    .with_samples(samples)
+}
+
+fn local_options(l: &LocalEntry) -> Result<LocalOptions> {
+    let name = l.method.as_deref().unwrap_or("pinv");
+    let mut m = LocalMethod::by_name(name)?;
+    let measure = l.measure.as_deref().map(Measure::parse).transpose()?;
+    match &mut m {
+        LocalMethod::GradientProjection { measure: mm, gain }
+        | LocalMethod::DubeyEulerBabcock { measure: mm, gain } => {
+            if let Some(x) = measure {
+                *mm = x;
+            }
+            if let Some(g) = l.gain {
+                *gain = g;
+            }
+        }
+        LocalMethod::Dls { damping } => {
+            if let Some(d) = l.damping {
+                *damping = d;
+            }
+        }
+        LocalMethod::NakamuraHanafusa { omega0, w0 } => {
+            if let Some(x) = l.omega0 {
+                *omega0 = x;
+            }
+            if let Some(x) = l.w0 {
+                *w0 = x;
+            }
+        }
+        LocalMethod::KelmarKhosla { omega0, zeta } => {
+            if let Some(x) = l.omega0 {
+                *omega0 = x;
+            }
+            if let Some(x) = l.zeta {
+                *zeta = x;
+            }
+        }
+        LocalMethod::ChanLawrence { omega0 } => {
+            if let Some(x) = l.omega0 {
+                *omega0 = x;
+            }
+        }
+        LocalMethod::WeightedPinv(w) => {
+            if let Some(d) = &l.weights {
+                *w = Weighting::Diagonal(d.clone());
+            }
+        }
+        LocalMethod::Pinv => {}
+    }
+    Ok(LocalOptions { method: m, feedback: l.feedback.unwrap_or(50.0), substeps: l.substeps.unwrap_or(10).max(1) })
+}
