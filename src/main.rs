@@ -73,6 +73,23 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// RRODM (§4.2): the optimal-control TPBVP by multiple shooting; trajectory.csv, summary.json, plots.
+    Rrodm {
+        /// Built-in scenario name (planar-rrodm, rediestro-rrodm) or a scenario TOML file.
+        #[arg(long)]
+        scenario: String,
+        /// Multiplies the scenario's Q (0: the thesis's run without DCI).
+        #[arg(long, allow_hyphen_values = true)]
+        q_scale: Option<f64>,
+        /// Number of shooting nodes (default: the scenario's, 31).
+        #[arg(long)]
+        samples: Option<usize>,
+        #[command(flatten)]
+        batch: BatchArgs,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// A chapter-2 local method along a scenario's path.
     Local {
         /// Built-in scenario name or a scenario TOML file.
@@ -261,6 +278,25 @@ fn run(cli: Cli) -> Result<()> {
                 summary["seconds"].as_f64().unwrap_or(0.0) * 1e3,
                 summary["iterations_total"],
                 summary["constraint_max"].as_f64().unwrap_or(f64::NAN),
+                out.display()
+            );
+        }
+        Command::Rrodm { scenario, q_scale, samples, batch, out } => {
+            let mut s = dexplore::scenario::load_scenario(&scenario)?;
+            if let Some(k) = samples {
+                s = s.with_samples(k)?;
+            }
+            dexplore::commands::rrodm_options(&s, q_scale)?;
+            let ev = batch.for_scenario(&s)?;
+            let summary = dexplore::commands::rrodm_command(&s, q_scale, ev.as_ref(), &out)?;
+            eprintln!(
+                "rrodm {}: {} Newton iterations (continuation: {}), residual {:.1e}, P = {:.4} in {:.1} s → {}",
+                s.name,
+                summary["iterations_total"],
+                summary["needed_continuation"],
+                summary["residual"].as_f64().unwrap_or(f64::NAN),
+                summary["metrics"]["objective"].as_f64().unwrap_or(f64::NAN),
+                summary["seconds_newton"].as_f64().unwrap_or(0.0),
                 out.display()
             );
         }

@@ -5,8 +5,10 @@ use crate::error::{Error, Result};
 use crate::kinematics::forward;
 use crate::measures::Measure;
 use crate::resolve::local::{LocalMethod, LocalOptions, Weighting};
+use crate::resolve::rrodm::{RrodmOptions, SeedKind, Weights};
 use crate::resolve::rrokm::RrokmOptions;
 use crate::robot::{LoadOptions, Robot, Task, load, planar3, rediestro};
+use crate::solver::{Damping, ShootingOptions};
 use crate::trajectory::{OrientationPath, TaskPath};
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
@@ -32,6 +34,8 @@ pub enum Method {
     Rrokm(RrokmOptions),
     /// A chapter-2 local method.
     Local(LocalOptions),
+    /// RRODM (§4.2.2–4.2.3): the optimal-control TPBVP by multiple shooting.
+    Rrodm(RrodmOptions),
 }
 
 /// A complete experiment.
@@ -77,7 +81,14 @@ impl Scenario {
 
 /// Names of the built-in scenarios.
 pub fn builtin_scenario_names() -> Vec<&'static str> {
-    vec!["planar-rrokm-line-a", "planar-rrokm-line-b", "rediestro-rrokm-line", "rediestro-rrokm-circle"]
+    vec![
+        "planar-rrokm-line-a",
+        "planar-rrokm-line-b",
+        "rediestro-rrokm-line",
+        "rediestro-rrokm-circle",
+        "planar-rrodm",
+        "rediestro-rrodm",
+    ]
 }
 
 fn planar_line(name: &str, from: [f64; 2], to: [f64; 2]) -> Scenario {
@@ -132,6 +143,48 @@ pub fn builtin_scenario(name: &str) -> Option<Scenario> {
                 method: Method::Rrokm(RrokmOptions::default()),
             }
         }
+        "planar-rrodm" => {
+            // §4.3: y₁(0) = (−35°, 135°, −135°), y₂(0) = 0, line to (1.8, 0.1); R⁻¹ = 500 I,
+            // S = 10⁴ I, Q = 0.01 I, W₁ = W₂ = 1000 I; 30 shooting segments.
+            let robot = planar3();
+            let q0 = robot.home.clone().expect("home");
+            let c = forward(&robot, &q0);
+            Scenario {
+                name: name.into(),
+                path: TaskPath::line(c.tool.pos, Vector3::new(1.8, 0.1, 0.0), c.tool.rot, 1.0),
+                samples: 31,
+                initial: Initial::Given(q0),
+                method: Method::Rrodm(RrodmOptions {
+                    weights: Weights::scalar(3, 2, 0.01, 1.0 / 500.0, 1e4, 1e3, 1e3),
+                    segments: 30,
+                    shooting: ShootingOptions { damping: Damping::Natural, ..Default::default() },
+                    seed: SeedKind::Pinv,
+                    continuation: vec![0.01, 0.003, 0.001],
+                    initial_velocity: None,
+                }),
+                robot,
+            }
+        }
+        "rediestro-rrodm" => {
+            // §5.4: from home at rest along a line to (0.1618, 0.3314, 0.4747), orientation fixed;
+            // W₁ = W₂ = 1500 I, R⁻¹ = 50 I, S = 2000 I, Q = 0.01 I; nodes every 1/30 s; gravity on.
+            let (robot, home, p, r) = home_pose();
+            Scenario {
+                name: name.into(),
+                robot,
+                path: TaskPath::line(p, Vector3::new(0.1618, 0.3314, 0.4747), r, 1.0),
+                samples: 31,
+                initial: Initial::Given(home),
+                method: Method::Rrodm(RrodmOptions {
+                    weights: Weights::scalar(7, 6, 0.01, 1.0 / 50.0, 2000.0, 1500.0, 1500.0),
+                    segments: 30,
+                    shooting: ShootingOptions { damping: Damping::Residual, max_iterations: 120, ..Default::default() },
+                    seed: SeedKind::Rrokm,
+                    continuation: vec![0.01, 0.003, 0.001],
+                    initial_velocity: None,
+                }),
+            }
+        }
         _ => return None,
     })
 }
@@ -149,6 +202,40 @@ struct ScenarioFile {
     initial: Option<InitialEntry>,
     rrokm: Option<RrokmEntry>,
     local: Option<LocalEntry>,
+    rrodm: Option<RrodmEntry>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RrodmEntry {
+    q: Option<WeightEntry>,
+    r: Option<WeightEntry>,
+    s: Option<WeightEntry>,
+    w1: Option<WeightEntry>,
+    w2: Option<WeightEntry>,
+    substeps: Option<usize>,
+    max_iterations: Option<usize>,
+    seed: Option<String>,
+    damping: Option<String>,
+    continuation: Option<Vec<f64>>,
+    qdot_rad: Option<Vec<f64>>,
+}
+
+/// A diagonal weight: a scalar multiple of I or the diagonal itself.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum WeightEntry {
+    Scalar(f64),
+    Diagonal(Vec<f64>),
+}
+
+impl WeightEntry {
+    fn diagonal(&self, len: usize) -> Vec<f64> {
+        match self {
+            WeightEntry::Scalar(x) => vec![*x; len],
+            WeightEntry::Diagonal(v) => v.clone(),
+        }
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -344,7 +431,7 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
         }
         k => return Err(bad(format!("path.kind `{k}` is not line, circle or waypoints"))),
     };
-    let samples = file.samples.unwrap_or(101);
+    let samples = file.samples.unwrap_or(if file.method.as_deref() == Some("rrodm") { 31 } else { 101 });
     let method = match file.method.as_deref().unwrap_or("rrokm") {
         "rrokm" => Method::Rrokm(RrokmOptions {
             objective: file
@@ -360,7 +447,45 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
             let l = file.local.as_ref().ok_or_else(|| bad("method = \"local\" needs a [local] table".into()))?;
             Method::Local(local_options(l)?)
         }
-        m => return Err(bad(format!("method `{m}` is not rrokm or local"))),
+        "rrodm" => {
+            let r = file.rrodm.as_ref().ok_or_else(|| bad("method = \"rrodm\" needs an [rrodm] table".into()))?;
+            let (n, m) = (robot.dof(), robot.task_dim());
+            let need = |w: &Option<WeightEntry>, what: &str, len: usize| -> Result<Vec<f64>> {
+                w.as_ref().map(|w| w.diagonal(len)).ok_or_else(|| bad(format!("[rrodm] {what} is missing")))
+            };
+            let weights = Weights {
+                q: r.q.as_ref().map_or(vec![0.0; n * (n + 1) / 2], |w| w.diagonal(n * (n + 1) / 2)),
+                r: need(&r.r, "r", n)?,
+                s: need(&r.s, "s", m)?,
+                w1: need(&r.w1, "w1", m)?,
+                w2: need(&r.w2, "w2", m)?,
+            };
+            weights.check(n, m)?;
+            let seed = match r.seed.as_deref().unwrap_or("rrokm") {
+                "rrokm" => SeedKind::Rrokm,
+                "pinv" => SeedKind::Pinv,
+                x => return Err(bad(format!("[rrodm] seed `{x}` is not rrokm or pinv"))),
+            };
+            let damping = match r.damping.as_deref().unwrap_or("natural") {
+                "natural" => Damping::Natural,
+                "residual" => Damping::Residual,
+                x => return Err(bad(format!("[rrodm] damping `{x}` is not natural or residual"))),
+            };
+            Method::Rrodm(RrodmOptions {
+                weights,
+                segments: file.samples.unwrap_or(31).max(2) - 1,
+                shooting: ShootingOptions {
+                    substeps: r.substeps.unwrap_or(10).max(1),
+                    max_iterations: r.max_iterations.unwrap_or(60),
+                    damping,
+                    ..Default::default()
+                },
+                seed,
+                continuation: r.continuation.clone().unwrap_or_else(|| vec![0.01, 0.003, 0.001]),
+                initial_velocity: r.qdot_rad.clone(),
+            })
+        }
+        m => return Err(bad(format!("method `{m}` is not rrokm, local or rrodm"))),
     };
     Scenario {
         name: file

@@ -5,6 +5,7 @@ mod map;
 mod measures;
 mod motion;
 mod reproduce;
+mod rrodm;
 
 pub use bench::{BenchRow, bench, bench_table, cpu_peak, flops_per_config};
 pub use map::{MapConfig, MapSummary, map, write_map};
@@ -14,6 +15,7 @@ pub use motion::{
     start_configuration, write_motion,
 };
 pub use reproduce::{Experiment, reproduce};
+pub use rrodm::{RrodmResult, acceleration_perturbation, rrodm_command, rrodm_options, solve_rrodm, write_rrodm};
 
 use crate::robot::{Robot, builtin, builtin_names};
 

@@ -101,3 +101,40 @@ pub fn project(robot: &Robot, q: &[f64], target: &Target, iterations: usize, tol
         }
     }
 }
+
+/// The inverse of the left Jacobian of SO(3), J_l⁻¹(θ) = I − ½[θ]× + c(θ)[θ]×², which maps the
+/// spatial angular velocity of a rotation to the rate of its rotation vector.
+pub fn left_jacobian_inverse<T: Real>(th: &nalgebra::Vector3<T>) -> nalgebra::Matrix3<T> {
+    let k = nalgebra::Matrix3::new(T::zero(), -th.z, th.y, th.z, T::zero(), -th.x, -th.y, th.x, T::zero());
+    let a2 = th.norm_squared();
+    let c = if a2.re() < 1e-6 {
+        lift::<T>(1.0 / 12.0) + a2 / lift(720.0) + a2 * a2 / lift(30240.0)
+    } else {
+        let a = a2.sqrt();
+        T::one() / a2 - (T::one() + a.cos()) / (lift::<T>(2.0) * a * a.sin())
+    };
+    nalgebra::Matrix3::identity() - k * lift::<T>(0.5) + k * k * c
+}
+
+/// The task error e(q, t) and its rate ė = ∂e/∂q·q̇ + ∂e/∂t, in closed form (no inner
+/// derivatives, so that second derivatives of functions of ė are plain dual-number passes).
+pub fn task_rate<T: Real>(robot: &Robot, chain: &Chain<T>, qd: &[T], target: &Target) -> (DVector<T>, DVector<T>) {
+    let j = chain.geometric_jacobian(robot);
+    let twist = &j * DVector::from_column_slice(qd);
+    let (vp, w) = (twist.fixed_rows::<3>(0).into_owned(), twist.fixed_rows::<3>(3).into_owned());
+    let e = task_error(robot, chain, target);
+    let dp = vp - target.v.map(lift::<T>);
+    let rate = match robot.task {
+        Task::Planar => DVector::from_vec(vec![dp.x, dp.y]),
+        Task::Position => DVector::from_vec(vec![dp.x, dp.y, dp.z]),
+        Task::Pose => {
+            let l = lift::<T>(robot.length_scale());
+            let ee = chain.tool.rot * target.r.transpose().map(lift::<T>);
+            let th = rotation_vector(&ee);
+            let we = w - ee * target.w.map(lift::<T>);
+            let dth = left_jacobian_inverse(&th) * we * l;
+            DVector::from_vec(vec![dp.x, dp.y, dp.z, dth.x, dth.y, dth.z])
+        }
+    };
+    (e, rate)
+}

@@ -1,0 +1,227 @@
+//! `dexplore rrodm`: an RRODM scenario solved and written as CSV, JSON and PNG.
+
+use crate::batch::Evaluator;
+use crate::error::{Error, Result};
+use crate::kinematics::{forward, measure_jacobian};
+use crate::measures::{KinematicMeasures, Measure};
+use crate::report::plot::{Series, Stroke, line_plot, stick_figures};
+use crate::report::{CsvWriter, StagedDir, write_json};
+use crate::resolve::rrodm::{RrodmMetrics, RrodmOptions, RrodmProblem, RrodmRun, RrodmSample, rrodm};
+use crate::resolve::task::{coordinates, desired_coordinates};
+use crate::robot::Task;
+use crate::scenario::{Method, Scenario};
+use serde_json::json;
+use std::path::Path;
+
+/// A solved RRODM scenario.
+pub struct RrodmResult {
+    /// The options actually used (weights after `--q-scale`).
+    pub options: RrodmOptions,
+    /// The solver's result.
+    pub run: RrodmRun,
+    /// The motion on the integrator's grid.
+    pub samples: Vec<RrodmSample>,
+    /// Objective and figures of merit.
+    pub metrics: RrodmMetrics,
+    /// Initial configuration.
+    pub q0: Vec<f64>,
+}
+
+/// The scenario's RRODM options with the DCI weight multiplied by `q_scale`.
+pub fn rrodm_options(s: &Scenario, q_scale: Option<f64>) -> Result<RrodmOptions> {
+    let Method::Rrodm(o) = &s.method else {
+        return Err(Error::Scenario {
+            name: s.name.clone(),
+            reason: "not an RRODM scenario (method = \"rrodm\")".into(),
+        });
+    };
+    let mut o = o.clone();
+    if let Some(k) = q_scale {
+        if !(k.is_finite() && k >= 0.0) {
+            return Err(Error::invalid("--q-scale", format!("must be ≥ 0, got {k}")));
+        }
+        o.weights = o.weights.scaled(k, 1.0, 1.0, 1.0, 1.0);
+    }
+    o.weights.check(s.robot.dof(), s.robot.task_dim())?;
+    Ok(o)
+}
+
+/// Solves an RRODM scenario with given options.
+pub fn solve_rrodm(s: &Scenario, options: RrodmOptions, ev: &dyn Evaluator) -> Result<RrodmResult> {
+    let (q0, _) = super::start_configuration(s, Measure::M3, ev)?;
+    let n = s.robot.dof();
+    let qd0 = options.initial_velocity.clone().unwrap_or_else(|| vec![0.0; n]);
+    let run = rrodm(&s.robot, &s.path, &q0, &qd0, &options)?;
+    let problem =
+        RrodmProblem { robot: &s.robot, path: &s.path, weights: options.weights.clone(), q0: q0.clone(), qd0 };
+    let samples = problem.samples(&run.solution.trajectory)?;
+    let metrics = problem.metrics(&samples);
+    Ok(RrodmResult { options, run, samples, metrics, q0 })
+}
+
+/// The perturbation study of (4.62)–(4.63): relative errors ‖δq̈‖/‖q̈‖ and ‖δτ̃‖/‖τ̃‖ for
+/// δτ̃ = scale ∘ τ̃, τ̃ = τ − b, δq̈ = M⁻¹δτ̃.
+pub fn acceleration_perturbation(s: &Scenario, samples: &[RrodmSample], scale: &[f64]) -> Vec<(f64, f64)> {
+    samples
+        .iter()
+        .map(|x| {
+            let tt: Vec<f64> = x.tau.iter().zip(&x.bias).map(|(a, b)| a - b).collect();
+            let dt: Vec<f64> = tt.iter().enumerate().map(|(i, v)| v * scale[i % scale.len()]).collect();
+            let m = crate::dynamics::mass_matrix(&s.robot, &x.q);
+            let Some(ch) = m.cholesky() else { return (f64::NAN, f64::NAN) };
+            let dq = ch.solve(&nalgebra::DVector::from_column_slice(&dt));
+            let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+            let qdd = norm(&x.qdd);
+            if qdd < 1e-12 {
+                return (f64::NAN, f64::NAN);
+            }
+            (norm(&dt) / norm(&tt), dq.norm() / qdd)
+        })
+        .collect()
+}
+
+/// Writes trajectory.csv, summary.json and the plots of a solved RRODM scenario into `dir`.
+pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_json::Value> {
+    let robot = &s.robot;
+    let (n, dim) = (robot.dof(), robot.task_dim());
+    let r0 = s.path.reference_orientation();
+    let mut header: Vec<String> = vec!["t".into()];
+    header.extend((1..=n).map(|i| format!("q_{i}")));
+    header.extend((1..=dim).map(|i| format!("x_{i}")));
+    header.extend((1..=dim).map(|i| format!("xdes_{i}")));
+    header.extend(["m1", "m2", "m3", "m4"].map(String::from));
+    header.extend((1..=n).map(|i| format!("qdot_{i}")));
+    header.extend((1..=n).map(|i| format!("tau_{i}")));
+    header.extend(["dci", "cond_m"].map(String::from));
+    header.extend((1..=dim).map(|i| format!("e_{i}")));
+    let mut csv = CsvWriter::create(&dir.join("trajectory.csv"), &header)?;
+    for x in &r.samples {
+        let km = KinematicMeasures::of(&measure_jacobian(robot, &forward(robot, &x.q)));
+        let mut row = vec![x.t];
+        row.extend(&x.q);
+        row.extend(coordinates(robot, &x.q, &r0).iter());
+        row.extend(desired_coordinates(robot, &s.path.at(x.t), &r0).iter());
+        row.extend([km.m1, km.m2, km.m3, km.m4]);
+        row.extend(&x.qd);
+        row.extend(&x.tau);
+        row.extend([x.dci, x.cond_m]);
+        row.extend(&x.error);
+        csv.row(&row)?;
+    }
+    csv.flush()?;
+
+    let t: Vec<f64> = r.samples.iter().map(|x| x.t).collect();
+    let q_label = if r.options.weights.q.iter().all(|x| *x == 0.0) {
+        "Q = 0".to_string()
+    } else {
+        format!("Q = {}", r.options.weights.q[0])
+    };
+    let title = |what: &str| format!("{} ({q_label}): {what}", s.name);
+    let comp = ["x", "y", "z", "Lθx", "Lθy", "Lθz"];
+    let errs: Vec<Series> = (0..dim)
+        .map(|i| {
+            Series::new(format!("e_{}", comp[i]), t.clone(), r.samples.iter().map(|x| x.error[i]).collect(), i)
+                .stroke(if i % 2 == 0 { Stroke::Solid } else { Stroke::Dashed })
+        })
+        .collect();
+    line_plot(
+        &dir.join("tracking_error.png"),
+        &title("end-effector tracking error"),
+        "t (s)",
+        "error (m)",
+        &errs,
+        false,
+    )?;
+    let taus: Vec<Series> = (0..n)
+        .map(|i| Series::new(format!("τ{}", i + 1), t.clone(), r.samples.iter().map(|x| x.tau[i]).collect(), i))
+        .collect();
+    line_plot(&dir.join("torques.png"), &title("joint torques"), "t (s)", "τ (N·m)", &taus, false)?;
+    line_plot(
+        &dir.join("dci.png"),
+        &title("dynamic conditioning index"),
+        "t (s)",
+        "DCI",
+        &[
+            Series::new("DCI (run's Q)", t.clone(), r.samples.iter().map(|x| x.dci).collect(), 0),
+            Series::new("DCI (Q = I)", t.clone(), r.samples.iter().map(|x| x.dci_identity).collect(), 1)
+                .stroke(Stroke::Dashed),
+        ],
+        false,
+    )?;
+    line_plot(
+        &dir.join("cond_m.png"),
+        &title("condition number of M"),
+        "t (s)",
+        "cond(M)",
+        &[Series::new("cond(M)", t.clone(), r.samples.iter().map(|x| x.cond_m).collect(), 0)],
+        false,
+    )?;
+    let joints: Vec<Series> = (0..n)
+        .map(|i| Series::new(format!("q{}", i + 1), t.clone(), r.samples.iter().map(|x| x.q[i]).collect(), i))
+        .collect();
+    line_plot(&dir.join("joints.png"), &title("joint trajectories"), "t (s)", "q (rad)", &joints, false)?;
+    if robot.task == Task::Planar {
+        let every = (r.samples.len() / 20).max(1);
+        let arms: Vec<Vec<(f64, f64)>> = r
+            .samples
+            .iter()
+            .step_by(every)
+            .map(|x| {
+                let c = forward(robot, &x.q);
+                std::iter::once((robot.base.pos.x, robot.base.pos.y))
+                    .chain(c.joint.iter().skip(1).map(|f| (f.pos.x, f.pos.y)))
+                    .chain(std::iter::once((c.tool.pos.x, c.tool.pos.y)))
+                    .collect()
+            })
+            .collect();
+        let desired: Vec<(f64, f64)> = t.iter().map(|t| s.path.at(*t)).map(|x| (x.p.x, x.p.y)).collect();
+        stick_figures(&dir.join("configurations.png"), &title("configurations"), &arms, &desired)?;
+    }
+    let scale: Vec<f64> = (0..n).map(|i| if i + 1 == n { 1e-4 } else { 1e-3 }).collect();
+    let pert = acceleration_perturbation(s, &r.samples, &scale);
+    line_plot(
+        &dir.join("perturbation.png"),
+        &title("relative errors, δτ̃ = (0.001, …, 0.0001)∘τ̃"),
+        "t (s)",
+        "relative error",
+        &[
+            Series::new("‖δτ̃‖/‖τ̃‖", t.clone(), pert.iter().map(|p| p.0).collect(), 6).stroke(Stroke::Dotted),
+            Series::new("‖δq̈‖/‖q̈‖", t.clone(), pert.iter().map(|p| p.1).collect(), 0),
+        ],
+        true,
+    )?;
+    let rep = &r.run.solution.report;
+    let summary = json!({
+        "scenario": s.name,
+        "robot": robot.name,
+        "method": "rrodm",
+        "weights": r.options.weights,
+        "segments": r.options.segments,
+        "substeps": r.options.shooting.substeps,
+        "seed": r.options.seed,
+        "iterations": rep.iterations,
+        "iterations_total": r.run.total_iterations,
+        "residuals": rep.residuals,
+        "damping": rep.damping,
+        "continuation": r.run.continuation.iter().map(|(c, it)| json!({"q_multiplier": c, "iterations": it})).collect::<Vec<_>>(),
+        "needed_continuation": !r.run.continuation.is_empty(),
+        "seconds_newton": rep.seconds,
+        "seconds_seed": r.run.seed_seconds,
+        "residual": rep.residuals.last(),
+        "metrics": r.metrics,
+        "q0": r.q0,
+        "samples": r.samples.len(),
+    });
+    write_json(&dir.join("summary.json"), &summary)?;
+    Ok(summary)
+}
+
+/// `dexplore rrodm`: solves and writes, atomically.
+pub fn rrodm_command(s: &Scenario, q_scale: Option<f64>, ev: &dyn Evaluator, out: &Path) -> Result<serde_json::Value> {
+    let options = rrodm_options(s, q_scale)?;
+    let dir = StagedDir::new(out)?;
+    let r = solve_rrodm(s, options, ev)?;
+    let summary = write_rrodm(s, &r, dir.path())?;
+    dir.commit()?;
+    Ok(summary)
+}

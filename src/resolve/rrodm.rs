@@ -1,0 +1,680 @@
+//! RRODM (§4.2.2–4.2.3, SPEC §5): minimize P = φ + ∫ L dt with φ = ½e_fᵀW₁e_f + ½ė_fᵀW₂ė_f and
+//! L = μ(q) + ½τᵀRτ + ½eᵀSe over the dynamics M q̈ + b = τ. Its necessary conditions (Pontryagin,
+//! all partials at fixed τ; the errata of (4.52) and (5.14) corrected) form a 4n-dimensional
+//! TPBVP in z = (q, q̇, λ₁, λ₂):
+//!
+//! - q' = q̇,  q̇' = q̈ = M⁻¹(τ* − b),  τ* = −R⁻¹M⁻¹λ₂ (4.51)
+//! - λ₁' = −∇μ − J_eᵀSe + [∂ID/∂q]ᵀν,  ν = M⁻¹λ₂, ID = Mq̈ + b at the current q̈
+//! - λ₂' = −λ₁ + [∂b/∂q̇]ᵀν
+//! - q(t₀) = q₀, q̇(t₀) = q̇₀;  (λ₁, λ₂)(t_f) = ∇_{(q, q̇)} φ (4.53–4.54)
+//!
+//! The right-hand side's Jacobian is exact: first derivatives by dual numbers through the RNEA,
+//! CRBA and task error, second derivatives (the Hessians of νᵀID, μ and e) by hyper-dual numbers.
+
+use super::task::{task_error, task_rate};
+use crate::dynamics::{inverse_dynamics_at, mass_matrix_at};
+use crate::error::{Error, Result};
+use crate::kinematics::{Chain, forward};
+use crate::linalg::Cholesky;
+use crate::measures::{DciWeights, dci};
+use crate::robot::Robot;
+use crate::solver::{Boundary, Rhs};
+use crate::spatial::Real;
+use crate::trajectory::TaskPath;
+use nalgebra::{DMatrix, DVector};
+use num_dual::{Dual64, HyperDual64};
+
+/// The weighting matrices of (4.25)–(4.30), all diagonal.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Weights {
+    /// Q: n(n+1)/2 entries (DCI).
+    pub q: Vec<f64>,
+    /// R: n entries (torque).
+    pub r: Vec<f64>,
+    /// S: m entries (tracking).
+    pub s: Vec<f64>,
+    /// W₁: m entries (final error).
+    pub w1: Vec<f64>,
+    /// W₂: m entries (final error rate).
+    pub w2: Vec<f64>,
+}
+
+impl Weights {
+    /// Scalar multiples of identities: Q = q·I, R = r·I, S = s·I, W₁ = w1·I, W₂ = w2·I.
+    pub fn scalar(n: usize, m: usize, q: f64, r: f64, s: f64, w1: f64, w2: f64) -> Self {
+        Self { q: vec![q; n * (n + 1) / 2], r: vec![r; n], s: vec![s; m], w1: vec![w1; m], w2: vec![w2; m] }
+    }
+
+    /// The same weights with every matrix multiplied by its factor.
+    pub fn scaled(&self, q: f64, r: f64, s: f64, w1: f64, w2: f64) -> Self {
+        let m = |v: &[f64], k: f64| v.iter().map(|x| x * k).collect();
+        Self { q: m(&self.q, q), r: m(&self.r, r), s: m(&self.s, s), w1: m(&self.w1, w1), w2: m(&self.w2, w2) }
+    }
+
+    /// Checks sizes and definiteness: R positive definite; Q, S, W₁, W₂ positive semi-definite.
+    pub fn check(&self, n: usize, m: usize) -> Result<()> {
+        let bad = |what: &str, reason: String| Err(Error::invalid(format!("weight {what}"), reason));
+        for (what, v, len) in [
+            ("Q", &self.q, n * (n + 1) / 2),
+            ("R", &self.r, n),
+            ("S", &self.s, m),
+            ("W1", &self.w1, m),
+            ("W2", &self.w2, m),
+        ] {
+            if v.len() != len {
+                return bad(what, format!("needs {len} diagonal entries, got {}", v.len()));
+            }
+            if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+                return bad(what, format!("entry {} is {x}", i + 1));
+            }
+            let (i, min) =
+                v.iter().enumerate().fold((0, f64::INFINITY), |a, (i, x)| if *x < a.1 { (i, *x) } else { a });
+            if what == "R" && !(min > 0.0) {
+                return bad(what, format!("must be positive definite; entry {} is {min}", i + 1));
+            }
+            if min < 0.0 {
+                return bad(what, format!("must be positive semi-definite; entry {} is {min} (indefinite)", i + 1));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The RRODM TPBVP for one robot, path, weights and initial state.
+pub struct RrodmProblem<'a> {
+    /// The robot.
+    pub robot: &'a Robot,
+    /// The desired motion.
+    pub path: &'a TaskPath,
+    /// Weights.
+    pub weights: Weights,
+    /// q(t₀).
+    pub q0: Vec<f64>,
+    /// q̇(t₀).
+    pub qd0: Vec<f64>,
+}
+
+/// Everything at one (t, z): the dynamics, the first derivatives and, on request, the Jacobian.
+struct Pieces {
+    f: DVector<f64>,
+    jac: Option<DMatrix<f64>>,
+}
+
+fn seeded_dual(x: &[f64], k: Option<usize>) -> Vec<Dual64> {
+    x.iter().enumerate().map(|(i, &v)| Dual64::new(v, if Some(i) == k { 1.0 } else { 0.0 })).collect()
+}
+
+fn hyper(x: &[f64], i: Option<usize>, j: Option<usize>) -> Vec<HyperDual64> {
+    x.iter()
+        .enumerate()
+        .map(|(k, &v)| {
+            HyperDual64::new(v, if Some(k) == i { 1.0 } else { 0.0 }, if Some(k) == j { 1.0 } else { 0.0 }, 0.0)
+        })
+        .collect()
+}
+
+fn lift<T: Real>(x: &[f64]) -> Vec<T> {
+    x.iter().map(|&v| crate::spatial::lift(v)).collect()
+}
+
+impl RrodmProblem<'_> {
+    fn n(&self) -> usize {
+        self.robot.dof()
+    }
+
+    fn dci_weights(&self) -> DciWeights {
+        DciWeights(Some(self.weights.q.clone()))
+    }
+
+    /// The running cost L = μ + ½τᵀRτ + ½eᵀSe at (t, q, τ).
+    pub fn running_cost(&self, t: f64, q: &[f64], tau: &[f64]) -> f64 {
+        let chain = forward(self.robot, q);
+        let mu = dci(&mass_matrix_at(self.robot, &chain), &self.dci_weights());
+        let e = task_error(self.robot, &chain, &self.path.at(t));
+        let w = &self.weights;
+        mu + 0.5 * tau.iter().zip(&w.r).map(|(x, r)| r * x * x).sum::<f64>()
+            + 0.5 * e.iter().zip(&w.s).map(|(x, s)| s * x * x).sum::<f64>()
+    }
+
+    /// The terminal cost φ = ½e_fᵀW₁e_f + ½ė_fᵀW₂ė_f at (q, q̇), generic for its derivatives.
+    pub fn terminal_cost<T: Real>(&self, q: &[T], qd: &[T]) -> T {
+        let chain = forward(self.robot, q);
+        let (e, ed) = task_rate(self.robot, &chain, qd, &self.path.at(self.path.duration));
+        let w = &self.weights;
+        let half = crate::spatial::lift::<T>(0.5);
+        let mut phi = T::zero();
+        for i in 0..e.len() {
+            phi += half * (e[i] * e[i] * crate::spatial::lift(w.w1[i]) + ed[i] * ed[i] * crate::spatial::lift(w.w2[i]));
+        }
+        phi
+    }
+
+    /// τ* = −R⁻¹M⁻¹λ₂ (4.51) at a state–costate z.
+    pub fn torque(&self, z: &[f64]) -> Result<Vec<f64>> {
+        let n = self.n();
+        let m = crate::dynamics::mass_matrix(self.robot, &z[..n]);
+        let nu = Cholesky::new(&m, "mass matrix")?.solve(&DVector::from_column_slice(&z[3 * n..]));
+        Ok(nu.iter().zip(&self.weights.r).map(|(v, r)| -v / r).collect())
+    }
+
+    fn pieces(&self, t: f64, z: &[f64], want_jac: bool) -> Result<Pieces> {
+        let n = self.n();
+        let (q, v, l1, l2) = (&z[..n], &z[n..2 * n], &z[2 * n..3 * n], &z[3 * n..]);
+        let robot = self.robot;
+        let target = self.path.at(t);
+        let w = &self.weights;
+        let chain: Chain<f64> = forward(robot, q);
+        let m = mass_matrix_at(robot, &chain);
+        let chol = Cholesky::new(&m, "mass matrix")?;
+        let nu = chol.solve(&DVector::from_column_slice(l2));
+        let tau: DVector<f64> = DVector::from_iterator(n, nu.iter().zip(&w.r).map(|(x, r)| -x / r));
+        let zero = vec![0.0; n];
+        let b = inverse_dynamics_at(robot, &chain, v, &zero, true);
+        let a = chol.solve(&(&tau - &b));
+        let e = task_error(robot, &chain, &target);
+        let se = DVector::from_iterator(e.len(), e.iter().zip(&w.s).map(|(x, s)| x * s));
+        let qw = self.dci_weights();
+        // First derivatives: one dual chain per joint angle, one dual velocity per joint.
+        let mut did_dq = DMatrix::zeros(n, n);
+        let mut did_dv = DMatrix::zeros(n, n);
+        let mut dm_nu = DMatrix::zeros(n, n);
+        let mut grad_mu = DVector::zeros(n);
+        let mut je = DMatrix::zeros(e.len(), n);
+        let (vd, ad, nud): (Vec<Dual64>, Vec<Dual64>, Vec<Dual64>) = (lift(v), lift(a.as_slice()), lift(nu.as_slice()));
+        let zd = vec![Dual64::from(0.0); n];
+        let chain_d: Chain<Dual64> = forward(robot, &lift::<Dual64>(q));
+        for k in 0..n {
+            let ck = forward(robot, &seeded_dual(q, Some(k)));
+            did_dq.set_column(k, &inverse_dynamics_at(robot, &ck, &vd, &ad, true).map(|x| x.eps));
+            if want_jac {
+                dm_nu.set_column(k, &inverse_dynamics_at(robot, &ck, &zd, &nud, false).map(|x| x.eps));
+            }
+            grad_mu[k] = dci(&mass_matrix_at(robot, &ck), &qw).eps;
+            je.set_column(k, &task_error(robot, &ck, &target).map(|x| x.eps));
+            did_dv.set_column(
+                k,
+                &inverse_dynamics_at(robot, &chain_d, &seeded_dual(v, Some(k)), &ad, true).map(|x| x.eps),
+            );
+        }
+        let mut f = DVector::zeros(4 * n);
+        f.rows_mut(0, n).copy_from_slice(v);
+        f.rows_mut(n, n).copy_from(&a);
+        let dl1 = -&grad_mu - je.transpose() * &se + did_dq.transpose() * &nu;
+        let dl2 = -DVector::from_column_slice(l1) + did_dv.transpose() * &nu;
+        f.rows_mut(2 * n, n).copy_from(&dl1);
+        f.rows_mut(3 * n, n).copy_from(&dl2);
+        if !want_jac {
+            return Ok(Pieces { f, jac: None });
+        }
+
+        // Second derivatives by hyper-dual numbers: ψ = νᵀID(q, q̇, q̈) over (q, q̇); μ and e over q.
+        let mut t_psi = DMatrix::zeros(2 * n, 2 * n);
+        let mut hess_mu = DMatrix::zeros(n, n);
+        let mut hess_e = DMatrix::zeros(n, n);
+        let (vh, ah): (Vec<HyperDual64>, Vec<HyperDual64>) = (lift(v), lift(a.as_slice()));
+        let psi = |c: &Chain<HyperDual64>, vv: &[HyperDual64]| -> f64 {
+            let id = inverse_dynamics_at(robot, c, vv, &ah, true);
+            id.iter().zip(nu.iter()).map(|(x, y)| x.eps1eps2 * y).sum()
+        };
+        let chain_h: Chain<HyperDual64> = forward(robot, &lift::<HyperDual64>(q));
+        for i in 0..n {
+            for j in i..n {
+                let c = forward(robot, &hyper(q, Some(i), Some(j)));
+                let p = psi(&c, &vh);
+                t_psi[(i, j)] = p;
+                t_psi[(j, i)] = p;
+                let h = dci(&mass_matrix_at(robot, &c), &qw).eps1eps2;
+                hess_mu[(i, j)] = h;
+                hess_mu[(j, i)] = h;
+                let he: f64 = task_error(robot, &c, &target).iter().zip(se.iter()).map(|(x, s)| x.eps1eps2 * s).sum();
+                hess_e[(i, j)] = he;
+                hess_e[(j, i)] = he;
+            }
+            let ci = forward(robot, &hyper(q, Some(i), None));
+            for j in 0..n {
+                let p = psi(&ci, &hyper(v, None, Some(j)));
+                t_psi[(i, n + j)] = p;
+                t_psi[(n + j, i)] = p;
+            }
+            for j in i..n {
+                let p = psi(&chain_h, &hyper(v, Some(i), Some(j)));
+                t_psi[(n + i, n + j)] = p;
+                t_psi[(n + j, n + i)] = p;
+            }
+        }
+        let hess_e = je.transpose() * DMatrix::from_diagonal(&DVector::from_column_slice(&w.s)) * &je + hess_e;
+
+        let minv = chol.inverse();
+        let rinv = DMatrix::from_diagonal(&DVector::from_iterator(n, w.r.iter().map(|r| 1.0 / r)));
+        let dnu_dq = -&minv * &dm_nu;
+        let dtau_dq = -&rinv * &dnu_dq;
+        let da_dq = &minv * (&dtau_dq - &did_dq);
+        let da_dv = -&minv * &did_dv;
+        let da_dl2 = -&minv * &rinv * &minv;
+        let (t_qq, t_qv, t_vv) = (t_psi.view((0, 0), (n, n)), t_psi.view((0, n), (n, n)), t_psi.view((n, n), (n, n)));
+        let mut jac = DMatrix::zeros(4 * n, 4 * n);
+        jac.view_mut((0, n), (n, n)).copy_from(&DMatrix::identity(n, n));
+        jac.view_mut((n, 0), (n, n)).copy_from(&da_dq);
+        jac.view_mut((n, n), (n, n)).copy_from(&da_dv);
+        jac.view_mut((n, 3 * n), (n, n)).copy_from(&da_dl2);
+        let dmt = dm_nu.transpose();
+        jac.view_mut((2 * n, 0), (n, n))
+            .copy_from(&(-&hess_mu - &hess_e + t_qq + &dmt * &da_dq + did_dq.transpose() * &dnu_dq));
+        jac.view_mut((2 * n, n), (n, n)).copy_from(&(t_qv + &dmt * &da_dv));
+        jac.view_mut((2 * n, 3 * n), (n, n)).copy_from(&(&dmt * &da_dl2 + did_dq.transpose() * &minv));
+        jac.view_mut((3 * n, 0), (n, n)).copy_from(&(t_qv.transpose() + did_dv.transpose() * &dnu_dq));
+        jac.view_mut((3 * n, n), (n, n)).copy_from(&t_vv);
+        jac.view_mut((3 * n, 2 * n), (n, n)).copy_from(&(-DMatrix::identity(n, n)));
+        jac.view_mut((3 * n, 3 * n), (n, n)).copy_from(&(did_dv.transpose() * &minv));
+        Ok(Pieces { f, jac: Some(jac) })
+    }
+}
+
+impl Rhs for RrodmProblem<'_> {
+    fn dim(&self) -> usize {
+        4 * self.n()
+    }
+
+    fn f(&self, t: f64, z: &DVector<f64>) -> Result<DVector<f64>> {
+        Ok(self.pieces(t, z.as_slice(), false)?.f)
+    }
+
+    fn f_jac(&self, t: f64, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+        let p = self.pieces(t, z.as_slice(), true)?;
+        Ok((p.f, p.jac.expect("jacobian")))
+    }
+}
+
+impl Boundary for RrodmProblem<'_> {
+    fn initial(&self, z0: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+        let n = self.n();
+        let mut r = DVector::zeros(2 * n);
+        let mut j = DMatrix::zeros(2 * n, 4 * n);
+        for i in 0..n {
+            r[i] = z0[i] - self.q0[i];
+            r[n + i] = z0[n + i] - self.qd0[i];
+            j[(i, i)] = 1.0;
+            j[(n + i, n + i)] = 1.0;
+        }
+        Ok((r, j))
+    }
+
+    fn terminal(&self, zf: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+        // λ(t_f) = ∇φ(y(t_f)): the gradient and Hessian of φ over y = (q, q̇) by hyper-duals.
+        let n = self.n();
+        let y = &zf.as_slice()[..2 * n];
+        let mut grad = DVector::zeros(2 * n);
+        let mut hess = DMatrix::zeros(2 * n, 2 * n);
+        for i in 0..2 * n {
+            for j in i..2 * n {
+                let h = hyper(y, Some(i), Some(j));
+                let phi = self.terminal_cost(&h[..n], &h[n..]);
+                hess[(i, j)] = phi.eps1eps2;
+                hess[(j, i)] = phi.eps1eps2;
+                if j == i {
+                    grad[i] = phi.eps1;
+                }
+            }
+        }
+        let mut r = DVector::zeros(2 * n);
+        let mut jac = DMatrix::zeros(2 * n, 4 * n);
+        for i in 0..2 * n {
+            r[i] = zf[2 * n + i] - grad[i];
+            jac[(i, 2 * n + i)] = 1.0;
+            for j in 0..2 * n {
+                jac[(i, j)] = -hess[(i, j)];
+            }
+        }
+        Ok((r, jac))
+    }
+}
+
+/// The kinematic motion the default initial guess is built on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SeedKind {
+    /// The pseudoinverse from q₀ along the path (drift-corrected).
+    Pinv,
+    /// RROKM (M3) along the path from the M3 optimum nearest q₀.
+    Rrokm,
+}
+
+/// Options of [`rrodm`].
+#[derive(Clone, Debug)]
+pub struct RrodmOptions {
+    /// The weights.
+    pub weights: Weights,
+    /// Number of shooting segments K (nodes at K + 1 equally spaced times).
+    pub segments: usize,
+    /// Newton and integrator settings.
+    pub shooting: crate::solver::ShootingOptions,
+    /// The kinematic motion of the default guess.
+    pub seed: SeedKind,
+    /// If Newton fails from the seed, continue in Q from these multipliers of the DCI weight
+    /// (each solution seeds the next) down to the requested Q.
+    pub continuation: Vec<f64>,
+    /// q̇(t₀) (default: at rest).
+    pub initial_velocity: Option<Vec<f64>>,
+}
+
+/// The result of [`rrodm`].
+#[derive(Clone, Debug)]
+pub struct RrodmRun {
+    /// The converged TPBVP solution.
+    pub solution: crate::solver::ShootingSolution,
+    /// The node times.
+    pub times: Vec<f64>,
+    /// Continuation steps that were needed: (Q multiplier, Newton iterations); empty if none.
+    pub continuation: Vec<(f64, usize)>,
+    /// Seconds spent building the seed.
+    pub seed_seconds: f64,
+    /// Newton iterations over all continuation steps.
+    pub total_iterations: usize,
+}
+
+/// Central finite differences of samples on a uniform grid (second-order one-sided at the ends),
+/// used only to build the initial guess.
+fn derivative(x: &[DVector<f64>], h: f64) -> Vec<DVector<f64>> {
+    let k = x.len();
+    (0..k)
+        .map(|i| {
+            if i == 0 {
+                (&x[1] * 4.0 - &x[0] * 3.0 - &x[2]) / (2.0 * h)
+            } else if i == k - 1 {
+                (&x[k - 3] + &x[k - 1] * 3.0 - &x[k - 2] * 4.0) / (2.0 * h)
+            } else {
+                (&x[i + 1] - &x[i - 1]) / (2.0 * h)
+            }
+        })
+        .collect()
+}
+
+/// The default initial guess at the node times: a kinematically consistent motion, its
+/// inverse-dynamics torques τ(t), λ₂ = −M R τ (from (4.51)) and λ₁ from the λ₂ equation.
+pub fn kinematic_guess(
+    robot: &Robot,
+    path: &TaskPath,
+    q0: &[f64],
+    weights: &Weights,
+    seed: SeedKind,
+    times: &[f64],
+    substeps: usize,
+) -> Result<Vec<DVector<f64>>> {
+    let n = robot.dof();
+    let k = times.len() - 1;
+    let fine: Vec<f64> = (0..=k * substeps).map(|i| path.duration * i as f64 / (k * substeps) as f64).collect();
+    let qs: Vec<Vec<f64>> = match seed {
+        SeedKind::Pinv => {
+            let opts = super::local::LocalOptions::default();
+            super::local::local(robot, path, &fine, q0, &opts)?.q
+        }
+        SeedKind::Rrokm => {
+            let opts = super::rrokm::RrokmOptions::default();
+            let (start, _) = super::rrokm::solve_sample(robot, &path.at(0.0), q0, None, &opts, 0)?;
+            let motion = super::rrokm::rrokm(robot, path, &fine, &start, &opts)?;
+            // RROKM starts at the optimum nearest q₀; blend the offset out smoothly (cycloidal
+            // weight) so that the guess starts exactly at q₀ at rest.
+            motion
+                .samples
+                .into_iter()
+                .map(|s| {
+                    let w = 1.0 - crate::trajectory::cycloid(s.t, path.duration)[0];
+                    s.q.iter().zip(q0.iter().zip(&start)).map(|(q, (a, b))| q + w * (a - b)).collect()
+                })
+                .collect()
+        }
+    };
+    let h = fine[1] - fine[0];
+    let q: Vec<DVector<f64>> = qs.iter().map(|x| DVector::from_column_slice(x)).collect();
+    let v = derivative(&q, h);
+    let a = derivative(&v, h);
+    let mut l2 = Vec::with_capacity(q.len());
+    let mut dv = Vec::with_capacity(q.len());
+    for i in 0..q.len() {
+        let chain = forward(robot, q[i].as_slice());
+        let m = mass_matrix_at(robot, &chain);
+        let tau = inverse_dynamics_at(robot, &chain, v[i].as_slice(), a[i].as_slice(), true);
+        let rtau = DVector::from_iterator(n, tau.iter().zip(&weights.r).map(|(t, r)| t * r));
+        l2.push(-(&m * rtau));
+        // [∂b/∂q̇]ᵀ M⁻¹ λ₂.
+        let nu = Cholesky::new(&m, "mass matrix")?.solve(&l2[i]);
+        let chain_d: Chain<Dual64> = forward(robot, &lift::<Dual64>(q[i].as_slice()));
+        let ad: Vec<Dual64> = lift(a[i].as_slice());
+        let mut g = DVector::zeros(n);
+        for j in 0..n {
+            let col =
+                inverse_dynamics_at(robot, &chain_d, &seeded_dual(v[i].as_slice(), Some(j)), &ad, true).map(|x| x.eps);
+            g[j] = col.dot(&nu);
+        }
+        dv.push(g);
+    }
+    let dl2 = derivative(&l2, h);
+    Ok((0..=k)
+        .map(|node| {
+            let i = node * substeps;
+            let mut z = DVector::zeros(4 * n);
+            z.rows_mut(0, n).copy_from(&q[i]);
+            z.rows_mut(n, n).copy_from(&v[i]);
+            z.rows_mut(2 * n, n).copy_from(&(-&dl2[i] + &dv[i]));
+            z.rows_mut(3 * n, n).copy_from(&l2[i]);
+            z
+        })
+        .collect())
+}
+
+/// Solves RRODM: Newton from the kinematic guess, and if that fails, continuation in Q.
+pub fn rrodm(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &RrodmOptions) -> Result<RrodmRun> {
+    let (n, m) = (robot.dof(), robot.task_dim());
+    opts.weights.check(n, m)?;
+    robot.check_q("initial configuration", q0)?;
+    robot.check_q("initial velocity", qd0)?;
+    if opts.segments < 1 {
+        return Err(Error::invalid(
+            "shooting nodes",
+            format!("need at least 2 nodes (1 segment), got {}", opts.segments + 1),
+        ));
+    }
+    let times: Vec<f64> = (0..=opts.segments).map(|i| path.duration * i as f64 / opts.segments as f64).collect();
+    let t = std::time::Instant::now();
+    let guess = kinematic_guess(robot, path, q0, &opts.weights, opts.seed, &times, opts.shooting.substeps)?;
+    let seed_seconds = t.elapsed().as_secs_f64();
+    let problem = |w: &Weights| RrodmProblem { robot, path, weights: w.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
+    let target = problem(&opts.weights);
+    // Newton with the natural monotonicity test, and if it stalls, again from the seed with the
+    // residual test (measured: planar-rrodm converges in 17 iterations with the first and 36 with
+    // the second; rediestro-rrodm stalls with the first and converges with the second).
+    let shoot = |p: &RrodmProblem, g: Vec<DVector<f64>>| -> Result<crate::solver::ShootingSolution> {
+        match crate::solver::shoot(p, p, &times, g.clone(), &opts.shooting) {
+            Err(Error::NotConverged { .. }) if opts.shooting.damping == crate::solver::Damping::Natural => {
+                let o = crate::solver::ShootingOptions {
+                    damping: crate::solver::Damping::Residual,
+                    ..opts.shooting.clone()
+                };
+                crate::solver::shoot(p, p, &times, g, &o)
+            }
+            other => other,
+        }
+    };
+    let direct = shoot(&target, guess.clone());
+    match direct {
+        Ok(solution) => {
+            let total_iterations = solution.report.iterations;
+            Ok(RrodmRun { solution, times, continuation: Vec::new(), seed_seconds, total_iterations })
+        }
+        Err(first) if !opts.continuation.is_empty() => {
+            // Continuation: solve with larger Q first, each solution seeding the next.
+            let mut nodes = guess;
+            let mut steps = Vec::new();
+            let mut total = 0;
+            let base = &opts.weights;
+            let q_ref = base.q.iter().copied().fold(0.0, f64::max);
+            let mut ladder: Vec<f64> = opts.continuation.clone();
+            ladder.push(f64::NAN); // the target itself
+            let mut last = None;
+            for c in ladder {
+                let w = if c.is_nan() {
+                    base.clone()
+                } else {
+                    // Q = c·I where the target has Q = 0, else c times the target's Q.
+                    Weights {
+                        q: if q_ref > 0.0 { base.q.iter().map(|x| x * c).collect() } else { vec![c; base.q.len()] },
+                        ..base.clone()
+                    }
+                };
+                let p = problem(&w);
+                let sol = shoot(&p, nodes.clone()).map_err(|e| match e {
+                    Error::NotConverged { solver, iterations, residual, tolerance, context } => Error::NotConverged {
+                        solver,
+                        iterations,
+                        residual,
+                        tolerance,
+                        context: format!(
+                            "{context}; continuation step Q × {c} after a direct attempt that failed: {first}"
+                        ),
+                    },
+                    other => other,
+                })?;
+                total += sol.report.iterations;
+                steps.push((if c.is_nan() { 1.0 } else { c }, sol.report.iterations));
+                nodes = sol.nodes.clone();
+                last = Some(sol);
+            }
+            Ok(RrodmRun {
+                solution: last.expect("target step"),
+                times,
+                continuation: steps,
+                seed_seconds,
+                total_iterations: total,
+            })
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// One sample of an RRODM motion (on the integrator's grid).
+#[derive(Clone, Debug)]
+pub struct RrodmSample {
+    /// Time (s).
+    pub t: f64,
+    /// Joint values.
+    pub q: Vec<f64>,
+    /// Joint velocities.
+    pub qd: Vec<f64>,
+    /// Optimal torques τ* (4.51).
+    pub tau: Vec<f64>,
+    /// Bias b = C q̇ + g.
+    pub bias: Vec<f64>,
+    /// Joint accelerations q̈.
+    pub qdd: Vec<f64>,
+    /// Task error e = x − x_d (m).
+    pub error: Vec<f64>,
+    /// DCI with the run's Q.
+    pub dci: f64,
+    /// DCI with Q = I.
+    pub dci_identity: f64,
+    /// cond(M).
+    pub cond_m: f64,
+}
+
+/// Figures of merit of an RRODM motion (the objectives of the weight sweep).
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct RrodmMetrics {
+    /// P = φ + ∫L dt.
+    pub objective: f64,
+    /// ∫μ dt with the run's Q.
+    pub dci_term: f64,
+    /// ∫½τᵀRτ dt.
+    pub torque_term: f64,
+    /// ∫½eᵀSe dt.
+    pub tracking_term: f64,
+    /// φ.
+    pub terminal_term: f64,
+    /// RMS of ‖e‖ over the motion (m).
+    pub track_rms: f64,
+    /// ‖e(t_f)‖ (m).
+    pub final_error: f64,
+    /// ∫τᵀτ dt.
+    pub torque_sq: f64,
+    /// ∫μ dt with Q = I.
+    pub dci_int: f64,
+    /// Mean cond(M).
+    pub cond_m_mean: f64,
+    /// Max cond(M).
+    pub cond_m_max: f64,
+}
+
+/// Composite Simpson (even number of uniform intervals) or trapezoid.
+pub fn integrate(t: &[f64], y: &[f64]) -> f64 {
+    let k = t.len();
+    if k < 2 {
+        return 0.0;
+    }
+    let h = (t[k - 1] - t[0]) / (k - 1) as f64;
+    if (k - 1) % 2 == 0 {
+        let mut s = y[0] + y[k - 1];
+        for i in 1..k - 1 {
+            s += if i % 2 == 1 { 4.0 * y[i] } else { 2.0 * y[i] };
+        }
+        s * h / 3.0
+    } else {
+        (0..k - 1).map(|i| 0.5 * (y[i] + y[i + 1]) * (t[i + 1] - t[i])).sum()
+    }
+}
+
+impl RrodmProblem<'_> {
+    /// The samples of a solution's trajectory.
+    pub fn samples(&self, trajectory: &[(f64, DVector<f64>)]) -> Result<Vec<RrodmSample>> {
+        let n = self.n();
+        trajectory
+            .iter()
+            .map(|(t, z)| {
+                let (q, qd) = (&z.as_slice()[..n], &z.as_slice()[n..2 * n]);
+                let chain = forward(self.robot, q);
+                let m = mass_matrix_at(self.robot, &chain);
+                let tau = self.torque(z.as_slice())?;
+                let bias = inverse_dynamics_at(self.robot, &chain, qd, &vec![0.0; n], true);
+                let qdd = Cholesky::new(&m, "mass matrix")?.solve(&(DVector::from_column_slice(&tau) - &bias));
+                Ok(RrodmSample {
+                    t: *t,
+                    q: q.to_vec(),
+                    qd: qd.to_vec(),
+                    tau,
+                    bias: bias.as_slice().to_vec(),
+                    qdd: qdd.as_slice().to_vec(),
+                    error: task_error(self.robot, &chain, &self.path.at(*t)).as_slice().to_vec(),
+                    dci: dci(&m, &self.dci_weights()),
+                    dci_identity: dci(&m, &DciWeights::identity()),
+                    cond_m: crate::measures::condition_number_spd(&m),
+                })
+            })
+            .collect()
+    }
+
+    /// The objective and its parts along sampled motion.
+    pub fn metrics(&self, s: &[RrodmSample]) -> RrodmMetrics {
+        let t: Vec<f64> = s.iter().map(|x| x.t).collect();
+        let w = &self.weights;
+        let col = |f: &dyn Fn(&RrodmSample) -> f64| s.iter().map(f).collect::<Vec<f64>>();
+        let dci_term = integrate(&t, &col(&|x| x.dci));
+        let torque_term = integrate(&t, &col(&|x| 0.5 * x.tau.iter().zip(&w.r).map(|(a, r)| r * a * a).sum::<f64>()));
+        let tracking_term =
+            integrate(&t, &col(&|x| 0.5 * x.error.iter().zip(&w.s).map(|(a, r)| r * a * a).sum::<f64>()));
+        let last = s.last().expect("samples");
+        let terminal_term = self.terminal_cost(&last.q, &last.qd);
+        let err2 = col(&|x| x.error.iter().map(|e| e * e).sum::<f64>());
+        let duration = t[t.len() - 1] - t[0];
+        RrodmMetrics {
+            objective: dci_term + torque_term + tracking_term + terminal_term,
+            dci_term,
+            torque_term,
+            tracking_term,
+            terminal_term,
+            track_rms: (integrate(&t, &err2) / duration).sqrt(),
+            final_error: err2[err2.len() - 1].sqrt(),
+            torque_sq: integrate(&t, &col(&|x| x.tau.iter().map(|a| a * a).sum::<f64>())),
+            dci_int: integrate(&t, &col(&|x| x.dci_identity)),
+            cond_m_mean: integrate(&t, &col(&|x| x.cond_m)) / duration,
+            cond_m_max: s.iter().map(|x| x.cond_m).fold(0.0, f64::max),
+        }
+    }
+}

@@ -1,0 +1,104 @@
+//! Fixed-step classical Runge–Kutta (RK4) with exact sensitivities of the discrete map:
+//! Φ = ∂z(t₁)/∂z(t₀) propagated through every stage with the right-hand side's Jacobian, so that
+//! Newton's method on shooting equations sees the exact derivative of what it solves.
+
+use crate::error::Result;
+use nalgebra::{DMatrix, DVector};
+
+/// A right-hand side z' = f(t, z), with its Jacobian ∂f/∂z on request.
+pub trait Rhs: Sync {
+    /// Dimension.
+    fn dim(&self) -> usize;
+    /// f(t, z).
+    fn f(&self, t: f64, z: &DVector<f64>) -> Result<DVector<f64>>;
+    /// f(t, z) and ∂f/∂z.
+    fn f_jac(&self, t: f64, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)>;
+}
+
+/// The result of integrating one segment.
+#[derive(Clone, Debug)]
+pub struct Segment {
+    /// z(t₁).
+    pub end: DVector<f64>,
+    /// ∂z(t₁)/∂z(t₀), when requested.
+    pub sensitivity: Option<DMatrix<f64>>,
+    /// (t, z) at every step, start included, when requested.
+    pub samples: Vec<(f64, DVector<f64>)>,
+}
+
+/// Integrates z' = f(t, z) from (t₀, z₀) to t₁ in `steps` RK4 steps.
+pub fn rk4(
+    rhs: &dyn Rhs,
+    t0: f64,
+    t1: f64,
+    z0: &DVector<f64>,
+    steps: usize,
+    sensitivity: bool,
+    record: bool,
+) -> Result<Segment> {
+    let h = (t1 - t0) / steps as f64;
+    let n = rhs.dim();
+    let mut z = z0.clone();
+    let mut p = if sensitivity { Some(DMatrix::identity(n, n)) } else { None };
+    let mut samples = Vec::new();
+    if record {
+        samples.push((t0, z.clone()));
+    }
+    for s in 0..steps {
+        let t = t0 + h * s as f64;
+        if let Some(pm) = p.as_mut() {
+            let (k1, a1) = rhs.f_jac(t, &z)?;
+            let (k2, a2) = rhs.f_jac(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
+            let (k3, a3) = rhs.f_jac(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
+            let (k4, a4) = rhs.f_jac(t + h, &(&z + &k3 * h))?;
+            let p1 = &a1 * &*pm;
+            let p2 = &a2 * (&*pm + &p1 * (h / 2.0));
+            let p3 = &a3 * (&*pm + &p2 * (h / 2.0));
+            let p4 = &a4 * (&*pm + &p3 * h);
+            *pm += (p1 + p2 * 2.0 + p3 * 2.0 + p4) * (h / 6.0);
+            z += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        } else {
+            let k1 = rhs.f(t, &z)?;
+            let k2 = rhs.f(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
+            let k3 = rhs.f(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
+            let k4 = rhs.f(t + h, &(&z + &k3 * h))?;
+            z += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        }
+        if record {
+            samples.push((t + h, z.clone()));
+        }
+    }
+    Ok(Segment { end: z, sensitivity: p, samples })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// z' = A z + (sin t, 0): the exact flow and its sensitivity e^{A h} are known.
+    struct Linear;
+    impl Rhs for Linear {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn f(&self, t: f64, z: &DVector<f64>) -> Result<DVector<f64>> {
+            Ok(DVector::from_vec(vec![z[1] + t.sin(), -4.0 * z[0]]))
+        }
+        fn f_jac(&self, t: f64, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+            Ok((self.f(t, z)?, DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -4.0, 0.0])))
+        }
+    }
+
+    #[test]
+    fn rk4_sensitivity_is_the_exact_flow_derivative_of_a_linear_system() {
+        let z0 = DVector::from_vec(vec![0.3, -0.2]);
+        let seg = rk4(&Linear, 0.0, 1.0, &z0, 200, true, false).unwrap();
+        // Flow of the homogeneous part: rotation-like with ω = 2.
+        let (c, s) = (2.0f64.cos(), 2.0f64.sin());
+        let phi = DMatrix::from_row_slice(2, 2, &[c, s / 2.0, -2.0 * s, c]);
+        assert!((seg.sensitivity.unwrap() - phi).amax() < 1e-8);
+        // Particular solution by variation of constants, checked against a fine reference run.
+        let fine = rk4(&Linear, 0.0, 1.0, &z0, 4000, false, false).unwrap();
+        assert!((seg.end - fine.end).amax() < 1e-9);
+    }
+}

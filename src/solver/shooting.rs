@@ -1,0 +1,291 @@
+//! Multiple shooting with Newton's method for two-point boundary-value problems
+//! z' = f(t, z), r₀(z(t₀)) = 0, r_f(z(t_f)) = 0 — the method of IMSL's BVPMS that the thesis
+//! used (§4.3). Segments are integrated by RK4 with exact sensitivities; the almost block
+//! diagonal Newton system is solved by banded LU with partial pivoting (no condensing, which
+//! is unstable for the exponentially dichotomous state–costate systems of optimal control).
+
+use super::banded::BandMatrix;
+use super::ode::{Rhs, Segment, rk4};
+use crate::error::{Error, Result};
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// The boundary conditions of a TPBVP.
+pub trait Boundary: Sync {
+    /// r₀(z₀) and ∂r₀/∂z₀ (m₀ rows).
+    fn initial(&self, z0: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)>;
+    /// r_f(z_f) and ∂r_f/∂z_f (dim − m₀ rows).
+    fn terminal(&self, zf: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)>;
+}
+
+/// Options of [`shoot`].
+#[derive(Clone, Debug)]
+pub struct ShootingOptions {
+    /// RK4 steps per segment.
+    pub substeps: usize,
+    /// Newton iteration limit.
+    pub max_iterations: usize,
+    /// Convergence: scaled residual max |Fᵢ| / (1 + |zᵢ|) below this.
+    pub tolerance: f64,
+    /// Smallest damping factor tried before giving up.
+    pub min_damping: f64,
+    /// How a damped step is accepted.
+    pub damping: Damping,
+}
+
+/// The acceptance test of a damped Newton step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Damping {
+    /// Deuflhard's natural monotonicity test: ‖J⁻¹F(s + αΔ)‖ ≤ (1 − α/4)‖Δ‖ (affine invariant).
+    Natural,
+    /// Armijo decrease of the residual norm ‖F‖₂.
+    Residual,
+}
+
+impl Default for ShootingOptions {
+    fn default() -> Self {
+        Self {
+            substeps: 10,
+            max_iterations: 60,
+            tolerance: 1e-10,
+            min_damping: 1.0 / 4096.0,
+            damping: Damping::Natural,
+        }
+    }
+}
+
+/// What the Newton iteration did.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ShootingReport {
+    /// Newton iterations.
+    pub iterations: usize,
+    /// Scaled residual before each iteration and at the end.
+    pub residuals: Vec<f64>,
+    /// Damping factor of each step.
+    pub damping: Vec<f64>,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+}
+
+/// A converged solution: node values, the fine trajectory (every RK4 step) and the report.
+#[derive(Clone, Debug)]
+pub struct ShootingSolution {
+    /// z at the nodes.
+    pub nodes: Vec<DVector<f64>>,
+    /// (t, z) at every RK4 step of every segment.
+    pub trajectory: Vec<(f64, DVector<f64>)>,
+    /// Report.
+    pub report: ShootingReport,
+}
+
+struct Eval {
+    residual: DVector<f64>,
+    scaled: f64,
+    segments: Vec<Segment>,
+    r0: (DVector<f64>, DMatrix<f64>),
+    rf: (DVector<f64>, DMatrix<f64>),
+}
+
+fn evaluate(
+    rhs: &dyn Rhs,
+    bc: &dyn Boundary,
+    times: &[f64],
+    s: &[DVector<f64>],
+    substeps: usize,
+    jac: bool,
+    record: bool,
+) -> Result<Eval> {
+    let k = times.len() - 1;
+    let segments: Vec<Segment> = (0..k)
+        .into_par_iter()
+        .map(|i| rk4(rhs, times[i], times[i + 1], &s[i], substeps, jac, record))
+        .collect::<Result<_>>()?;
+    let n = rhs.dim();
+    let r0 = bc.initial(&s[0])?;
+    let rf = bc.terminal(&s[k])?;
+    let mut residual = DVector::zeros(n * (k + 1));
+    let mut weighted = DVector::zeros(n * (k + 1));
+    let m0 = r0.0.len();
+    for i in 0..m0 {
+        residual[i] = r0.0[i];
+        weighted[i] = r0.0[i] / (1.0 + s[0].amax());
+    }
+    for (i, seg) in segments.iter().enumerate() {
+        let d = &seg.end - &s[i + 1];
+        for j in 0..n {
+            residual[m0 + n * i + j] = d[j];
+            weighted[m0 + n * i + j] = d[j] / (1.0 + s[i + 1][j].abs());
+        }
+    }
+    for i in 0..rf.0.len() {
+        residual[m0 + n * k + i] = rf.0[i];
+        weighted[m0 + n * k + i] = rf.0[i] / (1.0 + s[k].amax());
+    }
+    // max |Fᵢ| / (1 + |zᵢ|).
+    let scaled = if weighted.iter().all(|x| x.is_finite()) { weighted.amax() } else { f64::INFINITY };
+    Ok(Eval { residual, scaled, segments, r0, rf })
+}
+
+/// Solves the TPBVP by damped Newton on the multiple-shooting equations from the node guess `s`
+/// (one state per node time). Fails with [`Error::NotConverged`] and the residual reached.
+pub fn shoot(
+    rhs: &dyn Rhs,
+    bc: &dyn Boundary,
+    times: &[f64],
+    guess: Vec<DVector<f64>>,
+    opts: &ShootingOptions,
+) -> Result<ShootingSolution> {
+    let start = Instant::now();
+    let n = rhs.dim();
+    let k = times.len().saturating_sub(1);
+    if k == 0 || guess.len() != k + 1 {
+        return Err(Error::invalid(
+            "shooting nodes",
+            format!("need at least 2 nodes with a guess at each (got {} times, {} guesses)", times.len(), guess.len()),
+        ));
+    }
+    let mut s = guess;
+    let mut ev = evaluate(rhs, bc, times, &s, opts.substeps, true, false)?;
+    let mut report = ShootingReport { iterations: 0, residuals: vec![ev.scaled], damping: Vec::new(), seconds: 0.0 };
+    let fail = |report: &ShootingReport, why: &str| Error::NotConverged {
+        solver: "multiple-shooting Newton".into(),
+        iterations: report.iterations,
+        residual: *report.residuals.last().unwrap_or(&f64::NAN),
+        tolerance: opts.tolerance,
+        context: format!(
+            " ({why}; residuals {}; damping {})",
+            report.residuals.iter().map(|r| format!("{r:.1e}")).collect::<Vec<_>>().join(" "),
+            report.damping.iter().map(|a| format!("{a}")).collect::<Vec<_>>().join(" ")
+        ),
+    };
+    if !ev.scaled.is_finite() {
+        return Err(fail(&report, "the initial guess blows up"));
+    }
+    let total = n * (k + 1);
+    let m0 = ev.r0.0.len();
+    while ev.scaled > opts.tolerance {
+        if report.iterations >= opts.max_iterations {
+            return Err(fail(&report, "iteration limit"));
+        }
+        // Newton matrix: rows [r₀; continuity 0..k−1; r_f], columns [s₀ … s_k].
+        let (kl, ku) = (n + m0, 2 * n);
+        let mut a = BandMatrix::zeros(total, kl, ku);
+        for i in 0..m0 {
+            for j in 0..n {
+                a.set(i, j, ev.r0.1[(i, j)]);
+            }
+        }
+        for (seg_i, seg) in ev.segments.iter().enumerate() {
+            let g = seg.sensitivity.as_ref().expect("sensitivity");
+            for r in 0..n {
+                let row = m0 + n * seg_i + r;
+                for c in 0..n {
+                    a.set(row, n * seg_i + c, g[(r, c)]);
+                }
+                a.set(row, n * (seg_i + 1) + r, -1.0);
+            }
+        }
+        for i in 0..ev.rf.0.len() {
+            for j in 0..n {
+                a.set(m0 + n * k + i, n * k + j, ev.rf.1[(i, j)]);
+            }
+        }
+        let rhs_vec: Vec<f64> = ev.residual.iter().map(|x| -x).collect();
+        let delta = a.solve(&rhs_vec).map_err(|_| fail(&report, "singular Newton matrix"))?;
+        // Damped step, from twice the previous damping factor down, the first that passes:
+        // - Residual: the Armijo test on ‖F‖₂;
+        // - Natural: Deuflhard's affine-invariant ‖J⁻¹F(s + αΔ)‖ ≤ (1 − α/4)‖Δ‖.
+        let dnorm = delta.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let merit = |e: &Eval| e.residual.norm();
+        let f0 = merit(&ev);
+        let trial_at = |alpha: f64| -> Vec<DVector<f64>> {
+            (0..=k).map(|i| &s[i] + DVector::from_column_slice(&delta[n * i..n * (i + 1)]) * alpha).collect()
+        };
+        let previous = report.damping.last().copied().unwrap_or(1.0);
+        let mut alpha = (2.0 * previous).min(1.0);
+        let accepted = loop {
+            let trial = trial_at(alpha);
+            let full = alpha == 1.0 && previous == 1.0;
+            if let Ok(e) = evaluate(rhs, bc, times, &trial, opts.substeps, full, false) {
+                let ok = e.scaled.is_finite()
+                    && (e.scaled <= opts.tolerance
+                        || match opts.damping {
+                            Damping::Natural => {
+                                let neg: Vec<f64> = e.residual.iter().map(|x| -x).collect();
+                                a.solve(&neg).is_ok_and(|bar| {
+                                    bar.iter().map(|x| x * x).sum::<f64>().sqrt() <= (1.0 - alpha / 4.0) * dnorm
+                                })
+                            }
+                            Damping::Residual => merit(&e) <= (1.0 - 1e-4 * alpha) * f0,
+                        });
+                if ok {
+                    break Some((trial, e, full, alpha));
+                }
+            }
+            alpha *= 0.5;
+            if alpha < opts.min_damping {
+                break None;
+            }
+        };
+        let Some((trial, e, has_jac, alpha)) = accepted else {
+            report.seconds = start.elapsed().as_secs_f64();
+            return Err(fail(&report, "stalled: no damped step reduces the residual"));
+        };
+        s = trial;
+        ev = if has_jac { e } else { evaluate(rhs, bc, times, &s, opts.substeps, true, false)? };
+        report.iterations += 1;
+        report.residuals.push(ev.scaled);
+        report.damping.push(alpha);
+    }
+    let fine = evaluate(rhs, bc, times, &s, opts.substeps, false, true)?;
+    let mut trajectory = Vec::new();
+    for (i, seg) in fine.segments.into_iter().enumerate() {
+        let skip = if i == 0 { 0 } else { 1 };
+        trajectory.extend(seg.samples.into_iter().skip(skip));
+    }
+    report.seconds = start.elapsed().as_secs_f64();
+    Ok(ShootingSolution { nodes: s, trajectory, report })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The linear BVP y'' = 400 y, y(0) = 1, y'(1) = 0, with solution y = cosh(20(1 − t))/cosh(20):
+    /// growing and decaying modes e^{±20t}, the case multiple shooting exists for.
+    struct Hyper;
+    impl Rhs for Hyper {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn f(&self, _t: f64, z: &DVector<f64>) -> Result<DVector<f64>> {
+            Ok(DVector::from_vec(vec![z[1], 400.0 * z[0]]))
+        }
+        fn f_jac(&self, t: f64, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+            Ok((self.f(t, z)?, DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 400.0, 0.0])))
+        }
+    }
+    struct Bc;
+    impl Boundary for Bc {
+        fn initial(&self, z0: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+            Ok((DVector::from_vec(vec![z0[0] - 1.0]), DMatrix::from_row_slice(1, 2, &[1.0, 0.0])))
+        }
+        fn terminal(&self, zf: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+            Ok((DVector::from_vec(vec![zf[1]]), DMatrix::from_row_slice(1, 2, &[0.0, 1.0])))
+        }
+    }
+
+    #[test]
+    fn shooting_solves_a_stiff_linear_bvp() {
+        // ω = 20 over t ∈ [0, 1]: e^20 growth defeats single shooting; 20 segments do not.
+        let times: Vec<f64> = (0..=20).map(|i| i as f64 / 20.0).collect();
+        let guess = vec![DVector::zeros(2); 21];
+        let sol = shoot(&Hyper, &Bc, &times, guess, &ShootingOptions { substeps: 40, ..Default::default() }).unwrap();
+        assert!(sol.report.iterations <= 2, "a linear problem converges in one Newton step: {:?}", sol.report);
+        for (t, z) in &sol.trajectory {
+            let y = (20.0 * (1.0 - t)).cosh() / 20.0f64.cosh();
+            assert!((z[0] - y).abs() < 1e-5 * (1.0 + y), "t = {t}: {} vs {y}", z[0]);
+        }
+    }
+}
