@@ -69,12 +69,13 @@ impl Scenario {
     /// Replaces the sample count (`--samples`).
     pub fn with_samples(mut self, samples: usize) -> Result<Self> {
         if samples < 2 {
-            return Err(Error::Scenario {
-                name: self.name,
-                reason: format!("a sample count of {samples}: need at least 2"),
-            });
+            let what = if matches!(self.method, Method::Rrodm(_)) { "a node count" } else { "a sample count" };
+            return Err(Error::Scenario { name: self.name, reason: format!("{what} of {samples}: need at least 2") });
         }
         self.samples = samples;
+        if let Method::Rrodm(o) = &mut self.method {
+            o.segments = samples - 1;
+        }
         Ok(self)
     }
 }
@@ -161,6 +162,7 @@ pub fn builtin_scenario(name: &str) -> Option<Scenario> {
                     seed: SeedKind::Pinv,
                     continuation: vec![0.01, 0.003, 0.001],
                     initial_velocity: None,
+                    refine_substeps: 0,
                 }),
                 robot,
             }
@@ -182,6 +184,9 @@ pub fn builtin_scenario(name: &str) -> Option<Scenario> {
                     seed: SeedKind::Rrokm,
                     continuation: vec![0.01, 0.003, 0.001],
                     initial_velocity: None,
+                    // RK4 with 10 steps per 1/30 s segment misses the fast wrist modes by ~5e-5 rad;
+                    // 30 steps bring the motion within 1e-6 rad of its continuous dynamics.
+                    refine_substeps: 30,
                 }),
             }
         }
@@ -219,6 +224,7 @@ struct RrodmEntry {
     damping: Option<String>,
     continuation: Option<Vec<f64>>,
     qdot_rad: Option<Vec<f64>>,
+    refine_substeps: Option<usize>,
 }
 
 /// A diagonal weight: a scalar multiple of I or the diagonal itself.
@@ -483,6 +489,7 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
                 seed,
                 continuation: r.continuation.clone().unwrap_or_else(|| vec![0.01, 0.003, 0.001]),
                 initial_velocity: r.qdot_rad.clone(),
+                refine_substeps: r.refine_substeps.unwrap_or(0),
             })
         }
         m => return Err(bad(format!("method `{m}` is not rrokm, local or rrodm"))),

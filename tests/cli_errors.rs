@@ -281,3 +281,57 @@ fn unknown_scenario_and_method() {
     );
     assert!(!out.exists());
 }
+
+#[test]
+fn rrodm_indefinite_weight() {
+    let out = temp_out("indef");
+    fails_with(
+        &["rrodm", "--scenario", data("rrodm_indefinite.toml").to_str().unwrap(), "--out", out.to_str().unwrap()],
+        "weight R: must be positive definite; entry 2 is -0.002",
+    );
+    fails_with(
+        &["rrodm", "--scenario", "planar-rrodm", "--q-scale", "-1", "--out", out.to_str().unwrap()],
+        "--q-scale",
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn rrodm_node_count_of_one() {
+    let out = temp_out("nodes");
+    fails_with(
+        &["rrodm", "--scenario", "planar-rrodm", "--samples", "1", "--out", out.to_str().unwrap()],
+        "a node count of 1",
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn rrodm_that_newton_cannot_solve_reports_the_residual() {
+    let out = temp_out("unsolvable");
+    fails_with(
+        &["rrodm", "--scenario", data("rrodm_unsolvable.toml").to_str().unwrap(), "--out", out.to_str().unwrap()],
+        "did not converge after 2 iterations: residual",
+    );
+    assert!(!out.exists(), "nothing half-written");
+}
+
+#[test]
+fn rrodm_writes_the_spec_outputs() {
+    let out = temp_out("rrodm-ok");
+    let (code, _, stderr) = dexplore(&["rrodm", "--scenario", "planar-rrodm", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for col in ["t", "q_1", "x_1", "xdes_2", "m1", "m4", "qdot_1", "qdot_3", "tau_1", "tau_3", "dci", "cond_m"] {
+        assert!(header.contains(&col), "missing column {col}");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(summary["residual"].as_f64().unwrap() <= 1e-9);
+    for png in ["configurations.png", "tracking_error.png", "torques.png", "dci.png", "cond_m.png", "perturbation.png"]
+    {
+        assert!(out.join(png).exists(), "{png}");
+    }
+    std::fs::remove_dir_all(&out).ok();
+}

@@ -48,6 +48,7 @@ pub fn experiments() -> Vec<Experiment> {
         Experiment { name: "maps", title: "Workspace dexterity maps", run: maps },
         Experiment { name: "bench", title: "Batch evaluation throughput", run: bench_section },
         Experiment { name: "rrokm", title: "RROKM: chapter 3 and §5.3", run: rrokm_section },
+        Experiment { name: "rrodm", title: "RRODM: chapter 4 and §5.4", run: rrodm_section },
     ]
 }
 
@@ -467,5 +468,145 @@ fn rrokm_section(ctx: &Context) -> Result<String> {
         it_mean(&mc)
     )
     .ok();
+    Ok(s)
+}
+
+fn rrodm_section(ctx: &Context) -> Result<String> {
+    use crate::report::plot::{Series, Stroke, line_plot};
+    let mut s = String::new();
+    let fig = |name: &str| ctx.dir.file(format!("rrodm/{name}.png"));
+    let mut runs = Vec::new();
+    for name in ["planar-rrodm", "rediestro-rrodm"] {
+        for qs in [1.0, 0.0] {
+            let sc = crate::scenario::builtin_scenario(name).expect("built-in");
+            let r = super::solve_rrodm(&sc, super::rrodm_options(&sc, Some(qs))?, ctx.evaluator()?)?;
+            let d = ctx
+                .dir
+                .file(format!("rrodm/runs/{name}_q{}/x", if qs == 0.0 { "0" } else { "0.01" }))?
+                .parent()
+                .expect("dir")
+                .to_path_buf();
+            super::write_rrodm(&sc, &r, &d)?;
+            runs.push((name, qs, sc, r));
+        }
+    }
+    let get = |name: &str, qs: f64| runs.iter().find(|r| r.0 == name && r.1 == qs).expect("run");
+    let t_of = |r: &super::RrodmResult| r.samples.iter().map(|x| x.t).collect::<Vec<f64>>();
+    // Planar (Fig 4.2–4.12): copies of the run plots under the thesis's names, and the comparisons.
+    for (qs, tag) in [(1.0, "with"), (0.0, "without")] {
+        let (_, _, _, _) = get("planar-rrodm", qs);
+        let dir = if qs == 0.0 { "q0" } else { "q0.01" };
+        let base = ctx.dir.path().join(format!("rrodm/runs/planar-rrodm_{dir}"));
+        let names: &[(&str, &str)] = if qs == 1.0 {
+            &[
+                ("configurations", "fig4_2_configurations"),
+                ("tracking_error", "fig4_3_tracking_error"),
+                ("dci", "fig4_4_dci"),
+                ("torques", "fig4_5_torques"),
+                ("cond_m", "fig4_9_cond_m_with_dci"),
+                ("perturbation", "fig4_11_relative_error_with_dci"),
+            ]
+        } else {
+            &[
+                ("configurations", "fig4_6_configurations_without_dci"),
+                ("tracking_error", "fig4_7_tracking_error_without_dci"),
+                ("torques", "fig4_8_torques_without_dci"),
+                ("cond_m", "fig4_10_cond_m_without_dci"),
+                ("perturbation", "fig4_12_relative_error_without_dci"),
+            ]
+        };
+        for (from, to) in names {
+            std::fs::copy(base.join(format!("{from}.png")), fig(to)?)
+                .map_err(|e| crate::Error::io(base.join(from), e))?;
+        }
+        let _ = tag;
+    }
+    let cond_fig = |name: &str, file: &str, title: &str| -> Result<()> {
+        let (a, b) = (&get(name, 1.0).3, &get(name, 0.0).3);
+        line_plot(
+            &fig(file)?,
+            title,
+            "t (s)",
+            "cond(M)",
+            &[
+                Series::new("with DCI (Q = 0.01 I)", t_of(a), a.samples.iter().map(|x| x.cond_m).collect(), 0),
+                Series::new("without DCI (Q = 0)", t_of(b), b.samples.iter().map(|x| x.cond_m).collect(), 1)
+                    .stroke(Stroke::Dashed),
+            ],
+            false,
+        )
+    };
+    cond_fig(
+        "planar-rrodm",
+        "fig4_9_10_cond_m_with_and_without_dci",
+        "Fig 4.9–4.10: cond(M) along planar-rrodm, with and without DCI",
+    )?;
+    cond_fig(
+        "rediestro-rrodm",
+        "fig5_11_cond_m_with_and_without_dci",
+        "Fig 5.11/5.12: cond(M) of REDIESTRO, with (—) and without (---) DCI",
+    )?;
+    // REDIESTRO (Fig 5.7–5.11).
+    let base = ctx.dir.path().join("rrodm/runs/rediestro-rrodm_q0.01");
+    for (from, to) in [
+        ("joints", "fig5_7_joints"),
+        ("tracking_error", "fig5_8_tracking_error"),
+        ("torques", "fig5_9_10_torques"),
+        ("dci", "fig5_10_dci"),
+    ] {
+        std::fs::copy(base.join(format!("{from}.png")), fig(to)?).map_err(|e| crate::Error::io(base.join(from), e))?;
+    }
+
+    s += "Every run writes `trajectory.csv` (SPEC §7 columns plus the task error), `summary.json` (weights, Newton \
+          iterations, residual history, damping factors, continuation steps, times, P and its parts) and plots under \
+          `rrodm/runs/`. The conditions solved are those of SPEC §5 (the thesis's (4.52) doubles the M⁻¹R⁻¹M⁻ᵀλ₂ \
+          term and (5.14) holds M constant between samples; neither erratum is used). Multiple shooting: 30 \
+          segments, RK4 with 10 steps each and exact sensitivities, damped Newton, banded LU.\n\n";
+    s += "| thesis | dexplore |\n|---|---|\n";
+    s += "| Fig 4.2 configurations, 4.3 tracking error, 4.4 DCI, 4.5 torques (Q = 0.01) | ![](rrodm/fig4_2_configurations.png) ![](rrodm/fig4_3_tracking_error.png) ![](rrodm/fig4_4_dci.png) ![](rrodm/fig4_5_torques.png) |\n";
+    s += "| Fig 4.6–4.8 without DCI (Q = 0) | ![](rrodm/fig4_6_configurations_without_dci.png) ![](rrodm/fig4_7_tracking_error_without_dci.png) ![](rrodm/fig4_8_torques_without_dci.png) |\n";
+    s += "| Fig 4.9, 4.10 cond(M) with and without DCI | ![](rrodm/fig4_9_10_cond_m_with_and_without_dci.png) |\n";
+    s += "| Fig 4.11, 4.12 relative errors, δτ̃ = (0.001, 0.001, 0.0001)∘τ̃ | ![](rrodm/fig4_11_relative_error_with_dci.png) ![](rrodm/fig4_12_relative_error_without_dci.png) |\n";
+    s += "| Fig 5.7 joints, 5.8 tracking error, 5.9–5.10 torques, 5.10 DCI (Q = 0.01) | ![](rrodm/fig5_7_joints.png) ![](rrodm/fig5_8_tracking_error.png) ![](rrodm/fig5_9_10_torques.png) ![](rrodm/fig5_10_dci.png) |\n";
+    s += "| Fig 5.11 (5.12) cond(M) with and without DCI | ![](rrodm/fig5_11_cond_m_with_and_without_dci.png) |\n\n";
+    s += "| run | Newton iterations | continuation | last residuals (scaled) | solve time | P | track RMS | final error | mean / max cond(M) |\n|---|---|---|---|---|---|---|---|---|\n";
+    for (name, qs, _, r) in &runs {
+        let rep = &r.run.solution.report;
+        let tail: Vec<String> = rep.residuals.iter().rev().take(4).rev().map(|x| format!("{x:.1e}")).collect();
+        let cont = if r.run.continuation.is_empty() {
+            "no".to_string()
+        } else {
+            r.run
+                .continuation
+                .iter()
+                .map(|(c, i)| format!("{}:{i}", if *c == 1.0 { "target".to_string() } else { format!("Q={c}") }))
+                .collect::<Vec<_>>()
+                .join(" → ")
+        };
+        writeln!(
+            s,
+            "| {name}, Q = {} | {} | {cont} | {} | {:.2} s | {:.4} | {:.2e} m | {:.2e} m | {:.2} / {:.2} |",
+            if *qs == 0.0 { "0" } else { "0.01 I" },
+            r.run.total_iterations,
+            tail.join(" → "),
+            rep.seconds,
+            r.metrics.objective,
+            r.metrics.track_rms,
+            r.metrics.final_error,
+            r.metrics.cond_m_mean,
+            r.metrics.cond_m_max
+        )
+        .ok();
+    }
+    let (a, b) = (&get("planar-rrodm", 1.0).3.metrics, &get("planar-rrodm", 0.0).3.metrics);
+    let (c, d) = (&get("rediestro-rrodm", 1.0).3.metrics, &get("rediestro-rrodm", 0.0).3.metrics);
+    s += "\n| claim | measured |\n|---|---|\n";
+    writeln!(s, "| cond(M) along planar-rrodm is lower with Q = 0.01 than with Q = 0 (Fig 4.9–4.10) | mean {:.3} vs {:.3}, max {:.3} vs {:.3} — {} |", a.cond_m_mean, b.cond_m_mean, a.cond_m_max, b.cond_m_max, if a.cond_m_mean < b.cond_m_mean && a.cond_m_max < b.cond_m_max { "holds (more mildly than the thesis's figures suggest, as SPEC §5 notes)" } else { "FAILS" }).ok();
+    writeln!(s, "| the conditioning of M(q) is better with DCI on REDIESTRO (Fig 5.12) | mean {:.1} vs {:.1}, max {:.1} vs {:.1} |", c.cond_m_mean, d.cond_m_mean, c.cond_m_max, d.cond_m_max).ok();
+    writeln!(s, "| RRODM tracks with a small error that is the weights' compromise (Fig 4.3, 5.8) | planar: RMS {:.2e} m, final {:.2e} m; REDIESTRO: RMS {:.2e} m, final {:.2e} m (holding the arm against gravity) |", a.track_rms, a.final_error, c.track_rms, c.final_error).ok();
+    s += "\nOptimality is checked in `tests/rrodm.rs`: the returned τ(t), simulated forward by an independent RK4 at 40 \
+          steps per output interval, reproduces q(t) to 1e-6 rad, and smooth random perturbations ε·δτ raise P by \
+          O(ε²) ((P(ε) − P(0))/ε² stays bounded as ε goes from 1e-2 to 1e-3). The right-hand side, the boundary \
+          conditions and their Jacobians are checked against central differences of H and φ.\n";
     Ok(s)
 }

@@ -355,6 +355,10 @@ pub struct RrodmOptions {
     pub continuation: Vec<f64>,
     /// q̇(t₀) (default: at rest).
     pub initial_velocity: Option<Vec<f64>>,
+    /// After convergence, solve again with this many RK4 steps per segment from the converged
+    /// nodes (a few Newton iterations) when it exceeds `shooting.substeps`: the accuracy of a fine
+    /// integrator for the price of a coarse one's iterations.
+    pub refine_substeps: usize,
 }
 
 /// The result of [`rrodm`].
@@ -370,6 +374,10 @@ pub struct RrodmRun {
     pub seed_seconds: f64,
     /// Newton iterations over all continuation steps.
     pub total_iterations: usize,
+    /// Refinement: (substeps, Newton iterations, largest change of any node value).
+    pub refinement: Option<(usize, usize, f64)>,
+    /// The Newton report of the coarse solve (before refinement); `solution.report` is the last.
+    pub coarse_report: crate::solver::ShootingReport,
 }
 
 /// Central finite differences of samples on a uniform grid (second-order one-sided at the ends),
@@ -464,6 +472,22 @@ pub fn kinematic_guess(
 
 /// Solves RRODM: Newton from the kinematic guess, and if that fails, continuation in Q.
 pub fn rrodm(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &RrodmOptions) -> Result<RrodmRun> {
+    let mut run = solve_coarse(robot, path, q0, qd0, opts)?;
+    if opts.refine_substeps > opts.shooting.substeps {
+        let p = RrodmProblem { robot, path, weights: opts.weights.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
+        let o = crate::solver::ShootingOptions { substeps: opts.refine_substeps, ..opts.shooting.clone() };
+        let fine = crate::solver::shoot(&p, &p, &run.times, run.solution.nodes.clone(), &o)?;
+        let change = fine.nodes.iter().zip(&run.solution.nodes).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max);
+        run.total_iterations += fine.report.iterations;
+        run.refinement = Some((opts.refine_substeps, fine.report.iterations, change));
+        let mut report = fine.report.clone();
+        report.seconds += run.solution.report.seconds;
+        run.solution = crate::solver::ShootingSolution { report, ..fine };
+    }
+    Ok(run)
+}
+
+fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &RrodmOptions) -> Result<RrodmRun> {
     let (n, m) = (robot.dof(), robot.task_dim());
     opts.weights.check(n, m)?;
     robot.check_q("initial configuration", q0)?;
@@ -499,7 +523,15 @@ pub fn rrodm(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &Rro
     match direct {
         Ok(solution) => {
             let total_iterations = solution.report.iterations;
-            Ok(RrodmRun { solution, times, continuation: Vec::new(), seed_seconds, total_iterations })
+            Ok(RrodmRun {
+                coarse_report: solution.report.clone(),
+                solution,
+                times,
+                continuation: Vec::new(),
+                seed_seconds,
+                total_iterations,
+                refinement: None,
+            })
         }
         Err(first) if !opts.continuation.is_empty() => {
             // Continuation: solve with larger Q first, each solution seeding the next.
@@ -539,12 +571,15 @@ pub fn rrodm(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &Rro
                 nodes = sol.nodes.clone();
                 last = Some(sol);
             }
+            let solution = last.expect("target step");
             Ok(RrodmRun {
-                solution: last.expect("target step"),
+                coarse_report: solution.report.clone(),
+                solution,
                 times,
                 continuation: steps,
                 seed_seconds,
                 total_iterations: total,
+                refinement: None,
             })
         }
         Err(e) => Err(e),
@@ -650,12 +685,13 @@ impl RrodmProblem<'_> {
             .collect()
     }
 
-    /// The objective and its parts along sampled motion.
+    /// The objective (with this problem's weights) and its parts along a sampled motion.
     pub fn metrics(&self, s: &[RrodmSample]) -> RrodmMetrics {
         let t: Vec<f64> = s.iter().map(|x| x.t).collect();
         let w = &self.weights;
         let col = |f: &dyn Fn(&RrodmSample) -> f64| s.iter().map(f).collect::<Vec<f64>>();
-        let dci_term = integrate(&t, &col(&|x| x.dci));
+        let qw = self.dci_weights();
+        let dci_term = integrate(&t, &col(&|x| dci(&crate::dynamics::mass_matrix(self.robot, &x.q), &qw)));
         let torque_term = integrate(&t, &col(&|x| 0.5 * x.tau.iter().zip(&w.r).map(|(a, r)| r * a * a).sum::<f64>()));
         let tracking_term =
             integrate(&t, &col(&|x| 0.5 * x.error.iter().zip(&w.s).map(|(a, r)| r * a * a).sum::<f64>()));

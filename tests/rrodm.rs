@@ -1,0 +1,307 @@
+//! RRODM: the optimality conditions against finite differences of H and φ, Newton convergence
+//! on the built-in runs, optimality of the returned torques by an independent simulation, the
+//! thesis's claim on cond(M), and bad input.
+
+mod common;
+
+use common::*;
+use dexplore::batch::CpuEvaluator;
+use dexplore::commands::{RrodmResult, rrodm_options, solve_rrodm};
+use dexplore::dynamics::{forward_dynamics, inverse_dynamics, mass_matrix};
+use dexplore::kinematics::forward;
+use dexplore::measures::{DciWeights, dci};
+use dexplore::resolve::rrodm::{RrodmProblem, Weights};
+use dexplore::resolve::task::task_error;
+use dexplore::scenario::{Scenario, builtin_scenario};
+use dexplore::solver::{Boundary, Rhs};
+use dexplore::trajectory::TaskPath;
+use dexplore::util::SplitMix64;
+use nalgebra::{DVector, Vector3};
+use std::sync::OnceLock;
+
+/// H(y, λ, τ) = L + λ₁ᵀq̇ + λ₂ᵀM⁻¹(τ − b), from the core's dynamics and measures.
+fn hamiltonian(p: &RrodmProblem, t: f64, z: &[f64], tau: &[f64]) -> f64 {
+    let n = p.robot.dof();
+    let (q, v, l1, l2) = (&z[..n], &z[n..2 * n], &z[2 * n..3 * n], &z[3 * n..]);
+    let m = mass_matrix(p.robot, q);
+    let mu = dci(&m, &DciWeights(Some(p.weights.q.clone())));
+    let e = task_error(p.robot, &forward(p.robot, q), &p.path.at(t));
+    let l = mu
+        + 0.5 * tau.iter().zip(&p.weights.r).map(|(a, r)| r * a * a).sum::<f64>()
+        + 0.5 * e.iter().zip(&p.weights.s).map(|(a, s)| s * a * a).sum::<f64>();
+    let qdd = forward_dynamics(p.robot, q, v, tau).unwrap();
+    l + l1.iter().zip(v).map(|(a, b)| a * b).sum::<f64>() + l2.iter().zip(qdd.iter()).map(|(a, b)| a * b).sum::<f64>()
+}
+
+fn problems() -> Vec<(dexplore::Robot, TaskPath)> {
+    let mut v = Vec::new();
+    for robot in [dexplore::robot::planar3(), dexplore::robot::rediestro(), random_arm()] {
+        let q0 = robot.home.clone().unwrap_or(vec![0.3; robot.dof()]);
+        let c = forward(&robot, &q0);
+        let path = TaskPath {
+            position: dexplore::trajectory::PositionPath::Line {
+                from: c.tool.pos,
+                to: c.tool.pos + Vector3::new(0.2, -0.1, 0.15),
+            },
+            orientation: TaskPath::turn(c.tool.rot, Vector3::new(0.3, 1.0, -0.2), 0.4),
+            duration: 1.0,
+        };
+        v.push((robot, path));
+    }
+    v
+}
+
+#[test]
+fn right_hand_side_is_the_symplectic_gradient_of_h_at_the_optimal_torque() {
+    let mut rng = SplitMix64::new(61);
+    for (robot, path) in problems() {
+        let (n, m) = (robot.dof(), robot.task_dim());
+        let w = Weights {
+            q: (0..n * (n + 1) / 2).map(|_| rng.range(0.0, 0.1)).collect(),
+            r: (0..n).map(|_| rng.range(0.01, 0.1)).collect(),
+            s: (0..m).map(|_| rng.range(10.0, 100.0)).collect(),
+            w1: vec![10.0; m],
+            w2: vec![5.0; m],
+        };
+        let p = RrodmProblem { robot: &robot, path: &path, weights: w, q0: vec![0.0; n], qd0: vec![0.0; n] };
+        for _ in 0..5 {
+            let (q, v, _) = random_state(&robot, &mut rng);
+            let mut z: Vec<f64> = q.clone();
+            z.extend(&v);
+            z.extend((0..2 * n).map(|_| rng.normal()));
+            let t = rng.uniform();
+            let f = p.f(t, &DVector::from_column_slice(&z)).unwrap();
+            let tau = p.torque(&z).unwrap();
+            let h = 1e-6;
+            // ∂H/∂τ = 0 at τ* (4.50).
+            for k in 0..n {
+                let d = (hamiltonian(&p, t, &z, &bump(&tau, k, h)) - hamiltonian(&p, t, &z, &bump(&tau, k, -h)))
+                    / (2.0 * h);
+                assert!(
+                    d.abs() < 1e-5 * (1.0 + tau.iter().map(|x| x.abs()).fold(0.0, f64::max)),
+                    "{}: ∂H/∂τ{k} = {d}",
+                    robot.name
+                );
+            }
+            // ẏ = ∂H/∂λ and λ̇ = −∂H/∂y, partials at fixed τ.
+            let scale = 1.0 + f.amax();
+            for k in 0..4 * n {
+                let d = (hamiltonian(&p, t, &bump(&z, k, h), &tau) - hamiltonian(&p, t, &bump(&z, k, -h), &tau))
+                    / (2.0 * h);
+                let want = if k < 2 * n { -f[2 * n + k] } else { f[k - 2 * n] };
+                assert!((d - want).abs() < 1e-6 * scale, "{}: component {k}: FD {d} vs rhs {want}", robot.name);
+            }
+            // The Jacobian the Newton iteration uses, against central differences of f.
+            let (_, a) = p.f_jac(t, &DVector::from_column_slice(&z)).unwrap();
+            for k in 0..4 * n {
+                let fd = (p.f(t, &DVector::from_column_slice(&bump(&z, k, h))).unwrap()
+                    - p.f(t, &DVector::from_column_slice(&bump(&z, k, -h))).unwrap())
+                    / (2.0 * h);
+                assert!((a.column(k) - &fd).amax() < 1e-5 * scale, "{}: Jacobian column {k}", robot.name);
+            }
+        }
+    }
+}
+
+#[test]
+fn terminal_conditions_are_the_gradient_of_phi() {
+    let mut rng = SplitMix64::new(62);
+    for (robot, path) in problems() {
+        let (n, m) = (robot.dof(), robot.task_dim());
+        let p = RrodmProblem {
+            robot: &robot,
+            path: &path,
+            weights: Weights::scalar(n, m, 0.0, 1.0, 1.0, 300.0, 70.0),
+            q0: vec![0.0; n],
+            qd0: vec![0.0; n],
+        };
+        for _ in 0..5 {
+            let (q, v, _) = random_state(&robot, &mut rng);
+            let mut z = q.clone();
+            z.extend(&v);
+            z.extend(vec![0.0; 2 * n]);
+            let (r, j) = p.terminal(&DVector::from_column_slice(&z)).unwrap();
+            let h = 1e-6;
+            let y: Vec<f64> = z[..2 * n].to_vec();
+            let phi = |y: &[f64]| p.terminal_cost(&y[..n], &y[n..]);
+            for k in 0..2 * n {
+                let d = (phi(&bump(&y, k, h)) - phi(&bump(&y, k, -h))) / (2.0 * h);
+                // λ = 0 here, so the residual is −∇φ.
+                assert!((r[k] + d).abs() < 1e-6 * (1.0 + d.abs()), "{}: ∂φ/∂y{k}: {} vs {d}", robot.name, -r[k]);
+            }
+            // Its Jacobian against differences of the residual.
+            for k in 0..2 * n {
+                let rp = p.terminal(&DVector::from_column_slice(&bump(&z, k, h))).unwrap().0;
+                let rm = p.terminal(&DVector::from_column_slice(&bump(&z, k, -h))).unwrap().0;
+                let fd = (rp - rm) / (2.0 * h);
+                assert!(
+                    (j.column(k) - &fd).amax() < 1e-5 * (1.0 + fd.amax()),
+                    "{}: terminal Jacobian column {k}",
+                    robot.name
+                );
+            }
+        }
+    }
+}
+
+/// The four built-in runs, solved once.
+fn runs() -> &'static Vec<(String, f64, Scenario, RrodmResult)> {
+    static RUNS: OnceLock<Vec<(String, f64, Scenario, RrodmResult)>> = OnceLock::new();
+    RUNS.get_or_init(|| {
+        let mut v = Vec::new();
+        for name in ["planar-rrodm", "rediestro-rrodm"] {
+            for qs in [1.0, 0.0] {
+                let s = builtin_scenario(name).unwrap();
+                let mut o = rrodm_options(&s, Some(qs)).unwrap();
+                let r = solve_rrodm(&s, o, &CpuEvaluator::new()).unwrap();
+                v.push((name.to_string(), qs, s, r));
+            }
+        }
+        v
+    })
+}
+
+#[test]
+fn newton_converges_quadratically_on_all_four_builtin_runs() {
+    for (name, qs, _, r) in runs() {
+        let fin = *r.run.solution.report.residuals.last().unwrap();
+        assert!(fin <= 1e-9, "{name} Q×{qs}: residual {fin}");
+        // The quadratic rate, in the main solve (a refinement, if any, starts next to the solution).
+        let res = &r.run.coarse_report.residuals;
+        let last = *res.last().unwrap();
+        // The last steps: each residual at most about the square of the one before.
+        let k = res.len();
+        assert!(k >= 3, "{name}: {res:?}");
+        let (a, b) = (res[k - 3], res[k - 2]);
+        assert!(b <= 10.0 * a.powf(1.5) || b < 1e-7, "{name} Q×{qs}: not quadratic near the end: {res:?}");
+        assert!(last <= 10.0 * b.powf(1.5) || last < 1e-12, "{name} Q×{qs}: not quadratic at the end: {res:?}");
+    }
+}
+
+/// Degree-5 Lagrange interpolation of uniform samples (the six nearest), O(h⁶) accurate.
+fn spline(t: &[f64], y: &[f64]) -> impl Fn(f64) -> f64 + use<> {
+    let (t, y) = (t.to_vec(), y.to_vec());
+    let h = t[1] - t[0];
+    move |s: f64| {
+        let k = t.len();
+        let i = ((s - t[0]) / h).floor() as isize;
+        let lo = (i - 2).clamp(0, k as isize - 6) as usize;
+        (lo..lo + 6)
+            .map(|j| {
+                let l: f64 = (lo..lo + 6).filter(|&m| m != j).map(|m| (s - t[m]) / (t[j] - t[m])).product();
+                l * y[j]
+            })
+            .sum()
+    }
+}
+
+/// Simulates M q̈ + b = τ(t) + ε δτ(t) with classical RK4 at 40 steps per output interval and
+/// accumulates P = φ + ∫L dt (an integrator independent of the solver's shooting segments).
+fn simulate(s: &Scenario, r: &RrodmResult, eps: f64, dtau: &dyn Fn(f64) -> Vec<f64>) -> (Vec<Vec<f64>>, f64) {
+    let robot = &s.robot;
+    let n = robot.dof();
+    let t: Vec<f64> = r.samples.iter().map(|x| x.t).collect();
+    let splines: Vec<_> = (0..n).map(|i| spline(&t, &r.samples.iter().map(|x| x.tau[i]).collect::<Vec<_>>())).collect();
+    let tau = |time: f64| -> Vec<f64> { (0..n).map(|i| splines[i](time) + eps * dtau(time)[i]).collect() };
+    let p =
+        RrodmProblem { robot, path: &s.path, weights: r.options.weights.clone(), q0: r.q0.clone(), qd0: vec![0.0; n] };
+    let f = |time: f64, y: &[f64]| -> Vec<f64> {
+        let qdd = forward_dynamics(robot, &y[..n], &y[n..2 * n], &tau(time)).unwrap();
+        let mut d = y[n..2 * n].to_vec();
+        d.extend(qdd.iter());
+        d.push(p.running_cost(time, &y[..n], &tau(time)));
+        d
+    };
+    let mut y: Vec<f64> = r.q0.clone();
+    y.extend(vec![0.0; n]);
+    y.push(0.0);
+    let mut out = vec![y[..n].to_vec()];
+    let sub = 40;
+    for w in t.windows(2) {
+        let h = (w[1] - w[0]) / sub as f64;
+        for k in 0..sub {
+            let t0 = w[0] + h * k as f64;
+            let k1 = f(t0, &y);
+            let y2: Vec<f64> = y.iter().zip(&k1).map(|(a, b)| a + h / 2.0 * b).collect();
+            let k2 = f(t0 + h / 2.0, &y2);
+            let y3: Vec<f64> = y.iter().zip(&k2).map(|(a, b)| a + h / 2.0 * b).collect();
+            let k3 = f(t0 + h / 2.0, &y3);
+            let y4: Vec<f64> = y.iter().zip(&k3).map(|(a, b)| a + h * b).collect();
+            let k4 = f(t0 + h, &y4);
+            for i in 0..y.len() {
+                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+        out.push(y[..n].to_vec());
+    }
+    let cost = y[2 * n] + p.terminal_cost(&y[..n], &y[n..2 * n]);
+    (out, cost)
+}
+
+#[test]
+fn returned_torques_reproduce_the_motion_and_are_optimal() {
+    for (name, qs, s, r) in runs() {
+        if name == "rediestro-rrodm" && *qs != 0.0 {
+            continue; // one REDIESTRO run keeps the test short; both planar runs are checked
+        }
+        let n = s.robot.dof();
+        let zero = |_t: f64| vec![0.0; n];
+        let (q, p0) = simulate(s, r, 0.0, &zero);
+        let worst =
+            q.iter().zip(&r.samples).map(|(a, b)| amax(a.iter().zip(&b.q).map(|(x, y)| x - y))).fold(0.0, f64::max);
+        assert!(worst <= 1e-6, "{name} Q×{qs}: the simulated torques miss the returned motion by {worst} rad");
+        assert!(
+            (p0 - r.metrics.objective).abs() <= 1e-5 * (1.0 + p0.abs()),
+            "{name}: P {p0} vs reported {}",
+            r.metrics.objective
+        );
+        // Smooth random perturbations raise P by O(ε²): (P(ε) − P(0))/ε² stays bounded and positive.
+        let mut rng = SplitMix64::new(63);
+        for _ in 0..3 {
+            let coef: Vec<[f64; 3]> = (0..n).map(|_| [rng.normal(), rng.normal(), rng.normal()]).collect();
+            // Each joint perturbed on the scale of its own torque.
+            let mag: Vec<f64> =
+                (0..n).map(|i| r.samples.iter().map(|x| x.tau[i].abs()).fold(0.0, f64::max).max(1e-3)).collect();
+            let dtau = move |t: f64| -> Vec<f64> {
+                coef.iter()
+                    .zip(&mag)
+                    .map(|(c, m)| m * (c[0] * (std::f64::consts::PI * t).sin() + c[1] * (3.0 * t).cos() + c[2] * t * t))
+                    .collect()
+            };
+            let ratios: Vec<f64> =
+                [3e-3, 1e-3, 3e-4].iter().map(|&e| (simulate(s, r, e, &dtau).1 - p0) / (e * e)).collect();
+            assert!(ratios.iter().all(|x| *x > 0.0), "{name}: P decreased: {ratios:?}");
+            let (big, small) = (ratios[0], ratios[2]);
+            assert!(
+                small < 3.0 * big && small > big / 3.0,
+                "{name} Q×{qs}: (P(ε) − P(0))/ε² not bounded as ε shrinks: {ratios:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn cond_m_is_lower_with_the_dci_than_without_on_planar_rrodm() {
+    let with = &runs().iter().find(|r| r.0 == "planar-rrodm" && r.1 == 1.0).unwrap().3.metrics;
+    let without = &runs().iter().find(|r| r.0 == "planar-rrodm" && r.1 == 0.0).unwrap().3.metrics;
+    assert!(with.cond_m_mean < without.cond_m_mean, "mean cond(M): {} vs {}", with.cond_m_mean, without.cond_m_mean);
+    assert!(with.cond_m_max < without.cond_m_max, "max cond(M): {} vs {}", with.cond_m_max, without.cond_m_max);
+}
+
+#[test]
+fn the_dci_weight_changes_the_objective_in_the_expected_direction() {
+    // Each run is optimal for its own weights: evaluated under Q = 0.01, the Q = 0.01 solution is
+    // at least as good as the Q = 0 one (up to the integrator's accuracy).
+    let (_, _, s, with) = runs().iter().find(|r| r.0 == "planar-rrodm" && r.1 == 1.0).unwrap();
+    let (_, _, _, without) = runs().iter().find(|r| r.0 == "planar-rrodm" && r.1 == 0.0).unwrap();
+    let p = RrodmProblem {
+        robot: &s.robot,
+        path: &s.path,
+        weights: with.options.weights.clone(),
+        q0: with.q0.clone(),
+        qd0: vec![0.0; 3],
+    };
+    let m = p.metrics(&without.samples);
+    assert!(with.metrics.objective <= m.objective + 1e-6, "{} vs {}", with.metrics.objective, m.objective);
+    let _ = inverse_dynamics(&s.robot, &[0.0; 3], &[0.0; 3], &[0.0; 3], false);
+}
