@@ -572,7 +572,10 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
     s += "| run | Newton iterations | continuation | last residuals (scaled) | solve time | P | track RMS | final error | mean / max cond(M) |\n|---|---|---|---|---|---|---|---|---|\n";
     for (name, qs, _, r) in &runs {
         let rep = &r.run.solution.report;
-        let tail: Vec<String> = rep.residuals.iter().rev().take(4).rev().map(|x| format!("{x:.1e}")).collect();
+        let mut tail: Vec<String> = r.run.coarse_report.residuals.iter().rev().take(4).rev().map(|x| format!("{x:.1e}")).collect();
+        if let Some((k, it, _)) = r.run.refinement {
+            tail.push(format!("(refined to {k} RK4 steps per segment: {it} more: {:.1e})", rep.residuals.last().copied().unwrap_or(f64::NAN)));
+        }
         let cont = if r.run.continuation.is_empty() {
             "no".to_string()
         } else {
@@ -602,11 +605,25 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
     let (c, d) = (&get("rediestro-rrodm", 1.0).3.metrics, &get("rediestro-rrodm", 0.0).3.metrics);
     s += "\n| claim | measured |\n|---|---|\n";
     writeln!(s, "| cond(M) along planar-rrodm is lower with Q = 0.01 than with Q = 0 (Fig 4.9–4.10) | mean {:.3} vs {:.3}, max {:.3} vs {:.3} — {} |", a.cond_m_mean, b.cond_m_mean, a.cond_m_max, b.cond_m_max, if a.cond_m_mean < b.cond_m_mean && a.cond_m_max < b.cond_m_max { "holds (more mildly than the thesis's figures suggest, as SPEC §5 notes)" } else { "FAILS" }).ok();
-    writeln!(s, "| the conditioning of M(q) is better with DCI on REDIESTRO (Fig 5.12) | mean {:.1} vs {:.1}, max {:.1} vs {:.1} |", c.cond_m_mean, d.cond_m_mean, c.cond_m_max, d.cond_m_max).ok();
+    writeln!(
+        s,
+        "| the conditioning of M(q) is better with DCI on REDIESTRO (Fig 5.12) | mean {:.1} vs {:.1}, max {:.1} vs {:.1}: {} With Q = 0.01 the DCI term is {:.3} of P = {:.2} (torque {:.2}, tracking {:.2}, terminal {:.2}), too small to move the arm's wrist-dominated cond(M) |",
+        c.cond_m_mean,
+        d.cond_m_mean,
+        c.cond_m_max,
+        d.cond_m_max,
+        if c.cond_m_mean < d.cond_m_mean && c.cond_m_max < d.cond_m_max { "holds, barely." } else { "does not hold in the mean (differences of 0.1 %)." },
+        c.dci_term,
+        c.objective,
+        c.torque_term,
+        c.tracking_term,
+        c.terminal_term
+    )
+    .ok();
     writeln!(s, "| RRODM tracks with a small error that is the weights' compromise (Fig 4.3, 5.8) | planar: RMS {:.2e} m, final {:.2e} m; REDIESTRO: RMS {:.2e} m, final {:.2e} m (holding the arm against gravity) |", a.track_rms, a.final_error, c.track_rms, c.final_error).ok();
     s += "\nOptimality is checked in `tests/rrodm.rs`: the returned τ(t), simulated forward by an independent RK4 at 40 \
           steps per output interval, reproduces q(t) to 1e-6 rad, and smooth random perturbations ε·δτ raise P by \
-          O(ε²) ((P(ε) − P(0))/ε² stays bounded as ε goes from 1e-2 to 1e-3). The right-hand side, the boundary \
+          O(ε²) ((P(ε) − P(0))/ε² stays bounded and positive as ε goes from 3e-3 to 3e-4, each joint's δτ on the scale of its own torque). The right-hand side, the boundary \
           conditions and their Jacobians are checked against central differences of H and φ.\n";
     Ok(s)
 }
