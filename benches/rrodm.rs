@@ -13,7 +13,9 @@ fn bench(c: &mut Criterion) {
     for name in ["planar-rrodm", "rediestro-rrodm"] {
         let s = builtin_scenario(name).unwrap();
         let o = rrodm_options(&s, None).unwrap();
-        g.bench_function(name, |b| b.iter(|| pool.install(|| solve_rrodm(&s, o.clone(), &CpuEvaluator::new()).unwrap())));
+        g.bench_function(name, |b| {
+            b.iter(|| pool.install(|| solve_rrodm(&s, o.clone(), &CpuEvaluator::new()).unwrap()))
+        });
     }
     g.finish();
 }

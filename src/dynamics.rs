@@ -11,14 +11,17 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use num_dual::Dual64;
 
 /// Link inertial data in base coordinates for one configuration.
-struct WorldInertia<T: Real> {
+#[derive(Clone, Debug)]
+pub struct WorldInertia<T: Real> {
     mass: T,
     com: Vector3<T>,
     /// Inertia about the centre of mass, base axes.
     inertia: Matrix3<T>,
 }
 
-fn world_inertias<T: Real>(robot: &Robot, chain: &Chain<T>) -> Vec<WorldInertia<T>> {
+/// Every link's mass properties in base coordinates: computed once per configuration and shared
+/// by the recursions that need them ([`inverse_dynamics_with`], [`mass_matrix_with`]).
+pub fn world_inertias<T: Real>(robot: &Robot, chain: &Chain<T>) -> Vec<WorldInertia<T>> {
     robot
         .joints
         .iter()
@@ -49,11 +52,22 @@ pub fn inverse_dynamics_at<T: Real>(
     qdd: &[T],
     with_gravity: bool,
 ) -> DVector<T> {
+    inverse_dynamics_with(robot, chain, &world_inertias(robot, chain), qd, qdd, with_gravity)
+}
+
+/// [`inverse_dynamics`] with the frames and the links' world inertias already known.
+pub fn inverse_dynamics_with<T: Real>(
+    robot: &Robot,
+    chain: &Chain<T>,
+    bodies: &[WorldInertia<T>],
+    qd: &[T],
+    qdd: &[T],
+    with_gravity: bool,
+) -> DVector<T> {
     let n = robot.dof();
     let g: Vector3<T> = if with_gravity { robot.gravity.map(lift) } else { Vector3::zeros() };
     // A base accelerating at −g is equivalent to gravity acting on every link.
     let m = motion(robot, chain, qd, qdd, -g);
-    let bodies = world_inertias(robot, chain);
     let mut tau = DVector::zeros(n);
     let (mut f, mut nn) = (Vector3::zeros(), Vector3::zeros());
     for i in (0..n).rev() {
@@ -84,8 +98,12 @@ pub fn mass_matrix<T: Real>(robot: &Robot, q: &[T]) -> DMatrix<T> {
 
 /// [`mass_matrix`] for a configuration whose frames are already known.
 pub fn mass_matrix_at<T: Real>(robot: &Robot, chain: &Chain<T>) -> DMatrix<T> {
+    mass_matrix_with(robot, chain, &world_inertias(robot, chain))
+}
+
+/// [`mass_matrix`] with the frames and the links' world inertias already known.
+pub fn mass_matrix_with<T: Real>(robot: &Robot, chain: &Chain<T>, bodies: &[WorldInertia<T>]) -> DMatrix<T> {
     let n = robot.dof();
-    let bodies = world_inertias(robot, chain);
     let mut m = DMatrix::zeros(n, n);
     // Composite of links j…n about the base origin: mass, first moment h = Σ m c, inertia I_O.
     let (mut mass, mut h, mut io) = (T::zero(), Vector3::zeros(), Matrix3::zeros());

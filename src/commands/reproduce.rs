@@ -572,9 +572,13 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
     s += "| run | Newton iterations | continuation | last residuals (scaled) | solve time | P | track RMS | final error | mean / max cond(M) |\n|---|---|---|---|---|---|---|---|---|\n";
     for (name, qs, _, r) in &runs {
         let rep = &r.run.solution.report;
-        let mut tail: Vec<String> = r.run.coarse_report.residuals.iter().rev().take(4).rev().map(|x| format!("{x:.1e}")).collect();
+        let mut tail: Vec<String> =
+            r.run.coarse_report.residuals.iter().rev().take(4).rev().map(|x| format!("{x:.1e}")).collect();
         if let Some((k, it, _)) = r.run.refinement {
-            tail.push(format!("(refined to {k} RK4 steps per segment: {it} more: {:.1e})", rep.residuals.last().copied().unwrap_or(f64::NAN)));
+            tail.push(format!(
+                "(refined to {k} RK4 steps per segment: {it} more: {:.1e})",
+                rep.residuals.last().copied().unwrap_or(f64::NAN)
+            ));
         }
         let cont = if r.run.continuation.is_empty() {
             "no".to_string()

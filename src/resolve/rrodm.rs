@@ -12,7 +12,9 @@
 //! CRBA and task error, second derivatives (the Hessians of νᵀID, μ and e) by hyper-dual numbers.
 
 use super::task::{task_error, task_rate};
-use crate::dynamics::{inverse_dynamics_at, mass_matrix_at};
+use crate::dynamics::{
+    WorldInertia, inverse_dynamics_at, inverse_dynamics_with, mass_matrix_at, mass_matrix_with, world_inertias,
+};
 use crate::error::{Error, Result};
 use crate::kinematics::{Chain, forward};
 use crate::linalg::Cholesky;
@@ -174,6 +176,9 @@ impl RrodmProblem<'_> {
         let e = task_error(robot, &chain, &target);
         let se = DVector::from_iterator(e.len(), e.iter().zip(&w.s).map(|(x, s)| x * s));
         let qw = self.dci_weights();
+        // With Q = 0 (S = 0) the DCI (tracking) terms and their derivatives vanish: skip them.
+        let with_dci = w.q.iter().any(|x| *x != 0.0);
+        let with_tracking = w.s.iter().any(|x| *x != 0.0);
         // First derivatives: one dual chain per joint angle, one dual velocity per joint.
         let mut did_dq = DMatrix::zeros(n, n);
         let mut did_dv = DMatrix::zeros(n, n);
@@ -183,18 +188,20 @@ impl RrodmProblem<'_> {
         let (vd, ad, nud): (Vec<Dual64>, Vec<Dual64>, Vec<Dual64>) = (lift(v), lift(a.as_slice()), lift(nu.as_slice()));
         let zd = vec![Dual64::from(0.0); n];
         let chain_d: Chain<Dual64> = forward(robot, &lift::<Dual64>(q));
+        let bodies_d = world_inertias(robot, &chain_d);
         for k in 0..n {
             let ck = forward(robot, &seeded_dual(q, Some(k)));
-            did_dq.set_column(k, &inverse_dynamics_at(robot, &ck, &vd, &ad, true).map(|x| x.eps));
+            let bk = world_inertias(robot, &ck);
+            did_dq.set_column(k, &inverse_dynamics_with(robot, &ck, &bk, &vd, &ad, true).map(|x| x.eps));
             if want_jac {
-                dm_nu.set_column(k, &inverse_dynamics_at(robot, &ck, &zd, &nud, false).map(|x| x.eps));
+                dm_nu.set_column(k, &inverse_dynamics_with(robot, &ck, &bk, &zd, &nud, false).map(|x| x.eps));
             }
-            grad_mu[k] = dci(&mass_matrix_at(robot, &ck), &qw).eps;
+            if with_dci {
+                grad_mu[k] = dci(&mass_matrix_with(robot, &ck, &bk), &qw).eps;
+            }
             je.set_column(k, &task_error(robot, &ck, &target).map(|x| x.eps));
-            did_dv.set_column(
-                k,
-                &inverse_dynamics_at(robot, &chain_d, &seeded_dual(v, Some(k)), &ad, true).map(|x| x.eps),
-            );
+            let vk = seeded_dual(v, Some(k));
+            did_dv.set_column(k, &inverse_dynamics_with(robot, &chain_d, &bodies_d, &vk, &ad, true).map(|x| x.eps));
         }
         let mut f = DVector::zeros(4 * n);
         f.rows_mut(0, n).copy_from_slice(v);
@@ -212,32 +219,40 @@ impl RrodmProblem<'_> {
         let mut hess_mu = DMatrix::zeros(n, n);
         let mut hess_e = DMatrix::zeros(n, n);
         let (vh, ah): (Vec<HyperDual64>, Vec<HyperDual64>) = (lift(v), lift(a.as_slice()));
-        let psi = |c: &Chain<HyperDual64>, vv: &[HyperDual64]| -> f64 {
-            let id = inverse_dynamics_at(robot, c, vv, &ah, true);
+        let psi = |c: &Chain<HyperDual64>, b: &[WorldInertia<HyperDual64>], vv: &[HyperDual64]| -> f64 {
+            let id = inverse_dynamics_with(robot, c, b, vv, &ah, true);
             id.iter().zip(nu.iter()).map(|(x, y)| x.eps1eps2 * y).sum()
         };
         let chain_h: Chain<HyperDual64> = forward(robot, &lift::<HyperDual64>(q));
+        let bodies_h = world_inertias(robot, &chain_h);
         for i in 0..n {
             for j in i..n {
                 let c = forward(robot, &hyper(q, Some(i), Some(j)));
-                let p = psi(&c, &vh);
+                let bc = world_inertias(robot, &c);
+                let p = psi(&c, &bc, &vh);
                 t_psi[(i, j)] = p;
                 t_psi[(j, i)] = p;
-                let h = dci(&mass_matrix_at(robot, &c), &qw).eps1eps2;
-                hess_mu[(i, j)] = h;
-                hess_mu[(j, i)] = h;
-                let he: f64 = task_error(robot, &c, &target).iter().zip(se.iter()).map(|(x, s)| x.eps1eps2 * s).sum();
-                hess_e[(i, j)] = he;
-                hess_e[(j, i)] = he;
+                if with_dci {
+                    let h = dci(&mass_matrix_with(robot, &c, &bc), &qw).eps1eps2;
+                    hess_mu[(i, j)] = h;
+                    hess_mu[(j, i)] = h;
+                }
+                if with_tracking {
+                    let he: f64 =
+                        task_error(robot, &c, &target).iter().zip(se.iter()).map(|(x, s)| x.eps1eps2 * s).sum();
+                    hess_e[(i, j)] = he;
+                    hess_e[(j, i)] = he;
+                }
             }
             let ci = forward(robot, &hyper(q, Some(i), None));
+            let bi = world_inertias(robot, &ci);
             for j in 0..n {
-                let p = psi(&ci, &hyper(v, None, Some(j)));
+                let p = psi(&ci, &bi, &hyper(v, None, Some(j)));
                 t_psi[(i, n + j)] = p;
                 t_psi[(n + j, i)] = p;
             }
             for j in i..n {
-                let p = psi(&chain_h, &hyper(v, Some(i), Some(j)));
+                let p = psi(&chain_h, &bodies_h, &hyper(v, Some(i), Some(j)));
                 t_psi[(n + i, n + j)] = p;
                 t_psi[(n + j, n + i)] = p;
             }
