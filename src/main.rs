@@ -84,6 +84,9 @@ enum Command {
         /// Number of shooting nodes (default: the scenario's, 31).
         #[arg(long)]
         samples: Option<usize>,
+        /// Seed Newton with GPU rollouts (screened candidate motions) before the kinematic guess.
+        #[arg(long)]
+        gpu_seeds: bool,
         #[command(flatten)]
         batch: BatchArgs,
         /// Output folder.
@@ -281,14 +284,15 @@ fn run(cli: Cli) -> Result<()> {
                 out.display()
             );
         }
-        Command::Rrodm { scenario, q_scale, samples, batch, out } => {
+        Command::Rrodm { scenario, q_scale, samples, gpu_seeds, batch, out } => {
             let mut s = dexplore::scenario::load_scenario(&scenario)?;
             if let Some(k) = samples {
                 s = s.with_samples(k)?;
             }
             dexplore::commands::rrodm_options(&s, q_scale)?;
             let ev = batch.for_scenario(&s)?;
-            let summary = dexplore::commands::rrodm_command(&s, q_scale, ev.as_ref(), &out)?;
+            let scorer = if gpu_seeds { Some(dexplore::batch::rollout_scorer(dexplore::batch::Backend::parse(&batch.backend)?)?) } else { None };
+            let summary = dexplore::commands::rrodm_command(&s, q_scale, ev.as_ref(), scorer.as_deref(), &out)?;
             eprintln!(
                 "rrodm {}: {} Newton iterations (continuation: {}), residual {:.1e}, P = {:.4} in {:.1} s → {}",
                 s.name,

@@ -13,8 +13,12 @@ use bytemuck::{Pod, Zeroable};
 use std::sync::mpsc;
 use wgpu::util::DeviceExt;
 
-/// The kernel's source.
-const SHADER: &str = include_str!("../../shaders/measures.wgsl");
+/// The code every kernel shares (robot buffer, forward kinematics, CRBA).
+const COMMON: &str = include_str!("../../shaders/common.wgsl");
+/// The measures kernel.
+const MEASURES: &str = include_str!("../../shaders/measures.wgsl");
+/// The rollout kernel (RRODM seeding).
+const ROLLOUT: &str = include_str!("../../shaders/rollout.wgsl");
 /// Reals per configuration in the output.
 const OUT_STRIDE: usize = 10;
 /// Reals per joint in the robot buffer.
@@ -68,16 +72,43 @@ pub struct GpuParams {
     pub pad: [u32; 4],
 }
 
-/// The WGSL source for a precision: the `alias real` line and the tolerance are replaced.
+/// The rollout kernel's uniform parameters; layout shared with `struct RolloutParams`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct RolloutParams {
+    /// Number of joints.
+    pub n: u32,
+    /// 0 planar, 1 position, 2 pose.
+    pub task: u32,
+    /// Euler steps K.
+    pub steps: u32,
+    /// Candidates in this dispatch.
+    pub count: u32,
+    /// Sine basis functions B.
+    pub basis: u32,
+    /// Padding to 32 bytes.
+    pub pad: [u32; 3],
+}
+
+/// The WGSL source of the measures kernel for a precision: common.wgsl (with its `alias real`
+/// line and tolerance replaced for f64) followed by measures.wgsl.
 pub fn shader_source(precision: Precision) -> String {
-    match precision {
-        Precision::F32 => SHADER.to_string(),
-        Precision::F64 => SHADER.replacen("alias real = f32;", "alias real = f64;", 1).replacen(
-            "const TOL: real = 2e-7;",
-            "const TOL: real = 4e-16;",
-            1,
-        ),
-    }
+    kernel_source(MEASURES, precision)
+}
+
+/// The WGSL source of the rollout kernel (f32).
+pub fn rollout_source() -> String {
+    kernel_source(ROLLOUT, Precision::F32)
+}
+
+fn kernel_source(kernel: &str, precision: Precision) -> String {
+    let common = match precision {
+        Precision::F32 => COMMON.to_string(),
+        Precision::F64 => COMMON
+            .replacen("alias real = f32;", "alias real = f64;", 1)
+            .replacen("const TOL: real = 2e-7;", "const TOL: real = 4e-16;", 1),
+    };
+    common + "\n" + kernel
 }
 
 /// The robot's parameters as the shader reads them (module doc of `measures.wgsl`).
@@ -93,6 +124,7 @@ fn pack_robot(robot: &Robot) -> Vec<f64> {
     };
     put_frame(&mut v[0..12], &robot.base);
     v[12] = 1.0 / robot.length_scale();
+    v[13..16].copy_from_slice(robot.gravity.as_slice());
     for (i, j) in robot.joints.iter().enumerate() {
         let s = &mut v[BASE_STRIDE + JOINT_STRIDE * i..BASE_STRIDE + JOINT_STRIDE * (i + 1)];
         put_frame(&mut s[0..12], &j.next);
@@ -167,6 +199,7 @@ pub struct GpuEvaluator {
     pipeline: wgpu::ComputePipeline,
     max_binding: u64,
     max_chunk: usize,
+    rollout: std::sync::OnceLock<std::result::Result<(wgpu::BindGroupLayout, Vec<wgpu::ComputePipeline>), String>>,
 }
 
 impl GpuEvaluator {
@@ -217,67 +250,15 @@ impl GpuEvaluator {
         }))
         .map_err(|e| Error::Gpu { reason: format!("{name}: cannot open the device: {e}") })?;
 
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        // SAFETY: every loop of the kernel has a bound (n ≤ MAX_DOF, m ≤ 6, at most 40 sweeps),
-        // so wgpu's loop-bounding counters are not needed; bounds checks stay on. Dropping the
-        // counters makes lavapipe's code about 40 % faster (measured with the full measure set).
-        let module = unsafe {
-            device.create_shader_module_trusted(
-                wgpu::ShaderModuleDescriptor {
-                    label: Some("measures.wgsl"),
-                    source: wgpu::ShaderSource::Wgsl(shader_source(precision).into()),
-                },
-                {
-                    let mut checks = wgpu::ShaderRuntimeChecks::checked();
-                    checks.force_loop_bounding = false;
-                    checks
-                },
-            )
-        };
-        let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Storage { read_only },
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("measures"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<GpuParams>() as u64),
-                    },
-                    count: None,
-                },
-                storage(1, true),
-                storage(2, true),
-                storage(3, false),
-            ],
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("measures"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("measures"),
-            layout: Some(&pipeline_layout),
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        if let Some(err) = pollster::block_on(scope.pop()) {
-            return Err(Error::Gpu { reason: format!("shader measures.wgsl ({}) rejected: {err}", precision.name()) });
-        }
+        let (layout, mut pipelines) = build_pipeline(
+            &device,
+            &format!("measures.wgsl ({})", precision.name()),
+            shader_source(precision),
+            std::mem::size_of::<GpuParams>() as u64,
+            &[true, true, false],
+            &["main"],
+        )?;
+        let pipeline = pipelines.remove(0);
         let info = adapter.get_info();
         Ok(Self {
             device,
@@ -289,6 +270,7 @@ impl GpuEvaluator {
             pipeline,
             max_binding: limits.max_storage_buffer_binding_size.min(limits.max_buffer_size),
             max_chunk: MAX_CHUNK,
+            rollout: std::sync::OnceLock::new(),
         })
     }
 
@@ -472,6 +454,216 @@ impl Evaluator for GpuEvaluator {
     }
 }
 
+/// Compiles a kernel with an explicit layout: a uniform at binding 0, then storage buffers at
+/// bindings 1, 2, … (`read_only[i]` for binding i + 1).
+fn build_pipeline(
+    device: &wgpu::Device,
+    label: &str,
+    source: String,
+    uniform_size: u64,
+    read_only: &[bool],
+    entry_points: &[&str],
+) -> Result<(wgpu::BindGroupLayout, Vec<wgpu::ComputePipeline>)> {
+    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    // SAFETY: as for the measures kernel, every loop is bounded; bounds checks stay on.
+    let module = unsafe {
+        device.create_shader_module_trusted(
+            wgpu::ShaderModuleDescriptor { label: Some(label), source: wgpu::ShaderSource::Wgsl(source.into()) },
+            {
+                let mut checks = wgpu::ShaderRuntimeChecks::checked();
+                checks.force_loop_bounding = false;
+                checks
+            },
+        )
+    };
+    let mut entries = vec![wgpu::BindGroupLayoutEntry {
+        binding: 0,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: wgpu::BufferSize::new(uniform_size),
+        },
+        count: None,
+    }];
+    for (i, ro) in read_only.iter().enumerate() {
+        entries.push(wgpu::BindGroupLayoutEntry {
+            binding: i as u32 + 1,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only: *ro },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        });
+    }
+    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(label), entries: &entries });
+    let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some(label), bind_group_layouts: &[Some(&layout)], immediate_size: 0 });
+    let pipelines = entry_points
+        .iter()
+        .map(|e| {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(label),
+                layout: Some(&pl),
+                module: &module,
+                entry_point: Some(e),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        })
+        .collect();
+    if let Some(err) = pollster::block_on(scope.pop()) {
+        return Err(Error::Gpu { reason: format!("shader {label} rejected: {err}") });
+    }
+    Ok((layout, pipelines))
+}
+
+/// The rollout setup buffer (see `rollout.wgsl`).
+fn pack_rollout(p: &crate::explore::rollout::RolloutProblem) -> Vec<f64> {
+    let w = &p.weights;
+    let has_ref = p.reference.len() == p.targets.len();
+    let mut v = vec![p.h, p.feedback, p.robot.length_scale(), if has_ref { p.reference_gain } else { 0.0 }];
+    for part in [&w.r, &w.s, &w.w1, &w.w2, &w.q] {
+        v.extend(part.iter());
+    }
+    v.extend(&p.q0);
+    for (k, t) in p.targets.iter().enumerate() {
+        v.extend(t.p.iter());
+        v.extend(t.v.iter());
+        for r in 0..3 {
+            for c in 0..3 {
+                v.push(t.r[(r, c)]);
+            }
+        }
+        v.extend(t.w.iter());
+        match p.reference.get(k) {
+            Some(q) if has_ref => v.extend(q.iter()),
+            _ => v.extend(std::iter::repeat_n(0.0, p.robot.dof())),
+        }
+    }
+    v
+}
+
+impl crate::explore::rollout::RolloutScorer for GpuEvaluator {
+    fn describe(&self) -> String {
+        format!("gpu: {}, f32", self.adapter)
+    }
+
+    fn score(&self, problem: &crate::explore::rollout::RolloutProblem, coefs: &[f64]) -> Result<Vec<crate::explore::rollout::RolloutScore>> {
+        use crate::explore::rollout::RolloutScore;
+        let k = problem.coefficients();
+        if coefs.is_empty() || coefs.len() % k != 0 {
+            return Err(Error::Dimension { what: "rollout coefficient batch".into(), expected: coefs.len().div_ceil(k).max(1) * k, got: coefs.len() });
+        }
+        let robot = &problem.robot;
+        if robot.dof() > MAX_DOF {
+            return Err(Error::invalid("robot", format!("{} joints; the GPU kernel supports {MAX_DOF}", robot.dof())));
+        }
+        let (layout, pipelines) = match self.rollout.get_or_init(|| {
+            build_pipeline(
+                &self.device,
+                "rollout.wgsl",
+                rollout_source(),
+                std::mem::size_of::<RolloutParams>() as u64,
+                &[true, true, true, false, false, false],
+                &["main", "dynamics"],
+            )
+            .map_err(|e| e.to_string())
+        }) {
+            Ok(x) => x,
+            Err(e) => return Err(Error::Gpu { reason: e.clone() }),
+        };
+        let count = coefs.len() / k;
+        let f32s = |v: &[f64]| -> Vec<u8> { to_bytes(v, Precision::F32) };
+        let init = |label: &str, contents: &[u8], usage| {
+            self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+        };
+        use wgpu::BufferUsages as U;
+        let params = RolloutParams {
+            n: robot.dof() as u32,
+            task: match robot.task {
+                Task::Planar => 0,
+                Task::Position => 1,
+                Task::Pose => 2,
+            },
+            steps: problem.steps() as u32,
+            count: count as u32,
+            basis: problem.basis as u32,
+            pad: [0; 3],
+        };
+        let params_buf = init("rollout params", bytemuck::bytes_of(&params), U::UNIFORM);
+        let robot_buf = init("robot", &f32s(&pack_robot(robot)), U::STORAGE);
+        let setup_buf = init("setup", &f32s(&pack_rollout(problem)), U::STORAGE);
+        let coef_buf = init("coefs", &f32s(coefs), U::STORAGE);
+        let size = (count * 8 * 4) as u64;
+        let out = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some("scores"), size, usage: U::STORAGE | U::COPY_SRC, mapped_at_creation: false });
+        let readback = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some("readback"), size, usage: U::MAP_READ | U::COPY_DST, mapped_at_creation: false });
+        let points = count * (problem.steps() + 1);
+        let hist_size = (points * 2 * robot.dof() * 4) as u64;
+        if hist_size > self.max_binding {
+            return Err(Error::TooLarge { what: format!("rollout history of {count} candidates"), needed_bytes: hist_size, limit_bytes: self.max_binding });
+        }
+        let history = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some("history"), size: hist_size, usage: U::STORAGE, mapped_at_creation: false });
+        let cost_size = (points * 2 * 4) as u64;
+        let costs = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some("costs"), size: cost_size, usage: U::STORAGE | U::COPY_SRC, mapped_at_creation: false });
+        let cost_back = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some("costs readback"), size: cost_size, usage: U::MAP_READ | U::COPY_DST, mapped_at_creation: false });
+        let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("rollout"),
+            layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: params_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: robot_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: setup_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: coef_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 4, resource: out.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 5, resource: history.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 6, resource: costs.as_entire_binding() },
+            ],
+        });
+        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("rollout") });
+        for (pipeline, invocations) in pipelines.iter().zip([count, points]) {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("rollout"), timestamp_writes: None });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.dispatch_workgroups((invocations as u32).div_ceil(WORKGROUP), 1, 1);
+        }
+        enc.copy_buffer_to_buffer(&out, 0, &readback, 0, size);
+        enc.copy_buffer_to_buffer(&costs, 0, &cost_back, 0, cost_size);
+        self.queue.submit([enc.finish()]);
+        let read = |buf: &wgpu::Buffer| -> Result<Vec<f64>> {
+            let slice = buf.slice(..);
+            let (tx, rx) = mpsc::channel();
+            slice.map_async(wgpu::MapMode::Read, move |r| {
+                let _ = tx.send(r);
+            });
+            self.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| Error::Gpu { reason: format!("{}: {e}", self.adapter) })?;
+            rx.recv().map_err(|e| Error::Gpu { reason: e.to_string() })?.map_err(|e| Error::Gpu { reason: format!("read-back failed: {e}") })?;
+            let v = from_bytes(&slice.get_mapped_range().map_err(|e| Error::Gpu { reason: e.to_string() })?, Precision::F32);
+            buf.unmap();
+            Ok(v)
+        };
+        let raw = read(&readback)?;
+        let per_point = read(&cost_back)?;
+        let k1 = problem.steps() + 1;
+        let h = problem.h;
+        Ok(raw
+            .chunks_exact(8)
+            .zip(per_point.chunks_exact(2 * k1))
+            .map(|(r, c)| {
+                let trap = |j: usize| h * (0..k1).map(|k| c[2 * k + j] * if k == 0 || k + 1 == k1 { 0.5 } else { 1.0 }).sum::<f64>();
+                let (mu, tr) = (trap(0), trap(1));
+                let obj = mu + tr + r[3] + r[4];
+                if r[0] < 0.0 || !obj.is_finite() {
+                    let inf = f64::INFINITY;
+                    RolloutScore { objective: inf, dci: inf, torque: inf, tracking: inf, terminal: inf }
+                } else {
+                    RolloutScore { objective: obj, dci: mu, torque: tr, tracking: r[3], terminal: r[4] }
+                }
+            })
+            .collect())
+    }
+}
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -479,6 +671,7 @@ mod tests {
     #[test]
     fn params_match_the_wgsl_struct_size() {
         assert_eq!(std::mem::size_of::<GpuParams>(), 32);
+        assert_eq!(std::mem::size_of::<RolloutParams>(), 32);
     }
 
     #[test]

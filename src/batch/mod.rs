@@ -8,7 +8,7 @@ mod cpu;
 mod gpu;
 
 pub use cpu::CpuEvaluator;
-pub use gpu::{GpuEvaluator, GpuParams, MAX_CHUNK, Precision, adapters_found, shader_source};
+pub use gpu::{GpuEvaluator, GpuParams, MAX_CHUNK, Precision, RolloutParams, adapters_found, rollout_source, shader_source};
 
 use crate::error::{Error, Result};
 use crate::robot::Robot;
@@ -81,6 +81,25 @@ impl Backend {
             "cpu" => Ok(Backend::Cpu),
             _ => Err(Error::invalid("--backend", format!("`{s}` is not one of auto, gpu, cpu"))),
         }
+    }
+}
+
+/// The rollout scorer for a backend (the GPU kernel, or the CPU twin), said on stderr.
+pub fn rollout_scorer(backend: Backend) -> Result<Box<dyn crate::explore::rollout::RolloutScorer>> {
+    let cpu = || {
+        let c = crate::explore::rollout::CpuRollouts;
+        Box::new(c) as Box<dyn crate::explore::rollout::RolloutScorer>
+    };
+    match backend {
+        Backend::Cpu => Ok(cpu()),
+        Backend::Gpu => Ok(Box::new(GpuEvaluator::new(Precision::F32)?)),
+        Backend::Auto => match GpuEvaluator::new(Precision::F32) {
+            Ok(g) => Ok(Box::new(g)),
+            Err(e) => {
+                eprintln!("rollouts: cpu twin (no GPU adapter: {e})");
+                Ok(cpu())
+            }
+        },
     }
 }
 

@@ -15,7 +15,7 @@ pub use motion::{
     start_configuration, write_motion,
 };
 pub use reproduce::{Experiment, reproduce};
-pub use rrodm::{RrodmResult, acceleration_perturbation, rrodm_command, rrodm_options, solve_rrodm, write_rrodm};
+pub use rrodm::{RrodmResult, acceleration_perturbation, rrodm_command, rrodm_options, solve_rrodm, solve_rrodm_with, write_rrodm};
 
 use crate::robot::{Robot, builtin, builtin_names};
 

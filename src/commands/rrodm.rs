@@ -6,7 +6,7 @@ use crate::kinematics::{forward, measure_jacobian};
 use crate::measures::{KinematicMeasures, Measure};
 use crate::report::plot::{Series, Stroke, line_plot, stick_figures};
 use crate::report::{CsvWriter, StagedDir, write_json};
-use crate::resolve::rrodm::{RrodmMetrics, RrodmOptions, RrodmProblem, RrodmRun, RrodmSample, rrodm};
+use crate::resolve::rrodm::{RrodmMetrics, RrodmOptions, RrodmProblem, RrodmRun, RrodmSample};
 use crate::resolve::task::{coordinates, desired_coordinates};
 use crate::robot::Task;
 use crate::scenario::{Method, Scenario};
@@ -25,6 +25,8 @@ pub struct RrodmResult {
     pub metrics: RrodmMetrics,
     /// Initial configuration.
     pub q0: Vec<f64>,
+    /// The GPU seeding, when used.
+    pub seeding: Option<crate::explore::seed::RrodmSeedReport>,
 }
 
 /// The scenario's RRODM options with the DCI weight multiplied by `q_scale`.
@@ -46,17 +48,38 @@ pub fn rrodm_options(s: &Scenario, q_scale: Option<f64>) -> Result<RrodmOptions>
     Ok(o)
 }
 
-/// Solves an RRODM scenario with given options.
+/// Solves an RRODM scenario with given options (from the default kinematic guess).
 pub fn solve_rrodm(s: &Scenario, options: RrodmOptions, ev: &dyn Evaluator) -> Result<RrodmResult> {
+    solve_rrodm_with(s, options, ev, None, &[])
+}
+
+/// Solves an RRODM scenario, first from `guesses` and, when a scorer is given, from GPU seeds.
+pub fn solve_rrodm_with(
+    s: &Scenario,
+    options: RrodmOptions,
+    ev: &dyn Evaluator,
+    seeding: Option<(&dyn crate::explore::rollout::RolloutScorer, &crate::explore::seed::RrodmSeedOptions)>,
+    guesses: &[(String, Vec<nalgebra::DVector<f64>>)],
+) -> Result<RrodmResult> {
     let (q0, _) = super::start_configuration(s, Measure::M3, ev)?;
     let n = s.robot.dof();
     let qd0 = options.initial_velocity.clone().unwrap_or_else(|| vec![0.0; n]);
-    let run = rrodm(&s.robot, &s.path, &q0, &qd0, &options)?;
+    let mut all = guesses.to_vec();
+    let mut seed_report = None;
+    if let Some((scorer, o)) = seeding {
+        let (g, r) = crate::explore::seed::rrodm_seeds(&s.robot, &s.path, &q0, &options.weights, options.segments, scorer, o)?;
+        all.extend(g);
+        seed_report = Some(r);
+    }
+    let mut run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, &q0, &qd0, &options, &all, 1)?;
+    if let Some(r) = &seed_report {
+        run.seed_seconds += r.seconds;
+    }
     let problem =
         RrodmProblem { robot: &s.robot, path: &s.path, weights: options.weights.clone(), q0: q0.clone(), qd0 };
     let samples = problem.samples(&run.solution.trajectory)?;
     let metrics = problem.metrics(&samples);
-    Ok(RrodmResult { options, run, samples, metrics, q0 })
+    Ok(RrodmResult { options, run, samples, metrics, q0, seeding: seed_report })
 }
 
 /// The perturbation study of (4.62)–(4.63): relative errors ‖δq̈‖/‖q̈‖ and ‖δτ̃‖/‖τ̃‖ for
@@ -199,6 +222,9 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_js
         "segments": r.options.segments,
         "substeps": r.options.shooting.substeps,
         "seed": r.options.seed,
+        "initial_guess": r.run.guess,
+        "guesses_tried": r.run.tried.iter().map(|(l, o)| json!({"guess": l, "outcome": o})).collect::<Vec<_>>(),
+        "gpu_seeding": r.seeding,
         "iterations": rep.iterations,
         "iterations_total": r.run.total_iterations,
         "residuals": rep.residuals,
@@ -218,10 +244,17 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_js
 }
 
 /// `dexplore rrodm`: solves and writes, atomically.
-pub fn rrodm_command(s: &Scenario, q_scale: Option<f64>, ev: &dyn Evaluator, out: &Path) -> Result<serde_json::Value> {
+pub fn rrodm_command(
+    s: &Scenario,
+    q_scale: Option<f64>,
+    ev: &dyn Evaluator,
+    seeding: Option<&dyn crate::explore::rollout::RolloutScorer>,
+    out: &Path,
+) -> Result<serde_json::Value> {
     let options = rrodm_options(s, q_scale)?;
     let dir = StagedDir::new(out)?;
-    let r = solve_rrodm(s, options, ev)?;
+    let so = crate::explore::seed::RrodmSeedOptions { reference: Some(options.seed), ..Default::default() };
+    let r = solve_rrodm_with(s, options, ev, seeding.map(|x| (x, &so)), &[])?;
     let summary = write_rrodm(s, &r, dir.path())?;
     dir.commit()?;
     Ok(summary)

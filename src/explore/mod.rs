@@ -1,4 +1,5 @@
 //! Exploration built on the batch evaluator: workspace dexterity maps, seeding, weight sweeps.
 
 pub mod map;
+pub mod rollout;
 pub mod seed;

@@ -135,3 +135,132 @@ pub fn best_start(
         },
     ))
 }
+
+/// Options of [`rrodm_seeds`].
+#[derive(Clone, Debug)]
+pub struct RrodmSeedOptions {
+    /// Candidates per round.
+    pub candidates: usize,
+    /// Rounds: the first samples around the pseudoinverse, each next one around the elite of
+    /// the rounds before (cross-entropy method).
+    pub rounds: usize,
+    /// Elite size.
+    pub elite: usize,
+    /// Sine basis functions per candidate.
+    pub basis: usize,
+    /// Euler steps per shooting segment.
+    pub steps_per_segment: usize,
+    /// Standard deviation of the null-space coefficients in the first round (rad/s).
+    pub null_scale: f64,
+    /// Standard deviation of the task-offset coefficients in the first round (m).
+    pub offset_scale: f64,
+    /// Guesses returned, best first.
+    pub keep: usize,
+    /// Random seed.
+    pub seed: u64,
+    /// The kinematic motion the candidates' null space follows (None: none).
+    pub reference: Option<crate::resolve::rrodm::SeedKind>,
+    /// Null-space gain toward it (1/s).
+    pub reference_gain: f64,
+}
+
+impl Default for RrodmSeedOptions {
+    fn default() -> Self {
+        Self {
+            candidates: 1024,
+            rounds: 2,
+            elite: 32,
+            basis: 3,
+            steps_per_segment: 5,
+            null_scale: 0.3,
+            offset_scale: 0.01,
+            keep: 3,
+            seed: 7,
+            reference: Some(crate::resolve::rrodm::SeedKind::Rrokm),
+            reference_gain: 20.0,
+        }
+    }
+}
+
+/// What the rollout screening did.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RrodmSeedReport {
+    /// Candidates scored over all rounds.
+    pub scored: usize,
+    /// P̃ of the reference motion (all coefficients zero).
+    pub reference_score: f64,
+    /// P̃ of the best candidate.
+    pub best_score: f64,
+    /// Seconds (rollouts and guess construction).
+    pub seconds: f64,
+    /// What scored the rollouts.
+    pub scorer: String,
+}
+
+/// RRODM initial guesses from GPU rollouts: candidate motions from q₀ are screened by their
+/// RRODM score P̃ (see [`crate::explore::rollout`]), and the `keep` best become node guesses
+/// (state from the f64 twin's motion, costates as in [`crate::resolve::rrodm::guess_from_motion`]).
+pub fn rrodm_seeds(
+    robot: &Robot,
+    path: &crate::trajectory::TaskPath,
+    q0: &[f64],
+    weights: &crate::resolve::rrodm::Weights,
+    segments: usize,
+    scorer: &dyn crate::explore::rollout::RolloutScorer,
+    opts: &RrodmSeedOptions,
+) -> Result<(Vec<(String, Vec<nalgebra::DVector<f64>>)>, RrodmSeedReport)> {
+    use crate::explore::rollout::RolloutProblem;
+    let t = std::time::Instant::now();
+    let steps = segments * opts.steps_per_segment;
+    let mut problem = RolloutProblem::new(robot, path, weights, q0, steps, opts.basis)?;
+    if let Some(kind) = opts.reference {
+        let fine: Vec<f64> = (0..=steps).map(|k| problem.h * k as f64).collect();
+        problem.reference = crate::resolve::rrodm::kinematic_motion(robot, path, q0, kind, &fine)?;
+        problem.reference_gain = opts.reference_gain;
+    }
+    let k = problem.coefficients();
+    let n = robot.dof();
+    let mut rng = SplitMix64::new(opts.seed);
+    let scale: Vec<f64> = (0..k).map(|i| if i < opts.basis * n { opts.null_scale } else { opts.offset_scale }).collect();
+    let (mut mean, mut sd) = (vec![0.0; k], scale.clone());
+    let mut pool: Vec<(f64, Vec<f64>)> = Vec::new();
+    for round in 0..opts.rounds.max(1) {
+        let mut batch: Vec<f64> = Vec::with_capacity(opts.candidates * k);
+        for c in 0..opts.candidates {
+            for i in 0..k {
+                // The first candidate of the first round is the reference motion itself.
+                let x = if round == 0 && c == 0 { 0.0 } else { mean[i] + sd[i] * rng.normal() };
+                batch.push(x);
+            }
+        }
+        let scores = scorer.score(&problem, &batch)?;
+        pool.extend(scores.iter().zip(batch.chunks(k)).filter(|(s, _)| s.objective.is_finite()).map(|(s, c)| (s.objective, c.to_vec())));
+        pool.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let elite = &pool[..opts.elite.min(pool.len()).max(1)];
+        for i in 0..k {
+            let mu = elite.iter().map(|e| e.1[i]).sum::<f64>() / elite.len() as f64;
+            let var = elite.iter().map(|e| (e.1[i] - mu).powi(2)).sum::<f64>() / elite.len() as f64;
+            mean[i] = mu;
+            sd[i] = var.sqrt().max(0.05 * scale[i]);
+        }
+    }
+    let reference_score = problem.run(&vec![0.0; k]).map(|r| r.0.objective).unwrap_or(f64::INFINITY);
+    let best_score = pool.first().map_or(f64::INFINITY, |p| p.0);
+    // Distinct guesses: coefficient vectors at least 10 % of the first round's scale apart.
+    let mut picked: Vec<&(f64, Vec<f64>)> = Vec::new();
+    for cand in &pool {
+        if picked.len() >= opts.keep {
+            break;
+        }
+        if picked.iter().all(|p| p.1.iter().zip(&cand.1).zip(&scale).any(|((a, b), s)| (a - b).abs() > 0.1 * s)) {
+            picked.push(cand);
+        }
+    }
+    let mut guesses = Vec::new();
+    for (rank, (score, c)) in picked.into_iter().enumerate() {
+        let (_, qs) = problem.run(c)?;
+        let g = crate::resolve::rrodm::guess_from_motion(robot, weights, &qs, problem.h, opts.steps_per_segment)?;
+        guesses.push((format!("GPU seed {} (P̃ = {score:.4})", rank + 1), g));
+    }
+    Ok((guesses, RrodmSeedReport { scored: opts.rounds.max(1) * opts.candidates, reference_score, best_score, seconds: t.elapsed().as_secs_f64(), scorer: scorer.describe() }))
+}

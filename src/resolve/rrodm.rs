@@ -393,6 +393,10 @@ pub struct RrodmRun {
     pub refinement: Option<(usize, usize, f64)>,
     /// The Newton report of the coarse solve (before refinement); `solution.report` is the last.
     pub coarse_report: crate::solver::ShootingReport,
+    /// Which initial guess the solution came from.
+    pub guess: String,
+    /// Guesses tried before it (label, outcome).
+    pub tried: Vec<(String, String)>,
 }
 
 /// Central finite differences of samples on a uniform grid (second-order one-sided at the ends),
@@ -412,29 +416,17 @@ fn derivative(x: &[DVector<f64>], h: f64) -> Vec<DVector<f64>> {
         .collect()
 }
 
-/// The default initial guess at the node times: a kinematically consistent motion, its
-/// inverse-dynamics torques τ(t), λ₂ = −M R τ (from (4.51)) and λ₁ from the λ₂ equation.
-pub fn kinematic_guess(
-    robot: &Robot,
-    path: &TaskPath,
-    q0: &[f64],
-    weights: &Weights,
-    seed: SeedKind,
-    times: &[f64],
-    substeps: usize,
-) -> Result<Vec<DVector<f64>>> {
-    let n = robot.dof();
-    let k = times.len() - 1;
-    let fine: Vec<f64> = (0..=k * substeps).map(|i| path.duration * i as f64 / (k * substeps) as f64).collect();
-    let qs: Vec<Vec<f64>> = match seed {
+/// The kinematic motion a default guess is built on, sampled at `fine` (from q₀ at rest).
+pub fn kinematic_motion(robot: &Robot, path: &TaskPath, q0: &[f64], seed: SeedKind, fine: &[f64]) -> Result<Vec<Vec<f64>>> {
+    Ok(match seed {
         SeedKind::Pinv => {
             let opts = super::local::LocalOptions::default();
-            super::local::local(robot, path, &fine, q0, &opts)?.q
+            super::local::local(robot, path, fine, q0, &opts)?.q
         }
         SeedKind::Rrokm => {
             let opts = super::rrokm::RrokmOptions::default();
             let (start, _) = super::rrokm::solve_sample(robot, &path.at(0.0), q0, None, &opts, 0)?;
-            let motion = super::rrokm::rrokm(robot, path, &fine, &start, &opts)?;
+            let motion = super::rrokm::rrokm(robot, path, fine, &start, &opts)?;
             // RROKM starts at the optimum nearest q₀; blend the offset out smoothly (cycloidal
             // weight) so that the guess starts exactly at q₀ at rest.
             motion
@@ -446,8 +438,32 @@ pub fn kinematic_guess(
                 })
                 .collect()
         }
-    };
-    let h = fine[1] - fine[0];
+    })
+}
+
+/// The default initial guess at the node times: a kinematically consistent motion, its
+/// inverse-dynamics torques τ(t), λ₂ = −M R τ (from (4.51)) and λ₁ from the λ₂ equation.
+pub fn kinematic_guess(
+    robot: &Robot,
+    path: &TaskPath,
+    q0: &[f64],
+    weights: &Weights,
+    seed: SeedKind,
+    times: &[f64],
+    substeps: usize,
+) -> Result<Vec<DVector<f64>>> {
+    let k = times.len() - 1;
+    let fine: Vec<f64> = (0..=k * substeps).map(|i| path.duration * i as f64 / (k * substeps) as f64).collect();
+    let qs = kinematic_motion(robot, path, q0, seed, &fine)?;
+    guess_from_motion(robot, weights, &qs, fine[1] - fine[0], substeps)
+}
+
+/// Node guesses from a kinematic motion sampled every `h` seconds (the nodes every `every`
+/// samples): velocities and accelerations by finite differences of the samples, the
+/// inverse-dynamics torques τ, λ₂ = −M R τ (4.51) and λ₁ = −λ̇₂ + [∂b/∂q̇]ᵀM⁻¹λ₂.
+pub fn guess_from_motion(robot: &Robot, weights: &Weights, qs: &[Vec<f64>], h: f64, every: usize) -> Result<Vec<DVector<f64>>> {
+    let n = robot.dof();
+    let k = (qs.len() - 1) / every;
     let q: Vec<DVector<f64>> = qs.iter().map(|x| DVector::from_column_slice(x)).collect();
     let v = derivative(&q, h);
     let a = derivative(&v, h);
@@ -474,7 +490,7 @@ pub fn kinematic_guess(
     let dl2 = derivative(&l2, h);
     Ok((0..=k)
         .map(|node| {
-            let i = node * substeps;
+            let i = node * every;
             let mut z = DVector::zeros(4 * n);
             z.rows_mut(0, n).copy_from(&q[i]);
             z.rows_mut(n, n).copy_from(&v[i]);
@@ -487,7 +503,63 @@ pub fn kinematic_guess(
 
 /// Solves RRODM: Newton from the kinematic guess, and if that fails, continuation in Q.
 pub fn rrodm(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &RrodmOptions) -> Result<RrodmRun> {
-    let mut run = solve_coarse(robot, path, q0, qd0, opts)?;
+    rrodm_with(robot, path, q0, qd0, opts, &[], 1)
+}
+
+/// [`rrodm`] from given node guesses first (labelled and ranked; e.g. a solved neighbour in a
+/// weight sweep, or GPU seeds): they are tried in order by Newton alone until `accept` have
+/// converged, and the converged solution with the lowest P wins; if none converges, the
+/// kinematic guess with continuation follows.
+pub fn rrodm_with(
+    robot: &Robot,
+    path: &TaskPath,
+    q0: &[f64],
+    qd0: &[f64],
+    opts: &RrodmOptions,
+    guesses: &[(String, Vec<DVector<f64>>)],
+    accept: usize,
+) -> Result<RrodmRun> {
+    let times: Vec<f64> = (0..=opts.segments).map(|i| path.duration * i as f64 / opts.segments.max(1) as f64).collect();
+    let problem = RrodmProblem { robot, path, weights: opts.weights.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
+    let mut best: Option<(f64, RrodmRun)> = None;
+    let mut tried = Vec::new();
+    if !guesses.is_empty() {
+        opts.weights.check(robot.dof(), robot.task_dim())?;
+    }
+    let mut converged = 0;
+    for (label, g) in guesses {
+        if converged >= accept.max(1) {
+            break;
+        }
+        match crate::solver::shoot(&problem, &problem, &times, g.clone(), &opts.shooting) {
+            Ok(sol) => {
+                let p = problem.metrics(&problem.samples(&sol.trajectory)?).objective;
+                converged += 1;
+                tried.push((label.clone(), format!("converged in {} iterations, P = {p:.6}", sol.report.iterations)));
+                if best.as_ref().is_none_or(|b| p < b.0) {
+                    let total_iterations = sol.report.iterations;
+                    let run = RrodmRun {
+                        coarse_report: sol.report.clone(),
+                        solution: sol,
+                        times: times.clone(),
+                        continuation: Vec::new(),
+                        seed_seconds: 0.0,
+                        total_iterations,
+                        refinement: None,
+                        guess: label.clone(),
+                        tried: Vec::new(),
+                    };
+                    best = Some((p, run));
+                }
+            }
+            Err(e) => tried.push((label.clone(), format!("failed: {e}"))),
+        }
+    }
+    let mut run = match best {
+        Some((_, run)) => run,
+        None => solve_coarse(robot, path, q0, qd0, opts)?,
+    };
+    run.tried = tried;
     if opts.refine_substeps > opts.shooting.substeps {
         let p = RrodmProblem { robot, path, weights: opts.weights.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
         let o = crate::solver::ShootingOptions { substeps: opts.refine_substeps, ..opts.shooting.clone() };
@@ -546,6 +618,8 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
                 seed_seconds,
                 total_iterations,
                 refinement: None,
+                guess: format!("kinematic ({:?})", opts.seed).to_lowercase(),
+                tried: Vec::new(),
             })
         }
         Err(first) if !opts.continuation.is_empty() => {
@@ -595,6 +669,8 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
                 seed_seconds,
                 total_iterations: total,
                 refinement: None,
+                guess: format!("kinematic ({:?}) with continuation in Q", opts.seed).to_lowercase(),
+                tried: Vec::new(),
             })
         }
         Err(e) => Err(e),
