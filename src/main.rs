@@ -110,6 +110,20 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// The benefit of GPU seeds for RRODM on a fixed, seeded set of REDIESTRO problems.
+    SeedingStudy {
+        /// Number of problems.
+        #[arg(long, default_value_t = 50)]
+        problems: usize,
+        /// Seed of the problem set.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[command(flatten)]
+        batch: BatchArgs,
+        /// Output folder.
+        #[arg(long, default_value = "results/seeding")]
+        out: PathBuf,
+    },
     /// Configurations per second of the full measure set on every backend.
     Bench {
         /// Print the table as JSON.
@@ -291,7 +305,11 @@ fn run(cli: Cli) -> Result<()> {
             }
             dexplore::commands::rrodm_options(&s, q_scale)?;
             let ev = batch.for_scenario(&s)?;
-            let scorer = if gpu_seeds { Some(dexplore::batch::rollout_scorer(dexplore::batch::Backend::parse(&batch.backend)?)?) } else { None };
+            let scorer = if gpu_seeds {
+                Some(dexplore::batch::rollout_scorer(dexplore::batch::Backend::parse(&batch.backend)?)?)
+            } else {
+                None
+            };
             let summary = dexplore::commands::rrodm_command(&s, q_scale, ev.as_ref(), scorer.as_deref(), &out)?;
             eprintln!(
                 "rrodm {}: {} Newton iterations (continuation: {}), residual {:.1e}, P = {:.4} in {:.1} s → {}",
@@ -327,6 +345,14 @@ fn run(cli: Cli) -> Result<()> {
                 summary["constraint_max"].as_f64().unwrap_or(f64::NAN),
                 out.display()
             );
+        }
+        Command::SeedingStudy { problems, seed, batch, out } => {
+            if problems == 0 {
+                bail!("--problems must be at least 1");
+            }
+            let scorer = dexplore::batch::rollout_scorer(dexplore::batch::Backend::parse(&batch.backend)?)?;
+            let s = dexplore::commands::seeding_study(problems, seed, scorer.as_ref(), &out)?;
+            println!("{}", serde_json::to_string_pretty(&s)?);
         }
         Command::Bench { json, configs, seconds } => {
             if configs == 0 || !(seconds > 0.0) {

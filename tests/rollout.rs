@@ -41,9 +41,13 @@ fn the_zero_candidate_is_the_drift_corrected_pseudoinverse() {
         let times: Vec<f64> = (0..=150).map(|k| k as f64 / 150.0).collect();
         let opts = dexplore::resolve::local::LocalOptions::default();
         let pinv = dexplore::resolve::local::local(&s.robot, &s.path, &times, &p.q0, &opts).unwrap();
-        let d = qs.iter().zip(&pinv.q).map(|(a, b)| common::amax(a.iter().zip(b).map(|(x, y)| x - y))).fold(0.0, f64::max);
+        let d =
+            qs.iter().zip(&pinv.q).map(|(a, b)| common::amax(a.iter().zip(b).map(|(x, y)| x - y))).fold(0.0, f64::max);
         assert!(d < 2e-2, "{name}: Euler rollout and RK4 pseudoinverse differ by {d} rad");
-        assert!((score.objective - (score.dci + score.torque + score.tracking + score.terminal)).abs() < 1e-9 * score.objective);
+        assert!(
+            (score.objective - (score.dci + score.torque + score.tracking + score.terminal)).abs()
+                < 1e-9 * score.objective
+        );
         assert!(score.tracking < 1e-3 * score.objective, "{name}: the pseudoinverse tracks: {score:?}");
     }
 }
@@ -66,13 +70,19 @@ fn gpu_rollouts_agree_with_the_cpu_twin() {
             let e = (x.objective - y.objective).abs() / x.objective.abs();
             worst = worst.max(e);
             for (u, v) in [(x.dci, y.dci), (x.torque, y.torque), (x.tracking, y.tracking), (x.terminal, y.terminal)] {
-                if std::env::var("SHOW").is_ok() && (u - v).abs() > 2e-3 * x.objective.abs() { eprintln!("{x:?}\n{y:?}"); }
+                if std::env::var("SHOW").is_ok() && (u - v).abs() > 2e-3 * x.objective.abs() {
+                    eprintln!("{x:?}\n{y:?}");
+                }
             }
         }
-        eprintln!("{name}: {finite} finite candidates, worst relative difference of P̃ between GPU f32 and CPU f64: {worst:.2e}");
+        eprintln!(
+            "{name}: {finite} finite candidates, worst relative difference of P̃ between GPU f32 and CPU f64: {worst:.2e}"
+        );
         assert!(finite > 200 && worst < 1e-3, "{name}: worst {worst}");
         // The ranking the seeding uses: the CPU's best is among the GPU's best few.
-        let best = |s: &[dexplore::explore::rollout::RolloutScore]| (0..s.len()).min_by(|&i, &j| s[i].objective.total_cmp(&s[j].objective)).unwrap();
+        let best = |s: &[dexplore::explore::rollout::RolloutScore]| {
+            (0..s.len()).min_by(|&i, &j| s[i].objective.total_cmp(&s[j].objective)).unwrap()
+        };
         let ib = best(&a);
         assert!((b[ib].objective - b[best(&b)].objective).abs() <= 1e-3 * b[ib].objective, "{name}: rankings differ");
     }
@@ -82,5 +92,15 @@ fn gpu_rollouts_agree_with_the_cpu_twin() {
 fn bad_rollout_batches_are_refused() {
     let p = problem("planar-rrodm");
     assert!(CpuRollouts.score(&p, &[0.0; 5]).is_err());
-    assert!(RolloutProblem::new(&p.robot, &builtin_scenario("planar-rrodm").unwrap().path, &Weights::scalar(3, 2, 0.0, 1.0, 1.0, 1.0, 1.0), &p.q0, 1, 3).is_err());
+    assert!(
+        RolloutProblem::new(
+            &p.robot,
+            &builtin_scenario("planar-rrodm").unwrap().path,
+            &Weights::scalar(3, 2, 0.0, 1.0, 1.0, 1.0, 1.0),
+            &p.q0,
+            1,
+            3
+        )
+        .is_err()
+    );
 }

@@ -104,9 +104,11 @@ pub fn rollout_source() -> String {
 fn kernel_source(kernel: &str, precision: Precision) -> String {
     let common = match precision {
         Precision::F32 => COMMON.to_string(),
-        Precision::F64 => COMMON
-            .replacen("alias real = f32;", "alias real = f64;", 1)
-            .replacen("const TOL: real = 2e-7;", "const TOL: real = 4e-16;", 1),
+        Precision::F64 => COMMON.replacen("alias real = f32;", "alias real = f64;", 1).replacen(
+            "const TOL: real = 2e-7;",
+            "const TOL: real = 4e-16;",
+            1,
+        ),
     };
     common + "\n" + kernel
 }
@@ -498,8 +500,13 @@ fn build_pipeline(
             count: None,
         });
     }
-    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(label), entries: &entries });
-    let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some(label), bind_group_layouts: &[Some(&layout)], immediate_size: 0 });
+    let layout =
+        device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(label), entries: &entries });
+    let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(label),
+        bind_group_layouts: &[Some(&layout)],
+        immediate_size: 0,
+    });
     let pipelines = entry_points
         .iter()
         .map(|e| {
@@ -550,11 +557,19 @@ impl crate::explore::rollout::RolloutScorer for GpuEvaluator {
         format!("gpu: {}, f32", self.adapter)
     }
 
-    fn score(&self, problem: &crate::explore::rollout::RolloutProblem, coefs: &[f64]) -> Result<Vec<crate::explore::rollout::RolloutScore>> {
+    fn score(
+        &self,
+        problem: &crate::explore::rollout::RolloutProblem,
+        coefs: &[f64],
+    ) -> Result<Vec<crate::explore::rollout::RolloutScore>> {
         use crate::explore::rollout::RolloutScore;
         let k = problem.coefficients();
         if coefs.is_empty() || coefs.len() % k != 0 {
-            return Err(Error::Dimension { what: "rollout coefficient batch".into(), expected: coefs.len().div_ceil(k).max(1) * k, got: coefs.len() });
+            return Err(Error::Dimension {
+                what: "rollout coefficient batch".into(),
+                expected: coefs.len().div_ceil(k).max(1) * k,
+                got: coefs.len(),
+            });
         }
         let robot = &problem.robot;
         if robot.dof() > MAX_DOF {
@@ -597,17 +612,46 @@ impl crate::explore::rollout::RolloutScorer for GpuEvaluator {
         let setup_buf = init("setup", &f32s(&pack_rollout(problem)), U::STORAGE);
         let coef_buf = init("coefs", &f32s(coefs), U::STORAGE);
         let size = (count * 8 * 4) as u64;
-        let out = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some("scores"), size, usage: U::STORAGE | U::COPY_SRC, mapped_at_creation: false });
-        let readback = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some("readback"), size, usage: U::MAP_READ | U::COPY_DST, mapped_at_creation: false });
+        let out = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("scores"),
+            size,
+            usage: U::STORAGE | U::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size,
+            usage: U::MAP_READ | U::COPY_DST,
+            mapped_at_creation: false,
+        });
         let points = count * (problem.steps() + 1);
         let hist_size = (points * 2 * robot.dof() * 4) as u64;
         if hist_size > self.max_binding {
-            return Err(Error::TooLarge { what: format!("rollout history of {count} candidates"), needed_bytes: hist_size, limit_bytes: self.max_binding });
+            return Err(Error::TooLarge {
+                what: format!("rollout history of {count} candidates"),
+                needed_bytes: hist_size,
+                limit_bytes: self.max_binding,
+            });
         }
-        let history = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some("history"), size: hist_size, usage: U::STORAGE, mapped_at_creation: false });
+        let history = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("history"),
+            size: hist_size,
+            usage: U::STORAGE,
+            mapped_at_creation: false,
+        });
         let cost_size = (points * 2 * 4) as u64;
-        let costs = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some("costs"), size: cost_size, usage: U::STORAGE | U::COPY_SRC, mapped_at_creation: false });
-        let cost_back = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some("costs readback"), size: cost_size, usage: U::MAP_READ | U::COPY_DST, mapped_at_creation: false });
+        let costs = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("costs"),
+            size: cost_size,
+            usage: U::STORAGE | U::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let cost_back = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("costs readback"),
+            size: cost_size,
+            usage: U::MAP_READ | U::COPY_DST,
+            mapped_at_creation: false,
+        });
         let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("rollout"),
             layout,
@@ -623,7 +667,8 @@ impl crate::explore::rollout::RolloutScorer for GpuEvaluator {
         });
         let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("rollout") });
         for (pipeline, invocations) in pipelines.iter().zip([count, points]) {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("rollout"), timestamp_writes: None });
+            let mut pass =
+                enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("rollout"), timestamp_writes: None });
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, &bind, &[]);
             pass.dispatch_workgroups((invocations as u32).div_ceil(WORKGROUP), 1, 1);
@@ -637,9 +682,16 @@ impl crate::explore::rollout::RolloutScorer for GpuEvaluator {
             slice.map_async(wgpu::MapMode::Read, move |r| {
                 let _ = tx.send(r);
             });
-            self.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| Error::Gpu { reason: format!("{}: {e}", self.adapter) })?;
-            rx.recv().map_err(|e| Error::Gpu { reason: e.to_string() })?.map_err(|e| Error::Gpu { reason: format!("read-back failed: {e}") })?;
-            let v = from_bytes(&slice.get_mapped_range().map_err(|e| Error::Gpu { reason: e.to_string() })?, Precision::F32);
+            self.device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .map_err(|e| Error::Gpu { reason: format!("{}: {e}", self.adapter) })?;
+            rx.recv()
+                .map_err(|e| Error::Gpu { reason: e.to_string() })?
+                .map_err(|e| Error::Gpu { reason: format!("read-back failed: {e}") })?;
+            let v = from_bytes(
+                &slice.get_mapped_range().map_err(|e| Error::Gpu { reason: e.to_string() })?,
+                Precision::F32,
+            );
             buf.unmap();
             Ok(v)
         };
@@ -651,7 +703,9 @@ impl crate::explore::rollout::RolloutScorer for GpuEvaluator {
             .chunks_exact(8)
             .zip(per_point.chunks_exact(2 * k1))
             .map(|(r, c)| {
-                let trap = |j: usize| h * (0..k1).map(|k| c[2 * k + j] * if k == 0 || k + 1 == k1 { 0.5 } else { 1.0 }).sum::<f64>();
+                let trap = |j: usize| {
+                    h * (0..k1).map(|k| c[2 * k + j] * if k == 0 || k + 1 == k1 { 0.5 } else { 1.0 }).sum::<f64>()
+                };
                 let (mu, tr) = (trap(0), trap(1));
                 let obj = mu + tr + r[3] + r[4];
                 if r[0] < 0.0 || !obj.is_finite() {

@@ -6,6 +6,7 @@ mod measures;
 mod motion;
 mod reproduce;
 mod rrodm;
+mod study;
 
 pub use bench::{BenchRow, bench, bench_table, cpu_peak, flops_per_config};
 pub use map::{MapConfig, MapSummary, map, write_map};
@@ -15,7 +16,10 @@ pub use motion::{
     start_configuration, write_motion,
 };
 pub use reproduce::{Experiment, reproduce};
-pub use rrodm::{RrodmResult, acceleration_perturbation, rrodm_command, rrodm_options, solve_rrodm, solve_rrodm_with, write_rrodm};
+pub use rrodm::{
+    RrodmResult, acceleration_perturbation, rrodm_command, rrodm_options, solve_rrodm, solve_rrodm_with, write_rrodm,
+};
+pub use study::{StudyOutcome, StudyProblem, seeding_study, study_problems};
 
 use crate::robot::{Robot, builtin, builtin_names};
 

@@ -67,11 +67,12 @@ pub fn solve_rrodm_with(
     let mut all = guesses.to_vec();
     let mut seed_report = None;
     if let Some((scorer, o)) = seeding {
-        let (g, r) = crate::explore::seed::rrodm_seeds(&s.robot, &s.path, &q0, &options.weights, options.segments, scorer, o)?;
+        let (g, r) =
+            crate::explore::seed::rrodm_seeds(&s.robot, &s.path, &q0, &options.weights, options.segments, scorer, o)?;
         all.extend(g);
         seed_report = Some(r);
     }
-    let mut run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, &q0, &qd0, &options, &all, 1)?;
+    let mut run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, &q0, &qd0, &options, &all, 1, true)?;
     if let Some(r) = &seed_report {
         run.seed_seconds += r.seconds;
     }

@@ -64,7 +64,14 @@ pub struct RolloutScore {
 
 impl RolloutProblem {
     /// A family on `steps` Euler steps over the path, with `basis` sine functions.
-    pub fn new(robot: &Robot, path: &TaskPath, weights: &Weights, q0: &[f64], steps: usize, basis: usize) -> Result<Self> {
+    pub fn new(
+        robot: &Robot,
+        path: &TaskPath,
+        weights: &Weights,
+        q0: &[f64],
+        steps: usize,
+        basis: usize,
+    ) -> Result<Self> {
         if steps < 2 || basis == 0 {
             return Err(Error::invalid("rollouts", "need at least 2 steps and 1 basis function"));
         }
@@ -129,7 +136,11 @@ impl RolloutProblem {
         let robot = &self.robot;
         let (n, m, k_steps) = (robot.dof(), robot.task_dim(), self.steps());
         if coef.len() != self.coefficients() {
-            return Err(Error::Dimension { what: "rollout coefficients".into(), expected: self.coefficients(), got: coef.len() });
+            return Err(Error::Dimension {
+                what: "rollout coefficients".into(),
+                expected: self.coefficients(),
+                got: coef.len(),
+            });
         }
         let (c, d) = coef.split_at(self.basis * n);
         let mut q = DVector::from_column_slice(&self.q0);
@@ -159,10 +170,8 @@ impl RolloutProblem {
             }
             let v = crate::resolve::local::target_velocity(robot, &self.targets[k]) + ddx - (&e - &dx) * self.feedback;
             let a = &j * j.transpose();
-            let chol = crate::linalg::Cholesky::new(&a, "J Jᵀ of a rollout").map_err(|_| Error::Singular {
-                what: format!("a rollout's Jacobian at step {k}"),
-                sigma_min: 0.0,
-            })?;
+            let chol = crate::linalg::Cholesky::new(&a, "J Jᵀ of a rollout")
+                .map_err(|_| Error::Singular { what: format!("a rollout's Jacobian at step {k}"), sigma_min: 0.0 })?;
             let qd = j.transpose() * chol.solve(&v) + &u - j.transpose() * chol.solve(&(&j * &u));
             qs.push(q.as_slice().to_vec());
             errs.push(e);
@@ -221,9 +230,19 @@ impl RolloutScorer for CpuRollouts {
     fn score(&self, problem: &RolloutProblem, coefs: &[f64]) -> Result<Vec<RolloutScore>> {
         let k = problem.coefficients();
         if coefs.len() % k != 0 {
-            return Err(Error::Dimension { what: "rollout coefficient batch".into(), expected: coefs.len().div_ceil(k) * k, got: coefs.len() });
+            return Err(Error::Dimension {
+                what: "rollout coefficient batch".into(),
+                expected: coefs.len().div_ceil(k) * k,
+                got: coefs.len(),
+            });
         }
-        let inf = RolloutScore { objective: f64::INFINITY, dci: f64::INFINITY, torque: f64::INFINITY, tracking: f64::INFINITY, terminal: f64::INFINITY };
+        let inf = RolloutScore {
+            objective: f64::INFINITY,
+            dci: f64::INFINITY,
+            torque: f64::INFINITY,
+            tracking: f64::INFINITY,
+            terminal: f64::INFINITY,
+        };
         Ok(coefs.par_chunks(k).map(|c| problem.run(c).map(|r| r.0).unwrap_or(inf)).collect())
     }
 }

@@ -221,7 +221,8 @@ pub fn rrodm_seeds(
     let k = problem.coefficients();
     let n = robot.dof();
     let mut rng = SplitMix64::new(opts.seed);
-    let scale: Vec<f64> = (0..k).map(|i| if i < opts.basis * n { opts.null_scale } else { opts.offset_scale }).collect();
+    let scale: Vec<f64> =
+        (0..k).map(|i| if i < opts.basis * n { opts.null_scale } else { opts.offset_scale }).collect();
     let (mut mean, mut sd) = (vec![0.0; k], scale.clone());
     let mut pool: Vec<(f64, Vec<f64>)> = Vec::new();
     for round in 0..opts.rounds.max(1) {
@@ -234,7 +235,13 @@ pub fn rrodm_seeds(
             }
         }
         let scores = scorer.score(&problem, &batch)?;
-        pool.extend(scores.iter().zip(batch.chunks(k)).filter(|(s, _)| s.objective.is_finite()).map(|(s, c)| (s.objective, c.to_vec())));
+        pool.extend(
+            scores
+                .iter()
+                .zip(batch.chunks(k))
+                .filter(|(s, _)| s.objective.is_finite())
+                .map(|(s, c)| (s.objective, c.to_vec())),
+        );
         pool.sort_by(|a, b| a.0.total_cmp(&b.0));
         let elite = &pool[..opts.elite.min(pool.len()).max(1)];
         for i in 0..k {
@@ -262,5 +269,14 @@ pub fn rrodm_seeds(
         let g = crate::resolve::rrodm::guess_from_motion(robot, weights, &qs, problem.h, opts.steps_per_segment)?;
         guesses.push((format!("GPU seed {} (P̃ = {score:.4})", rank + 1), g));
     }
-    Ok((guesses, RrodmSeedReport { scored: opts.rounds.max(1) * opts.candidates, reference_score, best_score, seconds: t.elapsed().as_secs_f64(), scorer: scorer.describe() }))
+    Ok((
+        guesses,
+        RrodmSeedReport {
+            scored: opts.rounds.max(1) * opts.candidates,
+            reference_score,
+            best_score,
+            seconds: t.elapsed().as_secs_f64(),
+            scorer: scorer.describe(),
+        },
+    ))
 }

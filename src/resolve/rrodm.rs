@@ -417,7 +417,13 @@ fn derivative(x: &[DVector<f64>], h: f64) -> Vec<DVector<f64>> {
 }
 
 /// The kinematic motion a default guess is built on, sampled at `fine` (from q₀ at rest).
-pub fn kinematic_motion(robot: &Robot, path: &TaskPath, q0: &[f64], seed: SeedKind, fine: &[f64]) -> Result<Vec<Vec<f64>>> {
+pub fn kinematic_motion(
+    robot: &Robot,
+    path: &TaskPath,
+    q0: &[f64],
+    seed: SeedKind,
+    fine: &[f64],
+) -> Result<Vec<Vec<f64>>> {
     Ok(match seed {
         SeedKind::Pinv => {
             let opts = super::local::LocalOptions::default();
@@ -461,7 +467,13 @@ pub fn kinematic_guess(
 /// Node guesses from a kinematic motion sampled every `h` seconds (the nodes every `every`
 /// samples): velocities and accelerations by finite differences of the samples, the
 /// inverse-dynamics torques τ, λ₂ = −M R τ (4.51) and λ₁ = −λ̇₂ + [∂b/∂q̇]ᵀM⁻¹λ₂.
-pub fn guess_from_motion(robot: &Robot, weights: &Weights, qs: &[Vec<f64>], h: f64, every: usize) -> Result<Vec<DVector<f64>>> {
+pub fn guess_from_motion(
+    robot: &Robot,
+    weights: &Weights,
+    qs: &[Vec<f64>],
+    h: f64,
+    every: usize,
+) -> Result<Vec<DVector<f64>>> {
     let n = robot.dof();
     let k = (qs.len() - 1) / every;
     let q: Vec<DVector<f64>> = qs.iter().map(|x| DVector::from_column_slice(x)).collect();
@@ -503,13 +515,14 @@ pub fn guess_from_motion(robot: &Robot, weights: &Weights, qs: &[Vec<f64>], h: f
 
 /// Solves RRODM: Newton from the kinematic guess, and if that fails, continuation in Q.
 pub fn rrodm(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &RrodmOptions) -> Result<RrodmRun> {
-    rrodm_with(robot, path, q0, qd0, opts, &[], 1)
+    rrodm_with(robot, path, q0, qd0, opts, &[], 1, true)
 }
 
 /// [`rrodm`] from given node guesses first (labelled and ranked; e.g. a solved neighbour in a
 /// weight sweep, or GPU seeds): they are tried in order by Newton alone until `accept` have
 /// converged, and the converged solution with the lowest P wins; if none converges, the
-/// kinematic guess with continuation follows.
+/// kinematic guess with continuation follows (when `fallback`; else an error).
+#[allow(clippy::too_many_arguments)]
 pub fn rrodm_with(
     robot: &Robot,
     path: &TaskPath,
@@ -518,6 +531,7 @@ pub fn rrodm_with(
     opts: &RrodmOptions,
     guesses: &[(String, Vec<DVector<f64>>)],
     accept: usize,
+    fallback: bool,
 ) -> Result<RrodmRun> {
     let times: Vec<f64> = (0..=opts.segments).map(|i| path.duration * i as f64 / opts.segments.max(1) as f64).collect();
     let problem = RrodmProblem { robot, path, weights: opts.weights.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
@@ -557,7 +571,20 @@ pub fn rrodm_with(
     }
     let mut run = match best {
         Some((_, run)) => run,
-        None => solve_coarse(robot, path, q0, qd0, opts)?,
+        None if fallback => solve_coarse(robot, path, q0, qd0, opts)?,
+        None => {
+            return Err(Error::NotConverged {
+                solver: "multiple-shooting Newton".into(),
+                iterations: 0,
+                residual: f64::NAN,
+                tolerance: opts.shooting.tolerance,
+                context: format!(
+                    " from any of {} guesses: {}",
+                    tried.len(),
+                    tried.iter().map(|(l, o)| format!("{l}: {o}")).collect::<Vec<_>>().join("; ")
+                ),
+            });
+        }
     };
     run.tried = tried;
     if opts.refine_substeps > opts.shooting.substeps {
