@@ -110,6 +110,43 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Weight-space exploration: RRODM over a grid of weight multipliers, the Pareto front of
+    /// tracking, torque and conditioning.
+    Sweep {
+        /// An RRODM scenario (planar-rrodm, rediestro-rrodm or a file).
+        #[arg(long)]
+        scenario: String,
+        /// Dimensions `key=lo:hi:count` (log-spaced) or `key=v1,v2,…` separated by `;`, key q, r,
+        /// s, w1, w2 or one diagonal entry such as r[3]; multipliers of the scenario's weights.
+        #[arg(long)]
+        grid: String,
+        /// Continue a killed sweep in the same folder.
+        #[arg(long)]
+        resume: bool,
+        /// Solve only shard i of N (i/N, 0-based); join the shards with `dexplore merge`.
+        #[arg(long, default_value = "0/1")]
+        shard: String,
+        /// Seed Newton with GPU rollouts where no neighbour's solution converges.
+        #[arg(long)]
+        gpu_seeds: bool,
+        /// Solve every point from its seeds, without continuation from neighbours.
+        #[arg(long)]
+        no_continuation: bool,
+        #[command(flatten)]
+        batch: BatchArgs,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Joins the shard folders of a sweep into one.
+    Merge {
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// The shard folders.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+    },
     /// The benefit of GPU seeds for RRODM on a fixed, seeded set of REDIESTRO problems.
     SeedingStudy {
         /// Number of problems.
@@ -343,6 +380,48 @@ fn run(cli: Cli) -> Result<()> {
                 opts.method.name(),
                 summary["samples"],
                 summary["constraint_max"].as_f64().unwrap_or(f64::NAN),
+                out.display()
+            );
+        }
+        Command::Sweep { scenario, grid, resume, shard, gpu_seeds, no_continuation, batch, out } => {
+            let s = dexplore::scenario::load_scenario(&scenario)?;
+            let grid = dexplore::explore::sweep::Grid::parse(&grid)?;
+            let (i, n) = shard
+                .split_once('/')
+                .and_then(|(a, b)| Some((a.trim().parse::<usize>().ok()?, b.trim().parse::<usize>().ok()?)))
+                .filter(|(a, b)| *b > 0 && a < b)
+                .ok_or_else(|| anyhow::anyhow!("--shard: `{shard}` is not i/N with 0 ≤ i < N"))?;
+            let cfg = dexplore::commands::SweepConfig {
+                scenario: s,
+                grid,
+                shard: (i, n),
+                resume,
+                continuation: !no_continuation,
+                gpu_seeds,
+            };
+            let scorer = if gpu_seeds {
+                Some(dexplore::batch::rollout_scorer(dexplore::batch::Backend::parse(&batch.backend)?)?)
+            } else {
+                None
+            };
+            let ev = dexplore::batch::CpuEvaluator::new();
+            let summary = dexplore::commands::sweep(&cfg, &ev, scorer.as_deref(), &out)?;
+            eprintln!(
+                "sweep: {} points, {} converged, {} on the front, {:.2} points/s → {}",
+                summary["points"],
+                summary["converged"],
+                summary["front"],
+                summary["points_per_second"].as_f64().unwrap_or(0.0),
+                out.display()
+            );
+        }
+        Command::Merge { out, shards } => {
+            let summary = dexplore::commands::merge(&out, &shards)?;
+            eprintln!(
+                "merged {} shards: {} points, {} on the front → {}",
+                shards.len(),
+                summary["points"],
+                summary["front"],
                 out.display()
             );
         }

@@ -7,6 +7,7 @@ mod motion;
 mod reproduce;
 mod rrodm;
 mod study;
+mod sweep;
 
 pub use bench::{BenchRow, bench, bench_table, cpu_peak, flops_per_config};
 pub use map::{MapConfig, MapSummary, map, write_map};
@@ -20,6 +21,7 @@ pub use rrodm::{
     RrodmResult, acceleration_perturbation, rrodm_command, rrodm_options, solve_rrodm, solve_rrodm_with, write_rrodm,
 };
 pub use study::{StudyOutcome, StudyProblem, seeding_study, study_problems};
+pub use sweep::{FRONT, SweepConfig, SweepIdentity, merge, read_rows, sweep};
 
 use crate::robot::{Robot, builtin, builtin_names};
 

@@ -3,3 +3,4 @@
 pub mod map;
 pub mod rollout;
 pub mod seed;
+pub mod sweep;

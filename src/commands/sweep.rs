@@ -1,0 +1,430 @@
+//! `dexplore sweep` and `dexplore merge`: the weight grid, streamed to `points.csv`, resumable,
+//! shardable; the Pareto front in `pareto.csv` with plots and a JSON summary.
+
+use crate::batch::Evaluator;
+use crate::error::{Error, Result};
+use crate::explore::rollout::RolloutScorer;
+use crate::explore::seed::RrodmSeedOptions;
+use crate::explore::sweep::{Grid, pareto_front, shard_plan};
+use crate::report::plot::scatter;
+use crate::report::{fmt_number, write_json};
+use crate::resolve::rrodm::RrodmProblem;
+use crate::scenario::{Initial, Method, Scenario};
+use nalgebra::DVector;
+use serde_json::json;
+use std::collections::{BTreeMap, HashMap};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The objectives of a row, all minimized for the Pareto front.
+pub const FRONT: [&str; 3] = ["track_rms", "torque_sq", "cond_m_mean"];
+
+/// What `dexplore sweep` was asked for.
+pub struct SweepConfig {
+    /// The RRODM scenario whose weights are scaled.
+    pub scenario: Scenario,
+    /// The grid.
+    pub grid: Grid,
+    /// This shard i of N.
+    pub shard: (usize, usize),
+    /// Continue a killed sweep in the same folder.
+    pub resume: bool,
+    /// Continue from solved neighbours (else every point from its seeds).
+    pub continuation: bool,
+    /// Seed Newton with GPU rollouts where no neighbour solution helps.
+    pub gpu_seeds: bool,
+}
+
+/// The identity of a sweep, written to `sweep.json`: a folder holds one sweep.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SweepIdentity {
+    /// Scenario name.
+    pub scenario: String,
+    /// The grid.
+    pub grid: Grid,
+    /// Continuation from neighbours.
+    pub continuation: bool,
+    /// GPU seeds.
+    pub gpu_seeds: bool,
+    /// Shard i.
+    pub shard: usize,
+    /// Of N shards.
+    pub shards: usize,
+}
+
+fn header(grid: &Grid) -> Vec<String> {
+    let mut h: Vec<String> = ["w_q", "w_r", "w_s", "w_w1", "w_w2"].map(String::from).to_vec();
+    h.extend(grid.dims.iter().filter(|d| d.entry.is_some()).map(|d| d.column()));
+    h.extend(
+        [
+            "converged",
+            "iterations",
+            "seconds",
+            "track_rms",
+            "final_error",
+            "torque_sq",
+            "dci_int",
+            "cond_m_mean",
+            "cond_m_max",
+            "id",
+            "objective",
+            "guess",
+        ]
+        .map(String::from),
+    );
+    h
+}
+
+/// Reads the complete rows of a points.csv (a line without its newline is dropped: it was cut
+/// by a kill), as maps from column to text.
+pub fn read_rows(path: &Path) -> Result<(Vec<String>, Vec<BTreeMap<String, String>>)> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut lines: Vec<&str> = text.split_inclusive('\n').filter(|l| l.ends_with('\n')).map(|l| l.trim_end()).collect();
+    if lines.is_empty() {
+        return Err(Error::invalid(path.display().to_string(), "no header"));
+    }
+    let head: Vec<String> = lines.remove(0).split(',').map(String::from).collect();
+    let rows = lines
+        .into_iter()
+        .filter(|l| !l.is_empty())
+        .map(|l| head.iter().cloned().zip(l.split(',').map(String::from)).collect())
+        .collect();
+    Ok((head, rows))
+}
+
+fn objectives(rows: &[BTreeMap<String, String>]) -> Vec<Vec<f64>> {
+    rows.iter()
+        .map(|r| {
+            if r.get("converged").map(String::as_str) != Some("true") {
+                return vec![f64::NAN; 3];
+            }
+            FRONT.iter().map(|k| r.get(*k).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)).collect()
+        })
+        .collect()
+}
+
+/// Writes pareto.csv, the front's plots and summary.json for a folder's points.csv.
+fn finish(dir: &Path, grid: &Grid, identity: &SweepIdentity, elapsed: f64) -> Result<serde_json::Value> {
+    let (head, rows) = read_rows(&dir.join("points.csv"))?;
+    let objs = objectives(&rows);
+    let front = pareto_front(&objs);
+    let mut text = head.join(",") + "\n";
+    for &i in &front {
+        text += &(head.iter().map(|k| rows[i][k].clone()).collect::<Vec<_>>().join(",") + "\n");
+    }
+    let tmp = dir.join(".pareto.csv.tmp");
+    std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, dir.join("pareto.csv")).map_err(|e| Error::io(dir, e))?;
+    // The thesis's own weights: every multiplier 1.
+    let thesis = (0..grid.len()).find(|&p| {
+        let (w, e) = grid.multipliers(p);
+        w.iter().all(|x| (x - 1.0).abs() < 1e-12) && e.iter().all(|x| (x.2 - 1.0).abs() < 1e-12)
+    });
+    let thesis_row = thesis.and_then(|id| rows.iter().position(|r| r["id"] == id.to_string()));
+    let labels = ["tracking RMS (m)", "∫τᵀτ dt (N²·m²·s)", "mean cond(M)"];
+    for (a, b, c) in [(0, 1, 2), (0, 2, 1), (1, 2, 0)] {
+        let pts: Vec<(f64, f64, f64)> = front.iter().map(|&i| (objs[i][a], objs[i][b], objs[i][c])).collect();
+        let marks: Vec<(String, f64, f64)> = thesis_row
+            .filter(|&i| objs[i].iter().all(|x| x.is_finite()))
+            .map(|i| ("thesis weights".to_string(), objs[i][a], objs[i][b]))
+            .into_iter()
+            .collect();
+        scatter(
+            &dir.join(format!("pareto_{}_{}.png", FRONT[a], FRONT[b])),
+            &format!("{}: Pareto front, {} vs {}", identity.scenario, FRONT[a], FRONT[b]),
+            labels[a],
+            labels[b],
+            &pts,
+            labels[c],
+            &marks,
+            (true, true),
+        )?;
+    }
+    let converged = objs.iter().filter(|o| o[0].is_finite()).count();
+    // A merged sweep has no wall clock of its own: report the points' summed solve time.
+    let elapsed = if elapsed > 0.0 {
+        elapsed
+    } else {
+        rows.iter().filter_map(|r| r.get("seconds").and_then(|v| v.parse::<f64>().ok())).sum()
+    };
+    let thesis_on_front = thesis_row.map(|i| front.contains(&i));
+    let summary = json!({
+        "sweep": identity,
+        "points": rows.len(),
+        "converged": converged,
+        "front": front.len(),
+        "thesis_point": thesis,
+        "thesis_on_front": thesis_on_front,
+        "thesis_objectives": thesis_row.map(|i| objs[i].clone()),
+        "seconds": elapsed,
+        "points_per_second": rows.len() as f64 / elapsed.max(1e-9),
+    });
+    write_json(&dir.join("summary.json"), &summary)?;
+    Ok(summary)
+}
+
+fn nodes_path(dir: &Path, id: usize) -> PathBuf {
+    dir.join("nodes").join(format!("{id}.json"))
+}
+
+fn save_nodes(dir: &Path, id: usize, nodes: &[DVector<f64>]) -> Result<()> {
+    let p = nodes_path(dir, id);
+    let v: Vec<Vec<f64>> = nodes.iter().map(|z| z.as_slice().to_vec()).collect();
+    let tmp = p.with_extension("tmp");
+    std::fs::write(&tmp, serde_json::to_string(&v).map_err(|e| Error::invalid("nodes", e.to_string()))?)
+        .map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, &p).map_err(|e| Error::io(&p, e))
+}
+
+fn load_nodes(dir: &Path, id: usize) -> Option<Vec<DVector<f64>>> {
+    let text = std::fs::read_to_string(nodes_path(dir, id)).ok()?;
+    let v: Vec<Vec<f64>> = serde_json::from_str(&text).ok()?;
+    Some(v.into_iter().map(DVector::from_vec).collect())
+}
+
+/// Runs (or resumes) a sweep into `out`.
+pub fn sweep(
+    cfg: &SweepConfig,
+    ev: &dyn Evaluator,
+    scorer: Option<&dyn RolloutScorer>,
+    out: &Path,
+) -> Result<serde_json::Value> {
+    let s = &cfg.scenario;
+    let Method::Rrodm(base) = &s.method else {
+        return Err(Error::Scenario { name: s.name.clone(), reason: "a sweep needs an RRODM scenario".into() });
+    };
+    let (shard, shards) = cfg.shard;
+    if shards == 0 || shard >= shards {
+        return Err(Error::invalid("--shard", format!("{shard}/{shards}: need 0 ≤ i < N")));
+    }
+    let grid = &cfg.grid;
+    for p in 0..grid.len() {
+        grid.weights(&base.weights, p)?.check(s.robot.dof(), s.robot.task_dim())?;
+    }
+    let identity = SweepIdentity {
+        scenario: s.name.clone(),
+        grid: grid.clone(),
+        continuation: cfg.continuation,
+        gpu_seeds: cfg.gpu_seeds,
+        shard,
+        shards,
+    };
+    let id_path = out.join("sweep.json");
+    let points = out.join("points.csv");
+    if out.exists() {
+        let held: Option<SweepIdentity> =
+            std::fs::read_to_string(&id_path).ok().and_then(|t| serde_json::from_str(&t).ok());
+        match held {
+            Some(h) if h != identity => {
+                return Err(Error::invalid(
+                    "--out",
+                    format!(
+                        "{} holds another sweep (scenario {}, {} points, shard {}/{})",
+                        out.display(),
+                        h.scenario,
+                        h.grid.len(),
+                        h.shard,
+                        h.shards
+                    ),
+                ));
+            }
+            Some(_) if !cfg.resume => {
+                return Err(Error::invalid(
+                    "--out",
+                    format!("{} holds this sweep already: add --resume to continue it", out.display()),
+                ));
+            }
+            None if std::fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(false) => {
+                return Err(Error::invalid("--out", format!("{} is not empty and holds no sweep", out.display())));
+            }
+            _ => {}
+        }
+    }
+    std::fs::create_dir_all(out.join("nodes")).map_err(|e| Error::io(out, e))?;
+    write_json(&id_path, &identity)?;
+    let head = header(grid);
+    // Completed rows (after a kill: drop a cut last line).
+    let mut done: HashMap<usize, bool> = HashMap::new();
+    if points.exists() {
+        let (h, rows) = read_rows(&points)?;
+        if h != head {
+            return Err(Error::invalid("--out", "points.csv has another header".to_string()));
+        }
+        for r in &rows {
+            if let Ok(id) = r["id"].parse() {
+                done.insert(id, r["converged"] == "true");
+            }
+        }
+        let text = std::fs::read_to_string(&points).map_err(|e| Error::io(&points, e))?;
+        let keep = text.rfind('\n').map_or(0, |i| i + 1);
+        if keep < text.len() {
+            std::fs::write(&points, &text[..keep]).map_err(|e| Error::io(&points, e))?;
+        }
+    } else {
+        std::fs::write(&points, head.join(",") + "\n").map_err(|e| Error::io(&points, e))?;
+    }
+    let mut file = std::fs::OpenOptions::new().append(true).open(&points).map_err(|e| Error::io(&points, e))?;
+    let (owned, needed) = shard_plan(grid, shard, shards);
+    let Initial::Given(q0) = &s.initial else {
+        return Err(Error::Scenario {
+            name: s.name.clone(),
+            reason: "a sweep needs a given initial configuration".into(),
+        });
+    };
+    let qd0 = base.initial_velocity.clone().unwrap_or_else(|| vec![0.0; q0.len()]);
+    let start = Instant::now();
+    let bar = crate::util::progress(owned.len() as u64, &format!("sweep {} ({}/{})", s.name, shard, shards));
+    bar.inc(owned.iter().filter(|p| done.contains_key(p)).count() as u64);
+    let mut solved: HashMap<usize, Vec<DVector<f64>>> = HashMap::new();
+    let _ = ev;
+    for &p in &needed {
+        let is_owned = grid.owner(p, shards) == shard;
+        if let Some(nodes) = load_nodes(out, p) {
+            solved.insert(p, nodes);
+            if !is_owned || done.contains_key(&p) {
+                continue;
+            }
+        } else if is_owned && done.contains_key(&p) {
+            continue; // a point that did not converge
+        }
+        let t = Instant::now();
+        let mut opts = base.clone();
+        opts.weights = grid.weights(&base.weights, p)?;
+        opts.refine_substeps = 0;
+        // Guesses: the nearest solved ancestor, then GPU seeds, then the kinematic guess.
+        let mut guesses = Vec::new();
+        if cfg.continuation {
+            let mut a = grid.parent(p);
+            while let Some(x) = a {
+                if let Some(n) = solved.get(&x) {
+                    guesses.push((format!("neighbour {x}"), n.clone()));
+                    break;
+                }
+                a = grid.parent(x);
+            }
+        }
+        let mut run = if guesses.is_empty() {
+            Err(Error::invalid("guess", "none"))
+        } else {
+            crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &guesses, 1, false)
+        };
+        if run.is_err() {
+            let mut seeds = Vec::new();
+            if let (true, Some(sc)) = (cfg.gpu_seeds, scorer) {
+                let so = RrodmSeedOptions { reference: Some(opts.seed), ..Default::default() };
+                if let Ok((g, _)) =
+                    crate::explore::seed::rrodm_seeds(&s.robot, &s.path, q0, &opts.weights, opts.segments, sc, &so)
+                {
+                    seeds = g;
+                }
+            }
+            run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &seeds, 1, true);
+        }
+        let seconds = t.elapsed().as_secs_f64();
+        let (whole, entries) = grid.multipliers(p);
+        let mut fields: Vec<String> = whole.iter().map(|x| fmt_number(*x)).collect();
+        fields.extend(entries.iter().map(|e| fmt_number(e.2)));
+        match &run {
+            Ok(r) => {
+                save_nodes(out, p, &r.solution.nodes)?;
+                // Continue from what a resumed run would read back, so both agree to the bit.
+                solved.insert(p, load_nodes(out, p).unwrap_or_else(|| r.solution.nodes.clone()));
+                let problem = RrodmProblem {
+                    robot: &s.robot,
+                    path: &s.path,
+                    weights: opts.weights.clone(),
+                    q0: q0.clone(),
+                    qd0: qd0.clone(),
+                };
+                let m = problem.metrics(&problem.samples(&r.solution.trajectory)?);
+                fields.extend(["true".into(), r.total_iterations.to_string(), fmt_number(seconds)]);
+                fields.extend(
+                    [m.track_rms, m.final_error, m.torque_sq, m.dci_int, m.cond_m_mean, m.cond_m_max]
+                        .iter()
+                        .map(|x| fmt_number(*x)),
+                );
+                fields.extend([p.to_string(), fmt_number(m.objective), r.guess.replace(',', ";")]);
+            }
+            Err(_) => {
+                fields.extend(["false".into(), "0".into(), fmt_number(seconds)]);
+                fields.extend(std::iter::repeat_n("nan".to_string(), 6));
+                fields.extend([p.to_string(), "nan".into(), "none".into()]);
+            }
+        }
+        if is_owned {
+            // One write per row, then flush: a row is complete or absent.
+            file.write_all((fields.join(",") + "\n").as_bytes()).map_err(|e| Error::io(&points, e))?;
+            file.flush().map_err(|e| Error::io(&points, e))?;
+            file.sync_data().map_err(|e| Error::io(&points, e))?;
+            bar.inc(1);
+        }
+    }
+    bar.finish_and_clear();
+    finish(out, grid, &identity, start.elapsed().as_secs_f64())
+}
+
+/// `dexplore merge`: joins shard folders into one sweep equal to the unsharded run.
+pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<serde_json::Value> {
+    if shards.is_empty() {
+        return Err(Error::invalid("merge", "no shard folders given"));
+    }
+    let mut identity: Option<SweepIdentity> = None;
+    let mut head: Option<Vec<String>> = None;
+    let mut rows: BTreeMap<usize, BTreeMap<String, String>> = BTreeMap::new();
+    let mut seen = vec![false; shards.len()];
+    for d in shards {
+        let text = std::fs::read_to_string(d.join("sweep.json")).map_err(|e| Error::io(d.join("sweep.json"), e))?;
+        let id: SweepIdentity =
+            serde_json::from_str(&text).map_err(|e| Error::invalid(d.display().to_string(), e.to_string()))?;
+        if let Some(first) = &identity {
+            if (first.scenario.clone(), first.grid.clone(), first.continuation, first.gpu_seeds, first.shards)
+                != (id.scenario.clone(), id.grid.clone(), id.continuation, id.gpu_seeds, id.shards)
+            {
+                return Err(Error::invalid("merge", format!("{} is a shard of another sweep", d.display())));
+            }
+        }
+        if id.shard >= seen.len().max(id.shards) || seen.get(id.shard).copied().unwrap_or(false) {
+            return Err(Error::invalid("merge", format!("shard {} given twice or out of range", id.shard)));
+        }
+        if let Some(s) = seen.get_mut(id.shard) {
+            *s = true;
+        }
+        let (h, r) = read_rows(&d.join("points.csv"))?;
+        if head.as_ref().is_some_and(|x| *x != h) {
+            return Err(Error::invalid("merge", format!("{}: another header", d.display())));
+        }
+        head = Some(h);
+        for row in r {
+            let pid: usize = row["id"].parse().map_err(|_| Error::invalid("merge", "bad id"))?;
+            if rows.insert(pid, row).is_some() {
+                return Err(Error::invalid("merge", format!("point {pid} appears in two shards")));
+            }
+        }
+        identity = Some(id);
+    }
+    let mut identity = identity.expect("one shard");
+    if shards.len() != identity.shards {
+        return Err(Error::invalid("merge", format!("{} of {} shards given", shards.len(), identity.shards)));
+    }
+    if rows.len() != identity.grid.len() {
+        return Err(Error::invalid(
+            "merge",
+            format!("{} of {} points present: finish (or --resume) the shards first", rows.len(), identity.grid.len()),
+        ));
+    }
+    identity.shard = 0;
+    identity.shards = 1;
+    let head = head.expect("header");
+    let dir = crate::report::StagedDir::new(out)?;
+    let mut text = head.join(",") + "\n";
+    for r in rows.values() {
+        text += &(head.iter().map(|k| r[k].clone()).collect::<Vec<_>>().join(",") + "\n");
+    }
+    std::fs::write(dir.path().join("points.csv"), text).map_err(|e| Error::io(dir.path(), e))?;
+    write_json(&dir.path().join("sweep.json"), &identity)?;
+    let grid = identity.grid.clone();
+    let summary = finish(dir.path(), &grid, &identity, 0.0)?;
+    dir.commit()?;
+    Ok(summary)
+}

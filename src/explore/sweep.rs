@@ -1,0 +1,304 @@
+//! Weight-space exploration (§6.2's "systematic way" to choose Q, R, S, W₁, W₂): a grid of weight
+//! multipliers, each point solved by RRODM with continuation from a solved neighbour, streamed to
+//! CSV so that a killed sweep resumes and shards merge into the unsharded result.
+//!
+//! Determinism: point p is solved from the solution of its *parent* — p with its last nonzero
+//! grid coordinate decremented — so every point's computation is fixed by the grid alone. A shard
+//! owns the points whose first coordinate is ≡ i (mod N) and also solves (without writing) the
+//! ancestors it needs; a resumed sweep reloads the solved nodes it saved.
+
+use crate::error::{Error, Result};
+use crate::resolve::rrodm::Weights;
+
+/// The weight blocks a grid dimension can scale.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Block {
+    /// Q (DCI).
+    Q,
+    /// R (torque).
+    R,
+    /// S (tracking).
+    S,
+    /// W₁ (final error).
+    W1,
+    /// W₂ (final error rate).
+    W2,
+}
+
+impl Block {
+    /// The block's name in grids and CSV columns.
+    pub fn name(self) -> &'static str {
+        match self {
+            Block::Q => "q",
+            Block::R => "r",
+            Block::S => "s",
+            Block::W1 => "w1",
+            Block::W2 => "w2",
+        }
+    }
+
+    fn parse(s: &str) -> Option<Block> {
+        [Block::Q, Block::R, Block::S, Block::W1, Block::W2].into_iter().find(|b| b.name() == s)
+    }
+
+    /// All five, in column order.
+    pub const ALL: [Block; 5] = [Block::Q, Block::R, Block::S, Block::W1, Block::W2];
+}
+
+/// One grid dimension: a block (or one diagonal entry of it) and its multipliers.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Dimension {
+    /// The weight block.
+    pub block: Block,
+    /// A 0-based diagonal entry, or the whole block.
+    pub entry: Option<usize>,
+    /// The multipliers, in grid order.
+    pub values: Vec<f64>,
+}
+
+impl Dimension {
+    /// Column name: `w_q`, or `w_r[3]` (1-based) for one entry.
+    pub fn column(&self) -> String {
+        match self.entry {
+            None => format!("w_{}", self.block.name()),
+            Some(i) => format!("w_{}[{}]", self.block.name(), i + 1),
+        }
+    }
+}
+
+/// A weight grid: the cartesian product of its dimensions.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Grid {
+    /// Dimensions, first varying slowest.
+    pub dims: Vec<Dimension>,
+}
+
+impl Grid {
+    /// Parses `key=lo:hi:count` (log-spaced, lo, hi > 0) or `key=v1,v2,…` dimensions separated by
+    /// `;`, with key q, r, s, w1, w2 or one diagonal entry such as `r[3]` (1-based).
+    pub fn parse(spec: &str) -> Result<Grid> {
+        let bad = |why: String| Error::invalid("--grid", why);
+        let mut dims: Vec<Dimension> = Vec::new();
+        for part in spec.split(';').map(str::trim).filter(|p| !p.is_empty()) {
+            let (key, range) = part
+                .split_once('=')
+                .ok_or_else(|| bad(format!("`{part}`: expected key=lo:hi:count or key=v1,v2,…")))?;
+            let key = key.trim();
+            let (name, entry) = match key.split_once('[') {
+                Some((n, rest)) => {
+                    let i: usize = rest
+                        .strip_suffix(']')
+                        .and_then(|x| x.parse().ok())
+                        .filter(|i| *i >= 1)
+                        .ok_or_else(|| bad(format!("`{key}`: the entry must be a 1-based index, as in r[3]")))?;
+                    (n, Some(i - 1))
+                }
+                None => (key, None),
+            };
+            let block = Block::parse(name).ok_or_else(|| bad(format!("unknown weight `{name}` (q, r, s, w1, w2)")))?;
+            let num = |s: &str| -> Result<f64> {
+                let x: f64 = s.trim().parse().map_err(|_| bad(format!("`{s}` in `{part}` is not a number")))?;
+                if !x.is_finite() || x < 0.0 {
+                    return Err(bad(format!("`{s}` in `{part}`: multipliers must be finite and ≥ 0")));
+                }
+                Ok(x)
+            };
+            let values: Vec<f64> = if range.contains(':') {
+                let f: Vec<&str> = range.split(':').collect();
+                if f.len() != 3 {
+                    return Err(bad(format!("`{part}`: a range is lo:hi:count")));
+                }
+                let (lo, hi) = (num(f[0])?, num(f[1])?);
+                let count: usize = f[2]
+                    .trim()
+                    .parse()
+                    .map_err(|_| bad(format!("`{part}`: count `{}` is not a whole number", f[2])))?;
+                if count == 0 {
+                    return Err(bad(format!("`{part}`: an empty range (count 0)")));
+                }
+                if !(lo > 0.0 && hi > 0.0) {
+                    return Err(bad(format!(
+                        "`{part}`: a log range needs lo, hi > 0 (use a list such as q=0,0.01 for zero)"
+                    )));
+                }
+                if count > 1 && !(hi > lo) {
+                    return Err(bad(format!("`{part}`: an empty range (hi must exceed lo)")));
+                }
+                (0..count)
+                    .map(|i| if count == 1 { lo } else { lo * (hi / lo).powf(i as f64 / (count - 1) as f64) })
+                    .collect()
+            } else {
+                range.split(',').map(num).collect::<Result<_>>()?
+            };
+            if values.is_empty() {
+                return Err(bad(format!("`{part}`: an empty range")));
+            }
+            if dims.iter().any(|d| d.block == block && d.entry == entry) {
+                return Err(bad(format!("`{key}` appears twice")));
+            }
+            dims.push(Dimension { block, entry, values });
+        }
+        if dims.is_empty() {
+            return Err(bad("no dimensions".into()));
+        }
+        Ok(Grid { dims })
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.dims.iter().map(|d| d.values.len()).product()
+    }
+
+    /// True when the grid has no points.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Grid coordinates of point `id` (first dimension slowest).
+    pub fn coords(&self, mut id: usize) -> Vec<usize> {
+        let mut c = vec![0; self.dims.len()];
+        for (k, d) in self.dims.iter().enumerate().rev() {
+            c[k] = id % d.values.len();
+            id /= d.values.len();
+        }
+        c
+    }
+
+    /// Point id of grid coordinates.
+    pub fn id(&self, c: &[usize]) -> usize {
+        c.iter().zip(&self.dims).fold(0, |acc, (i, d)| acc * d.values.len() + i)
+    }
+
+    /// The parent of a point (its last nonzero coordinate decremented), or None for the origin.
+    pub fn parent(&self, id: usize) -> Option<usize> {
+        let mut c = self.coords(id);
+        let k = c.iter().rposition(|x| *x > 0)?;
+        c[k] -= 1;
+        Some(self.id(&c))
+    }
+
+    /// The shard that owns a point: its first coordinate mod N.
+    pub fn owner(&self, id: usize, shards: usize) -> usize {
+        self.coords(id)[0] % shards.max(1)
+    }
+
+    /// The multiplier of each block at a point (1 where no dimension applies to the whole block),
+    /// and the per-entry multipliers.
+    pub fn multipliers(&self, id: usize) -> ([f64; 5], Vec<(Block, usize, f64)>) {
+        let c = self.coords(id);
+        let mut whole = [1.0; 5];
+        let mut entries = Vec::new();
+        for (d, i) in self.dims.iter().zip(&c) {
+            let b = Block::ALL.iter().position(|x| *x == d.block).expect("block");
+            match d.entry {
+                None => whole[b] = d.values[*i],
+                Some(e) => entries.push((d.block, e, d.values[*i])),
+            }
+        }
+        (whole, entries)
+    }
+
+    /// The weights at a point: the scenario's weights scaled.
+    pub fn weights(&self, base: &Weights, id: usize) -> Result<Weights> {
+        let (whole, entries) = self.multipliers(id);
+        let mut w = base.scaled(whole[0], whole[1], whole[2], whole[3], whole[4]);
+        for (b, e, k) in entries {
+            let v = match b {
+                Block::Q => &mut w.q,
+                Block::R => &mut w.r,
+                Block::S => &mut w.s,
+                Block::W1 => &mut w.w1,
+                Block::W2 => &mut w.w2,
+            };
+            let len = v.len();
+            *v.get_mut(e).ok_or_else(|| {
+                Error::invalid("--grid", format!("{}[{}]: the block has {len} entries", b.name(), e + 1))
+            })? *= k;
+        }
+        Ok(w)
+    }
+}
+
+/// Which points a shard writes, and the ancestors it must also solve, in solving order.
+pub fn shard_plan(grid: &Grid, shard: usize, shards: usize) -> (Vec<usize>, std::collections::BTreeSet<usize>) {
+    let owned: Vec<usize> = (0..grid.len()).filter(|&p| grid.owner(p, shards) == shard).collect();
+    let mut needed: std::collections::BTreeSet<usize> = std::collections::BTreeSet::new();
+    for &p in &owned {
+        let mut q = Some(p);
+        while let Some(x) = q {
+            if !needed.insert(x) {
+                break;
+            }
+            q = grid.parent(x);
+        }
+    }
+    (owned, needed)
+}
+
+/// The non-dominated rows of `objectives` (all minimized; NaN rows never qualify).
+pub fn pareto_front(objectives: &[Vec<f64>]) -> Vec<usize> {
+    let ok = |v: &Vec<f64>| v.iter().all(|x| x.is_finite());
+    (0..objectives.len())
+        .filter(|&i| ok(&objectives[i]))
+        .filter(|&i| {
+            !(0..objectives.len()).any(|j| {
+                j != i
+                    && ok(&objectives[j])
+                    && objectives[j].iter().zip(&objectives[i]).all(|(a, b)| a <= b)
+                    && objectives[j].iter().zip(&objectives[i]).any(|(a, b)| a < b)
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grids_parse_and_enumerate() {
+        let g = Grid::parse("q=0.01:1:3; r=0.5,2; s[2]=10").unwrap();
+        assert_eq!(g.len(), 6);
+        assert!((g.dims[0].values[1] - 0.1).abs() < 1e-15);
+        for id in 0..6 {
+            assert_eq!(g.id(&g.coords(id)), id);
+        }
+        assert_eq!(g.parent(0), None);
+        assert_eq!(g.parent(g.id(&[2, 1, 0])), Some(g.id(&[2, 0, 0])));
+        assert_eq!(g.parent(g.id(&[2, 0, 0])), Some(g.id(&[1, 0, 0])));
+        for bad in
+            ["", "q", "x=1:2:3", "q=1:2", "q=1:2:0", "q=2:1:3", "q=0:1:3", "q=a,b", "q=1;q=2", "r[0]=1:2:2", "q=-1"]
+        {
+            assert!(Grid::parse(bad).is_err(), "{bad:?} should be refused");
+        }
+    }
+
+    #[test]
+    fn shards_cover_the_grid_once_with_their_ancestors() {
+        let g = Grid::parse("q=0.1:1:4; r=0.5:2:3").unwrap();
+        let mut all = Vec::new();
+        for s in 0..3 {
+            let (owned, needed) = shard_plan(&g, s, 3);
+            for p in &owned {
+                assert!(needed.contains(p));
+                let mut a = g.parent(*p);
+                while let Some(x) = a {
+                    assert!(needed.contains(&x));
+                    a = g.parent(x);
+                }
+            }
+            all.extend(owned);
+        }
+        all.sort();
+        assert_eq!(all, (0..g.len()).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn pareto_front_is_the_set_of_non_dominated_points() {
+        let pts =
+            vec![vec![1.0, 5.0], vec![2.0, 2.0], vec![3.0, 3.0], vec![5.0, 1.0], vec![f64::NAN, 0.0], vec![2.0, 2.0]];
+        let f = pareto_front(&pts);
+        assert_eq!(f, vec![0, 1, 3, 5]);
+    }
+}

@@ -1,0 +1,153 @@
+//! The weight sweep: SIGKILL and --resume, shards and merge, the Pareto front, bad input.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const GRID: &str = "q=1:3:2;r=0.5:2:3";
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dexplore"))
+}
+
+fn tmp(tag: &str) -> PathBuf {
+    let p = std::env::temp_dir().join(format!("dexplore-sweep-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&p);
+    p
+}
+
+fn run(args: &[&str]) {
+    let out = bin().args(args).output().unwrap();
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// The rows of points.csv without the wall-clock column, as a set.
+fn rows(dir: &Path) -> BTreeSet<String> {
+    let text = std::fs::read_to_string(dir.join("points.csv")).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let skip = head.iter().position(|h| *h == "seconds").unwrap();
+    lines
+        .map(|l| l.split(',').enumerate().filter(|(i, _)| *i != skip).map(|(_, f)| f).collect::<Vec<_>>().join(","))
+        .collect()
+}
+
+fn reference() -> &'static BTreeSet<String> {
+    static REF: std::sync::OnceLock<BTreeSet<String>> = std::sync::OnceLock::new();
+    REF.get_or_init(|| {
+        let d = tmp("ref");
+        run(&["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--out", d.to_str().unwrap()]);
+        let r = rows(&d);
+        assert_eq!(r.len(), 6);
+        r
+    })
+}
+
+#[test]
+fn a_sweep_killed_and_resumed_gives_the_same_points() {
+    let want = reference();
+    let d = tmp("kill");
+    let mut child = bin()
+        .args(["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--out", d.to_str().unwrap()])
+        .spawn()
+        .unwrap();
+    // Kill once a few rows are in (at a moment that depends on the machine's speed).
+    let points = d.join("points.csv");
+    let t = std::time::Instant::now();
+    loop {
+        let n = std::fs::read_to_string(&points).map(|s| s.lines().count()).unwrap_or(0);
+        if n >= 3 || t.elapsed().as_secs() > 120 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let partial = rows(&d).len();
+    assert!(partial < 6, "the sweep finished before it was killed");
+    // A second run without --resume refuses the folder; with it, it finishes.
+    let out = bin()
+        .args(["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--out", d.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--resume"));
+    run(&["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--resume", "--out", d.to_str().unwrap()]);
+    assert_eq!(&rows(&d), want, "resumed after {partial} rows");
+}
+
+#[test]
+fn shards_merged_equal_the_unsharded_run() {
+    let want = reference();
+    let (a, b, m) = (tmp("s0"), tmp("s1"), tmp("merged"));
+    run(&["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--shard", "0/2", "--out", a.to_str().unwrap()]);
+    run(&["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--shard", "1/2", "--out", b.to_str().unwrap()]);
+    assert!(rows(&a).len() + rows(&b).len() == 6 && !rows(&a).is_empty() && !rows(&b).is_empty());
+    run(&["merge", "--out", m.to_str().unwrap(), a.to_str().unwrap(), b.to_str().unwrap()]);
+    assert_eq!(&rows(&m), want);
+    let bad = bin().args(["merge", "--out", tmp("m2").to_str().unwrap(), a.to_str().unwrap()]).output().unwrap();
+    assert!(!bad.status.success(), "merging one of two shards must fail");
+}
+
+#[test]
+fn the_pareto_front_holds_exactly_the_non_dominated_points() {
+    let d = tmp("pareto");
+    run(&["sweep", "--scenario", "planar-rrodm", "--grid", "q=1:3:2;s=0.3:3:3", "--out", d.to_str().unwrap()]);
+    let parse = |file: &str| -> Vec<(String, [f64; 3])> {
+        let text = std::fs::read_to_string(d.join(file)).unwrap();
+        let mut lines = text.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |k: &str| head.iter().position(|h| *h == k).unwrap();
+        let (id, conv) = (col("id"), col("converged"));
+        let obj = [col("track_rms"), col("torque_sq"), col("cond_m_mean")];
+        lines
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .filter(|f| f[conv] == "true")
+            .map(|f| (f[id].to_string(), obj.map(|k| f[k].parse::<f64>().unwrap())))
+            .collect()
+    };
+    let all = parse("points.csv");
+    let front: BTreeSet<String> = parse("pareto.csv").into_iter().map(|r| r.0).collect();
+    assert!(!front.is_empty());
+    for (id, o) in &all {
+        let dominated =
+            all.iter().any(|(_, p)| p.iter().zip(o).all(|(a, b)| a <= b) && p.iter().zip(o).any(|(a, b)| a < b));
+        assert_eq!(front.contains(id), !dominated, "point {id}");
+    }
+    for png in [
+        "pareto_track_rms_torque_sq.png",
+        "pareto_track_rms_cond_m_mean.png",
+        "pareto_torque_sq_cond_m_mean.png",
+        "summary.json",
+    ] {
+        assert!(d.join(png).exists(), "{png}");
+    }
+}
+
+fn fails(args: &[&str], needle: &str) {
+    let out = bin().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{args:?} succeeded");
+    let lines: Vec<&str> = err.lines().filter(|l| !l.contains("XDG_RUNTIME_DIR")).collect();
+    assert_eq!(lines.len(), 1, "{err}");
+    assert!(lines[0].contains(needle), "{args:?}: {}", lines[0]);
+}
+
+#[test]
+fn bad_sweeps_are_refused() {
+    let d = tmp("bad");
+    let o = d.to_str().unwrap();
+    fails(&["sweep", "--scenario", "planar-rrodm", "--grid", "q=1:2", "--out", o], "lo:hi:count");
+    fails(&["sweep", "--scenario", "planar-rrodm", "--grid", "q=1:3:0", "--out", o], "empty range");
+    fails(&["sweep", "--scenario", "planar-rrodm", "--grid", "q=3:1:4", "--out", o], "empty range");
+    fails(&["sweep", "--scenario", "planar-rrodm", "--grid", "z=1:2:2", "--out", o], "unknown weight");
+    fails(&["sweep", "--scenario", "planar-rrodm", "--grid", "q=1", "--shard", "2/2", "--out", o], "--shard");
+    fails(&["sweep", "--scenario", "planar-rrokm-line-a", "--grid", "q=1", "--out", o], "RRODM scenario");
+    assert!(!d.exists());
+    // A folder holding another sweep.
+    let other = tmp("other");
+    run(&["sweep", "--scenario", "planar-rrodm", "--grid", "q=1", "--out", other.to_str().unwrap()]);
+    fails(
+        &["sweep", "--scenario", "planar-rrodm", "--grid", "q=1:2:2", "--resume", "--out", other.to_str().unwrap()],
+        "holds another sweep",
+    );
+}
