@@ -158,7 +158,7 @@ enum Command {
         #[command(flatten)]
         batch: BatchArgs,
         /// Output folder.
-        #[arg(long, default_value = "results/seeding")]
+        #[arg(long, default_value = "studies/seeding")]
         out: PathBuf,
     },
     /// Configurations per second of the full measure set on every backend.

@@ -32,11 +32,15 @@ fn rows(dir: &Path) -> BTreeSet<String> {
         .collect()
 }
 
+static REFERENCE_SECONDS: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+
 fn reference() -> &'static BTreeSet<String> {
     static REF: std::sync::OnceLock<BTreeSet<String>> = std::sync::OnceLock::new();
     REF.get_or_init(|| {
         let d = tmp("ref");
+        let t = std::time::Instant::now();
         run(&["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--out", d.to_str().unwrap()]);
+        REFERENCE_SECONDS.set(t.elapsed().as_secs_f64()).unwrap();
         let r = rows(&d);
         assert_eq!(r.len(), 6);
         r
@@ -46,33 +50,40 @@ fn reference() -> &'static BTreeSet<String> {
 #[test]
 fn a_sweep_killed_and_resumed_gives_the_same_points() {
     let want = reference();
+    let full = *REFERENCE_SECONDS.get().expect("timed");
     let d = tmp("kill");
-    let mut child = bin()
-        .args(["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--out", d.to_str().unwrap()])
-        .spawn()
-        .unwrap();
-    // Kill once a few rows are in (at a moment that depends on the machine's speed).
-    let points = d.join("points.csv");
-    let t = std::time::Instant::now();
-    loop {
-        let n = std::fs::read_to_string(&points).map(|s| s.lines().count()).unwrap_or(0);
-        if n >= 3 || t.elapsed().as_secs() > 120 {
-            break;
+    let args = ["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--out", d.to_str().unwrap()];
+    // Three SIGKILLs at random moments of a run's length (seeded by the clock, printed), each
+    // followed by --resume; a cut row, a half-written node file or a kill before any row at all
+    // must all leave a folder that resumes to the same rows.
+    let mut state = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64 | 1;
+    let mut cut = Vec::new();
+    for k in 0..3 {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        let wait = full * (state % 1000) as f64 / 1000.0;
+        let mut cmd = bin();
+        cmd.args(args);
+        if k > 0 {
+            cmd.arg("--resume");
         }
-        std::thread::sleep(std::time::Duration::from_millis(20));
+        let mut child = cmd.stderr(std::process::Stdio::null()).spawn().unwrap();
+        std::thread::sleep(std::time::Duration::from_secs_f64(wait));
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        cut.push((wait, if d.join("points.csv").exists() { rows(&d).len() } else { 0 }));
     }
-    child.kill().unwrap(); // SIGKILL
-    child.wait().unwrap();
-    let partial = rows(&d).len();
-    assert!(partial < 6, "the sweep finished before it was killed");
-    // A second run without --resume refuses the folder; with it, it finishes.
-    let out = bin()
-        .args(["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--out", d.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--resume"));
-    run(&["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--resume", "--out", d.to_str().unwrap()]);
-    assert_eq!(&rows(&d), want, "resumed after {partial} rows");
+    eprintln!("killed after (seconds, rows): {cut:?} of a {full:.2} s run");
+    if d.join("sweep.json").exists() {
+        // A second run without --resume refuses the folder.
+        let out = bin().args(args).output().unwrap();
+        assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--resume"));
+        run(&[&args[..], &["--resume"]].concat());
+    } else {
+        run(&args);
+    }
+    assert_eq!(&rows(&d), want, "resumed after kills at {cut:?}");
 }
 
 #[test]

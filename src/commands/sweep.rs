@@ -8,13 +8,15 @@ use crate::explore::seed::RrodmSeedOptions;
 use crate::explore::sweep::{Grid, pareto_front, shard_plan};
 use crate::report::plot::scatter;
 use crate::report::{fmt_number, write_json};
-use crate::resolve::rrodm::RrodmProblem;
+use crate::resolve::rrodm::{RrodmOptions, RrodmProblem, RrodmRun, Weights};
 use crate::scenario::{Initial, Method, Scenario};
 use nalgebra::DVector;
+use rayon::prelude::*;
 use serde_json::json;
 use std::collections::{BTreeMap, HashMap};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// The objectives of a row, all minimized for the Pareto front.
@@ -183,6 +185,69 @@ fn load_nodes(dir: &Path, id: usize) -> Option<Vec<DVector<f64>>> {
     Some(v.into_iter().map(DVector::from_vec).collect())
 }
 
+/// Weights a fraction `t` of the way from `a` to `b`: geometric on every entry (linear where an
+/// entry is 0 at either end).
+fn between(a: &Weights, b: &Weights, t: f64) -> Weights {
+    let mix = |x: &[f64], y: &[f64]| -> Vec<f64> {
+        x.iter()
+            .zip(y)
+            .map(|(&u, &v)| if u > 0.0 && v > 0.0 { u.powf(1.0 - t) * v.powf(t) } else { u + t * (v - u) })
+            .collect()
+    };
+    Weights { q: mix(&a.q, &b.q), r: mix(&a.r, &b.r), s: mix(&a.s, &b.s), w1: mix(&a.w1, &b.w1), w2: mix(&a.w2, &b.w2) }
+}
+
+/// The most times a weight step is halved before continuation gives up (steps ≥ 1/16).
+const HALVINGS: u32 = 4;
+
+/// Continuation in weight space: Newton from a neighbour's solution (weights `from`) to
+/// `opts.weights`, in one step, or where Newton fails in steps halved on a log scale.
+fn continue_from(
+    s: &Scenario,
+    q0: &[f64],
+    qd0: &[f64],
+    opts: &RrodmOptions,
+    from: &Weights,
+    nodes: &[DVector<f64>],
+    label: &str,
+) -> Result<RrodmRun> {
+    let (mut t, mut h, mut steps, mut iterations) = (0.0f64, 1.0f64, 0, 0);
+    let mut cur = nodes.to_vec();
+    let mut last: Option<RrodmRun> = None;
+    while t < 1.0 {
+        let next = (t + h).min(1.0);
+        let mut o = opts.clone();
+        o.weights = if next >= 1.0 { opts.weights.clone() } else { between(from, &opts.weights, next) };
+        match crate::resolve::rrodm::rrodm_with(
+            &s.robot,
+            &s.path,
+            q0,
+            qd0,
+            &o,
+            &[(label.to_string(), cur.clone())],
+            1,
+            false,
+        ) {
+            Ok(r) => {
+                iterations += r.total_iterations;
+                steps += 1;
+                cur = r.solution.nodes.clone();
+                t = next;
+                h *= 2.0;
+                last = Some(r);
+            }
+            Err(e) if h <= 0.5f64.powi(HALVINGS as i32) => return Err(e),
+            Err(_) => h /= 2.0,
+        }
+    }
+    let mut r = last.ok_or_else(|| Error::invalid("continuation", "no step"))?;
+    r.total_iterations = iterations;
+    if steps > 1 {
+        r.guess = format!("{label} in {steps} weight steps");
+    }
+    Ok(r)
+}
+
 /// Runs (or resumes) a sweep into `out`.
 pub fn sweep(
     cfg: &SweepConfig,
@@ -264,8 +329,8 @@ pub fn sweep(
     } else {
         std::fs::write(&points, head.join(",") + "\n").map_err(|e| Error::io(&points, e))?;
     }
-    let mut file = std::fs::OpenOptions::new().append(true).open(&points).map_err(|e| Error::io(&points, e))?;
-    let (owned, needed) = shard_plan(grid, shard, shards);
+    let file = std::fs::OpenOptions::new().append(true).open(&points).map_err(|e| Error::io(&points, e))?;
+    let (owned, levels) = shard_plan(grid, shard, shards);
     let Initial::Given(q0) = &s.initial else {
         return Err(Error::Scenario {
             name: s.name.clone(),
@@ -276,88 +341,106 @@ pub fn sweep(
     let start = Instant::now();
     let bar = crate::util::progress(owned.len() as u64, &format!("sweep {} ({}/{})", s.name, shard, shards));
     bar.inc(owned.iter().filter(|p| done.contains_key(p)).count() as u64);
+    // Level by level from the root: a point's parent is solved in an earlier level, so the
+    // points of one level run in parallel and the result does not depend on the order.
     let mut solved: HashMap<usize, Vec<DVector<f64>>> = HashMap::new();
+    let file = Mutex::new(file);
     let _ = ev;
-    for &p in &needed {
-        let is_owned = grid.owner(p, shards) == shard;
-        if let Some(nodes) = load_nodes(out, p) {
-            solved.insert(p, nodes);
-            if !is_owned || done.contains_key(&p) {
-                continue;
-            }
-        } else if is_owned && done.contains_key(&p) {
-            continue; // a point that did not converge
-        }
-        let t = Instant::now();
-        let mut opts = base.clone();
-        opts.weights = grid.weights(&base.weights, p)?;
-        opts.refine_substeps = 0;
-        // Guesses: the nearest solved ancestor, then GPU seeds, then the kinematic guess.
-        let mut guesses = Vec::new();
-        if cfg.continuation {
-            let mut a = grid.parent(p);
-            while let Some(x) = a {
-                if let Some(n) = solved.get(&x) {
-                    guesses.push((format!("neighbour {x}"), n.clone()));
-                    break;
+    for level in &levels {
+        let results: Vec<Result<Option<(usize, Vec<DVector<f64>>)>>> = level
+            .par_iter()
+            .map(|&p| {
+                let is_owned = grid.owner(p, shards) == shard;
+                if let Some(nodes) = load_nodes(out, p) {
+                    if !is_owned || done.contains_key(&p) {
+                        return Ok(Some((p, nodes)));
+                    }
+                } else if is_owned && done.contains_key(&p) {
+                    return Ok(None); // a point that did not converge
                 }
-                a = grid.parent(x);
-            }
-        }
-        let mut run = if guesses.is_empty() {
-            Err(Error::invalid("guess", "none"))
-        } else {
-            crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &guesses, 1, false)
-        };
-        if run.is_err() {
-            let mut seeds = Vec::new();
-            if let (true, Some(sc)) = (cfg.gpu_seeds, scorer) {
-                let so = RrodmSeedOptions { reference: Some(opts.seed), ..Default::default() };
-                if let Ok((g, _)) =
-                    crate::explore::seed::rrodm_seeds(&s.robot, &s.path, q0, &opts.weights, opts.segments, sc, &so)
-                {
-                    seeds = g;
+                let t = Instant::now();
+                let mut opts = base.clone();
+                opts.weights = grid.weights(&base.weights, p)?;
+                opts.refine_substeps = 0;
+                // The nearest solved ancestor, reached by Newton in weight steps, then GPU seeds,
+                // then the kinematic guess with continuation in Q.
+                let mut run = Err(Error::invalid("guess", "none"));
+                if cfg.continuation {
+                    let mut a = grid.parent(p);
+                    while let Some(x) = a {
+                        if let Some(n) = solved.get(&x) {
+                            let from = grid.weights(&base.weights, x)?;
+                            run = continue_from(s, q0, &qd0, &opts, &from, n, &format!("neighbour {x}"));
+                            break;
+                        }
+                        a = grid.parent(x);
+                    }
                 }
+                if run.is_err() {
+                    let mut seeds = Vec::new();
+                    if let (true, Some(sc)) = (cfg.gpu_seeds, scorer) {
+                        let so = RrodmSeedOptions { reference: Some(opts.seed), ..Default::default() };
+                        if let Ok((g, _)) = crate::explore::seed::rrodm_seeds(
+                            &s.robot,
+                            &s.path,
+                            q0,
+                            &opts.weights,
+                            opts.segments,
+                            sc,
+                            &so,
+                        ) {
+                            seeds = g;
+                        }
+                    }
+                    run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &seeds, 1, true);
+                }
+                let seconds = t.elapsed().as_secs_f64();
+                let (whole, entries) = grid.multipliers(p);
+                let mut fields: Vec<String> = whole.iter().map(|x| fmt_number(*x)).collect();
+                fields.extend(entries.iter().map(|e| fmt_number(e.2)));
+                let mut nodes = None;
+                match &run {
+                    Ok(r) => {
+                        save_nodes(out, p, &r.solution.nodes)?;
+                        // Continue from what a resumed run would read back, so both agree to the bit.
+                        nodes = Some(load_nodes(out, p).unwrap_or_else(|| r.solution.nodes.clone()));
+                        let problem = RrodmProblem {
+                            robot: &s.robot,
+                            path: &s.path,
+                            weights: opts.weights.clone(),
+                            q0: q0.clone(),
+                            qd0: qd0.clone(),
+                        };
+                        let m = problem.metrics(&problem.samples(&r.solution.trajectory)?);
+                        fields.extend(["true".into(), r.total_iterations.to_string(), fmt_number(seconds)]);
+                        fields.extend(
+                            [m.track_rms, m.final_error, m.torque_sq, m.dci_int, m.cond_m_mean, m.cond_m_max]
+                                .iter()
+                                .map(|x| fmt_number(*x)),
+                        );
+                        fields.extend([p.to_string(), fmt_number(m.objective), r.guess.replace(',', ";")]);
+                    }
+                    Err(_) => {
+                        fields.extend(["false".into(), "0".into(), fmt_number(seconds)]);
+                        fields.extend(std::iter::repeat_n("nan".to_string(), 6));
+                        fields.extend([p.to_string(), "nan".into(), "none".into()]);
+                    }
+                }
+                if is_owned {
+                    // One write per row, then flush: a row is complete or absent.
+                    let mut f = file.lock().map_err(|_| Error::invalid("points.csv", "writer poisoned"))?;
+                    f.write_all((fields.join(",") + "\n").as_bytes()).map_err(|e| Error::io(&points, e))?;
+                    f.flush().map_err(|e| Error::io(&points, e))?;
+                    f.sync_data().map_err(|e| Error::io(&points, e))?;
+                    bar.inc(1);
+                }
+                Ok(nodes.map(|n| (p, n)))
+            })
+            .collect();
+        for r in results {
+            if let Some((p, n)) = r? {
+                solved.insert(p, n);
             }
-            run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &seeds, 1, true);
-        }
-        let seconds = t.elapsed().as_secs_f64();
-        let (whole, entries) = grid.multipliers(p);
-        let mut fields: Vec<String> = whole.iter().map(|x| fmt_number(*x)).collect();
-        fields.extend(entries.iter().map(|e| fmt_number(e.2)));
-        match &run {
-            Ok(r) => {
-                save_nodes(out, p, &r.solution.nodes)?;
-                // Continue from what a resumed run would read back, so both agree to the bit.
-                solved.insert(p, load_nodes(out, p).unwrap_or_else(|| r.solution.nodes.clone()));
-                let problem = RrodmProblem {
-                    robot: &s.robot,
-                    path: &s.path,
-                    weights: opts.weights.clone(),
-                    q0: q0.clone(),
-                    qd0: qd0.clone(),
-                };
-                let m = problem.metrics(&problem.samples(&r.solution.trajectory)?);
-                fields.extend(["true".into(), r.total_iterations.to_string(), fmt_number(seconds)]);
-                fields.extend(
-                    [m.track_rms, m.final_error, m.torque_sq, m.dci_int, m.cond_m_mean, m.cond_m_max]
-                        .iter()
-                        .map(|x| fmt_number(*x)),
-                );
-                fields.extend([p.to_string(), fmt_number(m.objective), r.guess.replace(',', ";")]);
-            }
-            Err(_) => {
-                fields.extend(["false".into(), "0".into(), fmt_number(seconds)]);
-                fields.extend(std::iter::repeat_n("nan".to_string(), 6));
-                fields.extend([p.to_string(), "nan".into(), "none".into()]);
-            }
-        }
-        if is_owned {
-            // One write per row, then flush: a row is complete or absent.
-            file.write_all((fields.join(",") + "\n").as_bytes()).map_err(|e| Error::io(&points, e))?;
-            file.flush().map_err(|e| Error::io(&points, e))?;
-            file.sync_data().map_err(|e| Error::io(&points, e))?;
-            bar.inc(1);
         }
     }
     bar.finish_and_clear();

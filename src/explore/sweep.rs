@@ -170,12 +170,36 @@ impl Grid {
         c.iter().zip(&self.dims).fold(0, |acc, (i, d)| acc * d.values.len() + i)
     }
 
-    /// The parent of a point (its last nonzero coordinate decremented), or None for the origin.
+    /// The root of the continuation tree: in each dimension the value nearest 1 on a log scale
+    /// (the scenario's own weights when the grid holds them).
+    pub fn root(&self) -> Vec<usize> {
+        self.dims
+            .iter()
+            .map(|d| {
+                let far = |v: f64| if v > 0.0 { v.ln().abs() } else { f64::INFINITY };
+                (0..d.values.len()).fold(0, |best, i| if far(d.values[i]) < far(d.values[best]) { i } else { best })
+            })
+            .collect()
+    }
+
+    /// The parent of a point in the continuation tree (its last coordinate that differs from the
+    /// root's moved one step towards it), or None for the root. A point is solved from its
+    /// parent's solution, so every point is reached from the root one grid step at a time.
     pub fn parent(&self, id: usize) -> Option<usize> {
         let mut c = self.coords(id);
-        let k = c.iter().rposition(|x| *x > 0)?;
-        c[k] -= 1;
+        let r = self.root();
+        let k = (0..c.len()).rposition(|k| c[k] != r[k])?;
+        if c[k] > r[k] {
+            c[k] -= 1;
+        } else {
+            c[k] += 1;
+        }
         Some(self.id(&c))
+    }
+
+    /// Grid steps from the root.
+    pub fn depth(&self, id: usize) -> usize {
+        self.coords(id).iter().zip(self.root()).map(|(a, b)| a.abs_diff(b)).sum()
     }
 
     /// The shard that owns a point: its first coordinate mod N.
@@ -220,8 +244,9 @@ impl Grid {
     }
 }
 
-/// Which points a shard writes, and the ancestors it must also solve, in solving order.
-pub fn shard_plan(grid: &Grid, shard: usize, shards: usize) -> (Vec<usize>, std::collections::BTreeSet<usize>) {
+/// Which points a shard writes, and the points it must solve: its own with their ancestors,
+/// grouped by depth (every point's parent lies in an earlier group), ids ascending in a group.
+pub fn shard_plan(grid: &Grid, shard: usize, shards: usize) -> (Vec<usize>, Vec<Vec<usize>>) {
     let owned: Vec<usize> = (0..grid.len()).filter(|&p| grid.owner(p, shards) == shard).collect();
     let mut needed: std::collections::BTreeSet<usize> = std::collections::BTreeSet::new();
     for &p in &owned {
@@ -233,7 +258,15 @@ pub fn shard_plan(grid: &Grid, shard: usize, shards: usize) -> (Vec<usize>, std:
             q = grid.parent(x);
         }
     }
-    (owned, needed)
+    let mut levels: Vec<Vec<usize>> = Vec::new();
+    for p in needed {
+        let d = grid.depth(p);
+        if levels.len() <= d {
+            levels.resize(d + 1, Vec::new());
+        }
+        levels[d].push(p);
+    }
+    (owned, levels)
 }
 
 /// The non-dominated rows of `objectives` (all minimized; NaN rows never qualify).
@@ -264,9 +297,13 @@ mod tests {
         for id in 0..6 {
             assert_eq!(g.id(&g.coords(id)), id);
         }
-        assert_eq!(g.parent(0), None);
+        // Root: the values nearest 1 on a log scale (q = 1; r = 0.5 and 2 tie, the first wins).
+        assert_eq!(g.root(), vec![2, 0, 0]);
+        assert_eq!(g.parent(g.id(&[2, 0, 0])), None);
         assert_eq!(g.parent(g.id(&[2, 1, 0])), Some(g.id(&[2, 0, 0])));
-        assert_eq!(g.parent(g.id(&[2, 0, 0])), Some(g.id(&[1, 0, 0])));
+        assert_eq!(g.parent(g.id(&[0, 1, 0])), Some(g.id(&[0, 0, 0])));
+        assert_eq!(g.parent(g.id(&[0, 0, 0])), Some(g.id(&[1, 0, 0])));
+        assert_eq!(g.depth(g.id(&[0, 1, 0])), 3);
         for bad in
             ["", "q", "x=1:2:3", "q=1:2", "q=1:2:0", "q=2:1:3", "q=0:1:3", "q=a,b", "q=1;q=2", "r[0]=1:2:2", "q=-1"]
         {
@@ -279,12 +316,15 @@ mod tests {
         let g = Grid::parse("q=0.1:1:4; r=0.5:2:3").unwrap();
         let mut all = Vec::new();
         for s in 0..3 {
-            let (owned, needed) = shard_plan(&g, s, 3);
+            let (owned, levels) = shard_plan(&g, s, 3);
+            let level = |p: usize| levels.iter().position(|l| l.contains(&p));
             for p in &owned {
-                assert!(needed.contains(p));
+                let mut at = level(*p).expect("owned points are solved");
                 let mut a = g.parent(*p);
                 while let Some(x) = a {
-                    assert!(needed.contains(&x));
+                    let l = level(x).expect("ancestors are solved");
+                    assert!(l < at, "a parent is solved before its child");
+                    at = l;
                     a = g.parent(x);
                 }
             }
