@@ -404,8 +404,7 @@ fn run(cli: Cli) -> Result<()> {
             } else {
                 None
             };
-            let ev = dexplore::batch::CpuEvaluator::new();
-            let summary = dexplore::commands::sweep(&cfg, &ev, scorer.as_deref(), &out)?;
+            let summary = dexplore::commands::sweep(&cfg, scorer.as_deref(), &out)?;
             eprintln!(
                 "sweep: {} points, {} converged, {} on the front, {:.2} points/s → {}",
                 summary["points"],

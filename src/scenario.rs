@@ -161,6 +161,7 @@ pub fn builtin_scenario(name: &str) -> Option<Scenario> {
                     shooting: ShootingOptions { damping: Damping::Natural, ..Default::default() },
                     seed: SeedKind::Pinv,
                     continuation: vec![0.01, 0.003, 0.001],
+                    tracking_continuation: vec![10.0, 100.0],
                     initial_velocity: None,
                     refine_substeps: 0,
                 }),
@@ -183,6 +184,7 @@ pub fn builtin_scenario(name: &str) -> Option<Scenario> {
                     shooting: ShootingOptions { damping: Damping::Residual, max_iterations: 120, ..Default::default() },
                     seed: SeedKind::Rrokm,
                     continuation: vec![0.01, 0.003, 0.001],
+                    tracking_continuation: vec![10.0, 100.0],
                     initial_velocity: None,
                     // RK4 with 10 steps per 1/30 s segment misses the fast wrist modes by ~5e-5 rad;
                     // 30 steps bring the motion within 1e-6 rad of its continuous dynamics.
@@ -223,6 +225,7 @@ struct RrodmEntry {
     seed: Option<String>,
     damping: Option<String>,
     continuation: Option<Vec<f64>>,
+    tracking_continuation: Option<Vec<f64>>,
     qdot_rad: Option<Vec<f64>>,
     refine_substeps: Option<usize>,
 }
@@ -488,6 +491,7 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
                 },
                 seed,
                 continuation: r.continuation.clone().unwrap_or_else(|| vec![0.01, 0.003, 0.001]),
+                tracking_continuation: r.tracking_continuation.clone().unwrap_or_else(|| vec![10.0, 100.0]),
                 initial_velocity: r.qdot_rad.clone(),
                 refine_substeps: r.refine_substeps.unwrap_or(0),
             })

@@ -49,6 +49,11 @@ pub fn experiments() -> Vec<Experiment> {
         Experiment { name: "bench", title: "Batch evaluation throughput", run: bench_section },
         Experiment { name: "rrokm", title: "RROKM: chapter 3 and §5.3", run: rrokm_section },
         Experiment { name: "rrodm", title: "RRODM: chapter 4 and §5.4", run: rrodm_section },
+        Experiment {
+            name: "sweep",
+            title: "Weight-space exploration: the Pareto front around the thesis's weights",
+            run: sweep_section,
+        },
     ]
 }
 
@@ -583,12 +588,7 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
         let cont = if r.run.continuation.is_empty() {
             "no".to_string()
         } else {
-            r.run
-                .continuation
-                .iter()
-                .map(|(c, i)| format!("{}:{i}", if *c == 1.0 { "target".to_string() } else { format!("Q={c}") }))
-                .collect::<Vec<_>>()
-                .join(" → ")
+            r.run.continuation.iter().map(|(c, i)| format!("{c}: {i}")).collect::<Vec<_>>().join(" → ")
         };
         writeln!(
             s,
@@ -630,4 +630,202 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
           O(ε²) ((P(ε) − P(0))/ε² stays bounded and positive as ε goes from 3e-3 to 3e-4, each joint's δτ on the scale of its own torque). The right-hand side, the boundary \
           conditions and their Jacobians are checked against central differences of H and φ.\n";
     Ok(s)
+}
+
+/// The grids of the sweep section: around each robot's thesis weights (multiplier 1 at the
+/// centre), and the smaller grids timed in every mode.
+const SWEEPS: [(&str, &str, &str, &str); 2] = [
+    ("planar3", "planar-rrodm", "q=0.1:10:5;r=0.1:10:5;s=0.1:10:5", "q=0.1,1,10;r=0.1,1,10;s=0.1,1,10"),
+    ("rediestro", "rediestro-rrodm", "q=0.1,1,10;r=0.1,1,10;s=0.1,1,10", "r=0.5,1,2;s=0.5,1,2"),
+];
+
+fn run_sweep(
+    ctx: &Context,
+    scenario: &str,
+    grid: &str,
+    continuation: bool,
+    scorer: Option<&dyn crate::explore::rollout::RolloutScorer>,
+    rel: &str,
+) -> Result<(PathBuf, serde_json::Value)> {
+    let cfg = super::SweepConfig {
+        scenario: crate::scenario::builtin_scenario(scenario).expect("built-in"),
+        grid: crate::explore::sweep::Grid::parse(grid)?,
+        shard: (0, 1),
+        resume: false,
+        continuation,
+        gpu_seeds: scorer.is_some(),
+    };
+    let d = ctx.dir.file(format!("{rel}/x"))?.parent().expect("dir").to_path_buf();
+    let summary = super::sweep(&cfg, scorer, &d)?;
+    Ok((d, summary))
+}
+
+/// Where the thesis's weights (every multiplier 1) sit among a sweep's points.
+fn placement(s: &mut String, d: &Path, summary: &serde_json::Value) -> Result<()> {
+    let (_, rows) = super::read_rows(&d.join("points.csv"))?;
+    let (_, front) = super::read_rows(&d.join("pareto.csv"))?;
+    let num = |r: &std::collections::BTreeMap<String, String>, k: &str| {
+        r.get(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN)
+    };
+    let ok: Vec<_> = rows.iter().filter(|r| r["converged"] == "true").collect();
+    let Some(id) = summary["thesis_point"].as_u64() else {
+        writeln!(s, "The grid does not hold the thesis's weights.").ok();
+        return Ok(());
+    };
+    let Some(t) = ok.iter().find(|r| r["id"] == id.to_string()) else {
+        writeln!(s, "RRODM did not converge at the thesis's weights (point {id}).").ok();
+        return Ok(());
+    };
+    let dominating: Vec<&str> = ok
+        .iter()
+        .filter(|r| {
+            let le = super::FRONT.iter().all(|k| num(r, k) <= num(t, k));
+            let lt = super::FRONT.iter().any(|k| num(r, k) < num(t, k));
+            le && lt
+        })
+        .map(|r| r["id"].as_str())
+        .collect();
+    if dominating.is_empty() {
+        writeln!(
+            s,
+            "**The thesis's weights (point {id}) are on the front**: no other converged point is at least as good \
+             in tracking RMS, ∫τᵀτ and mean cond(M) and better in one."
+        )
+        .ok();
+    } else {
+        writeln!(
+            s,
+            "**The thesis's weights (point {id}) are dominated** by {} point(s) ({}): each tracks, spends torque and \
+             conditions M at least as well, and better in one.",
+            dominating.len(),
+            dominating.join(", ")
+        )
+        .ok();
+    }
+    writeln!(
+        s,
+        "\n| objective | thesis weights | rank among {} converged | best on the front | at (q, r, s) × |",
+        ok.len()
+    )
+    .ok();
+    writeln!(s, "|---|---|---|---|---|").ok();
+    for k in super::FRONT {
+        let v = num(t, k);
+        let rank = 1 + ok.iter().filter(|r| num(r, k) < v).count();
+        let best = front.iter().min_by(|a, b| num(a, k).total_cmp(&num(b, k)));
+        if let Some(b) = best {
+            writeln!(
+                s,
+                "| {k} | {:.4e} | {rank} | {:.4e} | ({}, {}, {}) |",
+                v,
+                num(b, k),
+                fmt_mult(num(b, "w_q")),
+                fmt_mult(num(b, "w_r")),
+                fmt_mult(num(b, "w_s"))
+            )
+            .ok();
+        }
+    }
+    Ok(())
+}
+
+fn fmt_mult(x: f64) -> String {
+    format!("{}", (x * 1000.0).round() / 1000.0)
+}
+
+fn sweep_section(ctx: &Context) -> Result<String> {
+    let mut s = String::new();
+    writeln!(
+        s,
+        "The thesis chose Q, R, S by trial runs. Here each robot's RRODM scenario is solved on a grid of scalar \
+         multiples of its Q (DCI), R (torque) and S (tracking), W₁ and W₂ kept, the thesis's own weights at the \
+         centre. Each point is solved by Newton multiple shooting from its parent's solution in a tree rooted at \
+         the thesis's weights (weight steps halved where Newton fails); the Pareto front is taken over tracking \
+         RMS, ∫τᵀτ dt and mean cond(M). `dexplore sweep` writes the same files for any grid.\n"
+    )
+    .ok();
+    let mut rows = Vec::new();
+    for (tag, scenario, grid, _) in SWEEPS {
+        let t = Instant::now();
+        let (d, sum) = run_sweep(ctx, scenario, grid, true, None, &format!("sweep/{tag}"))?;
+        let secs = t.elapsed().as_secs_f64();
+        writeln!(
+            s,
+            "### {tag} (`{scenario}`, grid `{grid}`)\n\n{} points, {} converged, {} on the front, in {:.1} s. \
+             Files: `sweep/{tag}/points.csv`, `pareto.csv`, `summary.json`.\n\n\
+             ![front](sweep/{tag}/pareto_track_rms_torque_sq.png)\n",
+            sum["points"], sum["converged"], sum["front"], secs
+        )
+        .ok();
+        placement(&mut s, &d, &sum)?;
+        writeln!(s).ok();
+        rows.push((tag, grid, "neighbours", sum, secs));
+    }
+    let scorer = crate::batch::rollout_scorer(ctx.backend)?;
+    for (tag, scenario, _, small) in SWEEPS {
+        for (mode, cont, seeds) in [("neighbours", true, false), ("none", false, false), ("GPU seeds", false, true)] {
+            let rel = format!("sweep/throughput/{tag}_{}", mode.replace(' ', "_").to_lowercase());
+            let t = Instant::now();
+            let sc = if seeds { Some(scorer.as_ref()) } else { None };
+            let (_, sum) = run_sweep(ctx, scenario, small, cont, sc, &rel)?;
+            rows.push((tag, small, mode, sum, t.elapsed().as_secs_f64()));
+        }
+    }
+    writeln!(
+        s,
+        "### Sweep throughput on this machine ({} threads)\n\n\
+         Continuation: `neighbours` solves each point from a solved neighbour (the default); `none` solves every \
+         point from the kinematic (RROKM) guess with continuation in Q; `GPU seeds` from the best GPU rollouts \
+         (scorer: {}), the kinematic guess only where they fail.\n\n\
+         | robot | grid | guesses | points | converged | seconds | points/s |\n|---|---|---|---|---|---|---|",
+        rayon::current_num_threads(),
+        scorer.describe()
+    )
+    .ok();
+    for (tag, grid, mode, sum, secs) in &rows {
+        writeln!(
+            s,
+            "| {tag} | `{grid}` | {mode} | {} | {} | {secs:.1} | {:.2} |",
+            sum["points"],
+            sum["converged"],
+            sum["points"].as_f64().unwrap_or(0.0) / secs.max(1e-9)
+        )
+        .ok();
+    }
+    seeding_summary(&mut s);
+    Ok(s)
+}
+
+/// The committed seeding study (`dexplore seeding-study`, ~40 min: too long for this run).
+fn seeding_summary(s: &mut String) {
+    let path = Path::new("studies/seeding/summary.json");
+    let Some(v) = std::fs::read_to_string(path).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    else {
+        writeln!(s, "\n### Seeding benefit\n\nNo `{}` here: run `dexplore seeding-study`.", path.display()).ok();
+        return;
+    };
+    let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    writeln!(
+        s,
+        "\n### Seeding benefit (`studies/seeding`, from `dexplore seeding-study`, not re-run here)\n\n\
+         {} REDIESTRO RRODM problems (lines from home to home + d, d uniform in a 0.3 m ball, fixed by seed {}, \
+         kept where RROKM follows them), each solved from the default guess and from GPU seeds (scorer: {}).\n\n\
+         | guess | converged | median seconds | median Newton iterations |\n|---|---|---|---|\n\
+         | default (kinematic, continuation in Q) | {:.0}% | {:.2} | {} |\n\
+         | GPU seeds (Newton alone) | {:.0}% | {:.2} | {} |\n\n\
+         Where both converged ({}), the seeded solution has the lower P in {} problems and the default in {}.",
+        v["problems"],
+        v["seed"],
+        v["scorer"].as_str().unwrap_or("?"),
+        100.0 * f("default_convergence_rate"),
+        f("default_median_seconds"),
+        v["default_median_iterations"],
+        100.0 * f("seeded_convergence_rate"),
+        f("seeded_median_seconds"),
+        v["seeded_median_iterations"],
+        v["both_converged"],
+        v["seeded_lower_p"],
+        v["default_lower_p"],
+    )
+    .ok();
 }

@@ -230,7 +230,7 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_js
         "iterations_total": r.run.total_iterations,
         "residuals": rep.residuals,
         "damping": rep.damping,
-        "continuation": r.run.continuation.iter().map(|(c, it)| json!({"q_multiplier": c, "iterations": it})).collect::<Vec<_>>(),
+        "continuation": r.run.continuation.iter().map(|(c, it)| json!({"step": c, "iterations": it})).collect::<Vec<_>>(),
         "needed_continuation": !r.run.continuation.is_empty(),
         "refinement": r.run.refinement.map(|(k, it, change)| json!({"substeps": k, "iterations": it, "largest_node_change": change})),
         "seconds_newton": rep.seconds,

@@ -117,7 +117,8 @@ pub fn seeding_study(count: usize, seed: u64, scorer: &dyn RolloutScorer, out: &
             iterations: d.as_ref().map_or(0, |r| r.run.total_iterations),
             objective: d.as_ref().map_or(f64::NAN, |r| r.metrics.objective),
         };
-        // Seeded: GPU rollouts, the best-ranked guesses by Newton alone (no kinematic fallback).
+        // Seeded: GPU rollouts, the best-ranked guesses by Newton, then continuation in S from the
+        // best one (no kinematic fallback).
         let t = Instant::now();
         let so = RrodmSeedOptions { reference: Some(o.seed), ..Default::default() };
         let seeded = (|| -> Result<(usize, f64)> {

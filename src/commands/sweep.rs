@@ -1,14 +1,13 @@
 //! `dexplore sweep` and `dexplore merge`: the weight grid, streamed to `points.csv`, resumable,
 //! shardable; the Pareto front in `pareto.csv` with plots and a JSON summary.
 
-use crate::batch::Evaluator;
 use crate::error::{Error, Result};
 use crate::explore::rollout::RolloutScorer;
 use crate::explore::seed::RrodmSeedOptions;
 use crate::explore::sweep::{Grid, pareto_front, shard_plan};
 use crate::report::plot::scatter;
 use crate::report::{fmt_number, write_json};
-use crate::resolve::rrodm::{RrodmOptions, RrodmProblem, RrodmRun, Weights};
+use crate::resolve::rrodm::{HALVINGS, RrodmOptions, RrodmProblem, RrodmRun, Weights, weight_homotopy};
 use crate::scenario::{Initial, Method, Scenario};
 use nalgebra::DVector;
 use rayon::prelude::*;
@@ -185,23 +184,11 @@ fn load_nodes(dir: &Path, id: usize) -> Option<Vec<DVector<f64>>> {
     Some(v.into_iter().map(DVector::from_vec).collect())
 }
 
-/// Weights a fraction `t` of the way from `a` to `b`: geometric on every entry (linear where an
-/// entry is 0 at either end).
-fn between(a: &Weights, b: &Weights, t: f64) -> Weights {
-    let mix = |x: &[f64], y: &[f64]| -> Vec<f64> {
-        x.iter()
-            .zip(y)
-            .map(|(&u, &v)| if u > 0.0 && v > 0.0 { u.powf(1.0 - t) * v.powf(t) } else { u + t * (v - u) })
-            .collect()
-    };
-    Weights { q: mix(&a.q, &b.q), r: mix(&a.r, &b.r), s: mix(&a.s, &b.s), w1: mix(&a.w1, &b.w1), w2: mix(&a.w2, &b.w2) }
-}
+/// Iteration limit of a continuation step from a neighbour: Newton from a nearby solution
+/// converges in a few iterations or not at all, and the step is then halved.
+const STEP_ITERATIONS: usize = 30;
 
-/// The most times a weight step is halved before continuation gives up (steps ≥ 1/16).
-const HALVINGS: u32 = 4;
-
-/// Continuation in weight space: Newton from a neighbour's solution (weights `from`) to
-/// `opts.weights`, in one step, or where Newton fails in steps halved on a log scale.
+/// Continuation in weight space from a solved neighbour (weights `from`) to `opts.weights`.
 fn continue_from(
     s: &Scenario,
     q0: &[f64],
@@ -211,50 +198,28 @@ fn continue_from(
     nodes: &[DVector<f64>],
     label: &str,
 ) -> Result<RrodmRun> {
-    let (mut t, mut h, mut steps, mut iterations) = (0.0f64, 1.0f64, 0, 0);
-    let mut cur = nodes.to_vec();
-    let mut last: Option<RrodmRun> = None;
-    while t < 1.0 {
-        let next = (t + h).min(1.0);
-        let mut o = opts.clone();
-        o.weights = if next >= 1.0 { opts.weights.clone() } else { between(from, &opts.weights, next) };
-        match crate::resolve::rrodm::rrodm_with(
-            &s.robot,
-            &s.path,
-            q0,
-            qd0,
-            &o,
-            &[(label.to_string(), cur.clone())],
-            1,
-            false,
-        ) {
-            Ok(r) => {
-                iterations += r.total_iterations;
-                steps += 1;
-                cur = r.solution.nodes.clone();
-                t = next;
-                h *= 2.0;
-                last = Some(r);
-            }
-            Err(e) if h <= 0.5f64.powi(HALVINGS as i32) => return Err(e),
-            Err(_) => h /= 2.0,
-        }
-    }
-    let mut r = last.ok_or_else(|| Error::invalid("continuation", "no step"))?;
-    r.total_iterations = iterations;
-    if steps > 1 {
-        r.guess = format!("{label} in {steps} weight steps");
-    }
-    Ok(r)
+    let times: Vec<f64> = (0..=opts.segments).map(|i| s.path.duration * i as f64 / opts.segments as f64).collect();
+    let mut shooting = opts.shooting.clone();
+    shooting.max_iterations = shooting.max_iterations.min(STEP_ITERATIONS);
+    let (solution, steps) =
+        weight_homotopy(&s.robot, &s.path, q0, qd0, &times, &shooting, from, &opts.weights, nodes.to_vec(), HALVINGS)?;
+    let total_iterations = steps.iter().map(|x| x.1).sum();
+    let guess = if steps.len() > 1 { format!("{label} in {} weight steps", steps.len()) } else { label.to_string() };
+    Ok(RrodmRun {
+        coarse_report: solution.report.clone(),
+        solution,
+        times,
+        continuation: steps,
+        seed_seconds: 0.0,
+        total_iterations,
+        refinement: None,
+        guess,
+        tried: Vec::new(),
+    })
 }
 
 /// Runs (or resumes) a sweep into `out`.
-pub fn sweep(
-    cfg: &SweepConfig,
-    ev: &dyn Evaluator,
-    scorer: Option<&dyn RolloutScorer>,
-    out: &Path,
-) -> Result<serde_json::Value> {
+pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) -> Result<serde_json::Value> {
     let s = &cfg.scenario;
     let Method::Rrodm(base) = &s.method else {
         return Err(Error::Scenario { name: s.name.clone(), reason: "a sweep needs an RRODM scenario".into() });
@@ -345,7 +310,6 @@ pub fn sweep(
     // points of one level run in parallel and the result does not depend on the order.
     let mut solved: HashMap<usize, Vec<DVector<f64>>> = HashMap::new();
     let file = Mutex::new(file);
-    let _ = ev;
     for level in &levels {
         let results: Vec<Result<Option<(usize, Vec<DVector<f64>>)>>> = level
             .par_iter()
@@ -376,7 +340,10 @@ pub fn sweep(
                         a = grid.parent(x);
                     }
                 }
-                if run.is_err() {
+                // With continuation, a point no neighbour reaches is reported unsolved unless GPU
+                // seeds help (the kinematic guess rarely does off the scenario's own weights).
+                let is_root = grid.parent(p).is_none();
+                if run.is_err() && (is_root || !cfg.continuation || cfg.gpu_seeds) {
                     let mut seeds = Vec::new();
                     if let (true, Some(sc)) = (cfg.gpu_seeds, scorer) {
                         let so = RrodmSeedOptions { reference: Some(opts.seed), ..Default::default() };
@@ -392,7 +359,8 @@ pub fn sweep(
                             seeds = g;
                         }
                     }
-                    run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &seeds, 1, true);
+                    let fallback = is_root || !cfg.continuation;
+                    run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &seeds, 1, fallback);
                 }
                 let seconds = t.elapsed().as_secs_f64();
                 let (whole, entries) = grid.multipliers(p);

@@ -368,6 +368,10 @@ pub struct RrodmOptions {
     /// If Newton fails from the seed, continue in Q from these multipliers of the DCI weight
     /// (each solution seeds the next) down to the requested Q.
     pub continuation: Vec<f64>,
+    /// If that fails too, solve with S multiplied by each of these in turn (tighter tracking
+    /// brings the optimal motion towards the kinematic guess) and follow the weights back to the
+    /// requested S by [`weight_homotopy`].
+    pub tracking_continuation: Vec<f64>,
     /// q̇(t₀) (default: at rest).
     pub initial_velocity: Option<Vec<f64>>,
     /// After convergence, solve again with this many RK4 steps per segment from the converged
@@ -383,8 +387,9 @@ pub struct RrodmRun {
     pub solution: crate::solver::ShootingSolution,
     /// The node times.
     pub times: Vec<f64>,
-    /// Continuation steps that were needed: (Q multiplier, Newton iterations); empty if none.
-    pub continuation: Vec<(f64, usize)>,
+    /// Continuation steps that were needed: (step, Newton iterations), e.g. ("Q × 0.01", 9) or
+    /// ("S × 10", 15), ending with the target's; empty if none.
+    pub continuation: Vec<(String, usize)>,
     /// Seconds spent building the seed.
     pub seed_seconds: f64,
     /// Newton iterations over all continuation steps.
@@ -569,6 +574,30 @@ pub fn rrodm_with(
             Err(e) => tried.push((label.clone(), format!("failed: {e}"))),
         }
     }
+    if best.is_none() && !guesses.is_empty() && !opts.tracking_continuation.is_empty() {
+        // Tighter tracking from the best-ranked guess, then back along the weights.
+        match tracking_continuation(robot, path, q0, qd0, opts, &times, guesses[0].1.clone()) {
+            Ok((solution, steps, m)) => {
+                let total_iterations = steps.iter().map(|s| s.1).sum();
+                let p = problem.metrics(&problem.samples(&solution.trajectory)?).objective;
+                best = Some((
+                    p,
+                    RrodmRun {
+                        coarse_report: solution.report.clone(),
+                        solution,
+                        times: times.clone(),
+                        continuation: steps,
+                        seed_seconds: 0.0,
+                        total_iterations,
+                        refinement: None,
+                        guess: format!("{} with continuation in S from × {m}", guesses[0].0),
+                        tried: Vec::new(),
+                    },
+                ));
+            }
+            Err(e) => tried.push((format!("{} with continuation in S", guesses[0].0), format!("failed: {e}"))),
+        }
+    }
     let mut run = match best {
         Some((_, run)) => run,
         None if fallback => solve_coarse(robot, path, q0, qd0, opts)?,
@@ -601,6 +630,119 @@ pub fn rrodm_with(
     Ok(run)
 }
 
+/// Weights a fraction `t` of the way from `a` to `b`: geometric in every entry (linear where an
+/// entry is 0 at either end).
+pub fn weights_between(a: &Weights, b: &Weights, t: f64) -> Weights {
+    let mix = |x: &[f64], y: &[f64]| -> Vec<f64> {
+        x.iter()
+            .zip(y)
+            .map(|(&u, &v)| if u > 0.0 && v > 0.0 { u.powf(1.0 - t) * v.powf(t) } else { u + t * (v - u) })
+            .collect()
+    };
+    Weights { q: mix(&a.q, &b.q), r: mix(&a.r, &b.r), s: mix(&a.s, &b.s), w1: mix(&a.w1, &b.w1), w2: mix(&a.w2, &b.w2) }
+}
+
+/// Continuation in the weights: Newton from `nodes`, a solution at weights `from`, to the
+/// solution at `to` along [`weights_between`], in one step or, where Newton fails, in steps
+/// halved (at most `halvings` times; a step that converges lets the next one double). Returns
+/// the solution and the steps taken (fraction of the way, Newton iterations).
+#[allow(clippy::too_many_arguments)]
+pub fn weight_homotopy(
+    robot: &Robot,
+    path: &TaskPath,
+    q0: &[f64],
+    qd0: &[f64],
+    times: &[f64],
+    shooting: &crate::solver::ShootingOptions,
+    from: &Weights,
+    to: &Weights,
+    nodes: Vec<DVector<f64>>,
+    halvings: u32,
+) -> Result<(crate::solver::ShootingSolution, Vec<(String, usize)>)> {
+    let (mut t, mut h) = (0.0f64, 1.0f64);
+    let mut cur = nodes;
+    let mut steps = Vec::new();
+    let mut last = None;
+    while t < 1.0 {
+        let next = (t + h).min(1.0);
+        let w = if next >= 1.0 { to.clone() } else { weights_between(from, to, next) };
+        let p = RrodmProblem { robot, path, weights: w, q0: q0.to_vec(), qd0: qd0.to_vec() };
+        match crate::solver::shoot(&p, &p, times, cur.clone(), shooting) {
+            Ok(sol) => {
+                steps.push((
+                    if next >= 1.0 { "target".to_string() } else { format!("{next:.3} of the way") },
+                    sol.report.iterations,
+                ));
+                cur = sol.nodes.clone();
+                last = Some(sol);
+                t = next;
+                h *= 2.0;
+            }
+            Err(e) if h <= 0.5f64.powi(halvings as i32) => {
+                return Err(match e {
+                    Error::NotConverged { solver, iterations, residual, tolerance, context } => Error::NotConverged {
+                        solver,
+                        iterations,
+                        residual,
+                        tolerance,
+                        context: format!("{context}; in weight continuation at {next:.3} of the way, step {h}"),
+                    },
+                    other => other,
+                });
+            }
+            Err(_) => h /= 2.0,
+        }
+    }
+    Ok((last.ok_or_else(|| Error::invalid("weight continuation", "no step"))?, steps))
+}
+
+/// The most halvings of a continuation step in the weights.
+pub const HALVINGS: u32 = 3;
+
+/// Continuation in S from `guess`: Newton at S × m for each m of `opts.tracking_continuation`
+/// until one converges, then [`weight_homotopy`] back to the requested weights. Returns the
+/// solution, the steps and the m that worked.
+fn tracking_continuation(
+    robot: &Robot,
+    path: &TaskPath,
+    q0: &[f64],
+    qd0: &[f64],
+    opts: &RrodmOptions,
+    times: &[f64],
+    guess: Vec<DVector<f64>>,
+) -> Result<(crate::solver::ShootingSolution, Vec<(String, usize)>, f64)> {
+    let mut last = Error::invalid("continuation in S", "no multipliers given");
+    for &m in &opts.tracking_continuation {
+        let w = Weights { s: opts.weights.s.iter().map(|x| x * m).collect(), ..opts.weights.clone() };
+        let p = RrodmProblem { robot, path, weights: w.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
+        match crate::solver::shoot(&p, &p, times, guess.clone(), &opts.shooting) {
+            Ok(sol) => {
+                let first = (format!("S × {m}"), sol.report.iterations);
+                match weight_homotopy(
+                    robot,
+                    path,
+                    q0,
+                    qd0,
+                    times,
+                    &opts.shooting,
+                    &w,
+                    &opts.weights,
+                    sol.nodes,
+                    HALVINGS,
+                ) {
+                    Ok((sol, mut steps)) => {
+                        steps.insert(0, first);
+                        return Ok((sol, steps, m));
+                    }
+                    Err(e) => last = e,
+                }
+            }
+            Err(e) => last = e,
+        }
+    }
+    Err(last)
+}
+
 fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &RrodmOptions) -> Result<RrodmRun> {
     let (n, m) = (robot.dof(), robot.task_dim());
     opts.weights.check(n, m)?;
@@ -616,8 +758,22 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
     let t = std::time::Instant::now();
     let guess = kinematic_guess(robot, path, q0, &opts.weights, opts.seed, &times, opts.shooting.substeps)?;
     let seed_seconds = t.elapsed().as_secs_f64();
+    let label = format!("kinematic ({:?})", opts.seed).to_lowercase();
     let problem = |w: &Weights| RrodmProblem { robot, path, weights: w.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
-    let target = problem(&opts.weights);
+    let finish = |solution: crate::solver::ShootingSolution, continuation: Vec<(String, usize)>, guess: String| {
+        let total_iterations = continuation.iter().map(|c| c.1).sum::<usize>().max(solution.report.iterations);
+        RrodmRun {
+            coarse_report: solution.report.clone(),
+            solution,
+            times: times.clone(),
+            continuation,
+            seed_seconds,
+            total_iterations,
+            refinement: None,
+            guess,
+            tried: Vec::new(),
+        }
+    };
     // Newton with the natural monotonicity test, and if it stalls, again from the seed with the
     // residual test (measured: planar-rrodm converges in 17 iterations with the first and 36 with
     // the second; rediestro-rrodm stalls with the first and converges with the second).
@@ -633,75 +789,68 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
             other => other,
         }
     };
-    let direct = shoot(&target, guess.clone());
-    match direct {
-        Ok(solution) => {
-            let total_iterations = solution.report.iterations;
-            Ok(RrodmRun {
-                coarse_report: solution.report.clone(),
-                solution,
-                times,
-                continuation: Vec::new(),
-                seed_seconds,
-                total_iterations,
-                refinement: None,
-                guess: format!("kinematic ({:?})", opts.seed).to_lowercase(),
-                tried: Vec::new(),
-            })
-        }
-        Err(first) if !opts.continuation.is_empty() => {
-            // Continuation: solve with larger Q first, each solution seeding the next.
-            let mut nodes = guess;
-            let mut steps = Vec::new();
-            let mut total = 0;
-            let base = &opts.weights;
-            let q_ref = base.q.iter().copied().fold(0.0, f64::max);
-            let mut ladder: Vec<f64> = opts.continuation.clone();
-            ladder.push(f64::NAN); // the target itself
-            let mut last = None;
-            for c in ladder {
-                let w = if c.is_nan() {
-                    base.clone()
-                } else {
-                    // Q = c·I where the target has Q = 0, else c times the target's Q.
-                    Weights {
-                        q: if q_ref > 0.0 { base.q.iter().map(|x| x * c).collect() } else { vec![c; base.q.len()] },
-                        ..base.clone()
-                    }
-                };
-                let p = problem(&w);
-                let sol = shoot(&p, nodes.clone()).map_err(|e| match e {
-                    Error::NotConverged { solver, iterations, residual, tolerance, context } => Error::NotConverged {
-                        solver,
-                        iterations,
-                        residual,
-                        tolerance,
-                        context: format!(
-                            "{context}; continuation step Q × {c} after a direct attempt that failed: {first}"
-                        ),
-                    },
-                    other => other,
-                })?;
-                total += sol.report.iterations;
-                steps.push((if c.is_nan() { 1.0 } else { c }, sol.report.iterations));
-                nodes = sol.nodes.clone();
-                last = Some(sol);
+    let first = match shoot(&problem(&opts.weights), guess.clone()) {
+        Ok(solution) => return Ok(finish(solution, Vec::new(), label)),
+        Err(e) => e,
+    };
+    let mut failures = Vec::new();
+    if !opts.continuation.is_empty() {
+        // Continuation in Q: solve with smaller DCI weights first, each solution seeding the next.
+        let base = &opts.weights;
+        let q_ref = base.q.iter().copied().fold(0.0, f64::max);
+        let mut nodes = guess.clone();
+        let mut steps = Vec::new();
+        let mut ladder: Vec<f64> = opts.continuation.clone();
+        ladder.push(f64::NAN); // the target itself
+        let mut last = None;
+        for c in ladder {
+            let w = if c.is_nan() {
+                base.clone()
+            } else {
+                // Q = c·I where the target has Q = 0, else c times the target's Q.
+                Weights {
+                    q: if q_ref > 0.0 { base.q.iter().map(|x| x * c).collect() } else { vec![c; base.q.len()] },
+                    ..base.clone()
+                }
+            };
+            match shoot(&problem(&w), nodes.clone()) {
+                Ok(sol) => {
+                    steps.push((
+                        if c.is_nan() { "target".to_string() } else { format!("Q × {c}") },
+                        sol.report.iterations,
+                    ));
+                    nodes = sol.nodes.clone();
+                    last = Some(sol);
+                }
+                Err(e) => {
+                    failures.push(format!("continuation in Q at × {c}: {e}"));
+                    last = None;
+                    break;
+                }
             }
-            let solution = last.expect("target step");
-            Ok(RrodmRun {
-                coarse_report: solution.report.clone(),
-                solution,
-                times,
-                continuation: steps,
-                seed_seconds,
-                total_iterations: total,
-                refinement: None,
-                guess: format!("kinematic ({:?}) with continuation in Q", opts.seed).to_lowercase(),
-                tried: Vec::new(),
-            })
         }
-        Err(e) => Err(e),
+        if let Some(sol) = last {
+            return Ok(finish(sol, steps, format!("{label} with continuation in Q")));
+        }
     }
+    if !opts.tracking_continuation.is_empty() {
+        match tracking_continuation(robot, path, q0, qd0, opts, &times, guess) {
+            Ok((sol, steps, m)) => return Ok(finish(sol, steps, format!("{label} with continuation in S from × {m}"))),
+            Err(e) => failures.push(format!("continuation in S: {e}")),
+        }
+    }
+    Err(match first {
+        Error::NotConverged { solver, iterations, residual, tolerance, context } if !failures.is_empty() => {
+            Error::NotConverged {
+                solver,
+                iterations,
+                residual,
+                tolerance,
+                context: format!("{context} from the kinematic guess; then {}", failures.join("; then ")),
+            }
+        }
+        other => other,
+    })
 }
 
 /// One sample of an RRODM motion (on the integrator's grid).
