@@ -50,6 +50,9 @@ enum Command {
         /// Seed of the quasi-random sequence.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Voxel maps: refine each voxel's best sample by SQP ascent of M3 with the position held.
+        #[arg(long)]
+        polish: bool,
         #[command(flatten)]
         batch: BatchArgs,
         /// Output folder.
@@ -295,7 +298,7 @@ fn run(cli: Cli) -> Result<()> {
             let report = dexplore::commands::measures(&robot, &qv, qd.as_deref())?;
             println!("{}", serde_json::to_string_pretty(&report)?);
         }
-        Command::Map { robot, measure, cell, samples, phi_samples, seed, batch, out } => {
+        Command::Map { robot, measure, cell, samples, phi_samples, seed, polish, batch, out } => {
             let robot = robot.load()?;
             let cfg = dexplore::commands::MapConfig {
                 measure: dexplore::explore::map::MapMeasure::parse(&measure)?,
@@ -303,6 +306,7 @@ fn run(cli: Cli) -> Result<()> {
                 phi_samples,
                 samples,
                 seed,
+                polish,
             };
             cfg.check(&robot)?;
             let ev = batch.evaluator()?;

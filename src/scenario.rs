@@ -480,6 +480,11 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
                 "residual" => Damping::Residual,
                 x => return Err(bad(format!("[rrodm] damping `{x}` is not natural or residual"))),
             };
+            for (what, v) in [("continuation", &r.continuation), ("tracking_continuation", &r.tracking_continuation)] {
+                if let Some(x) = v.iter().flatten().find(|x| !(x.is_finite() && **x > 0.0)) {
+                    return Err(bad(format!("[rrodm] {what}: {x} is not a positive multiplier")));
+                }
+            }
             Method::Rrodm(RrodmOptions {
                 weights,
                 segments: file.samples.unwrap_or(31).max(2) - 1,

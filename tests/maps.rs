@@ -3,7 +3,6 @@
 mod common;
 
 use common::gpu::gpu;
-use common::*;
 use dexplore::batch::{CpuEvaluator, Evaluator};
 use dexplore::explore::map::*;
 use dexplore::kinematics::{forward, measure_jacobian};
@@ -113,6 +112,57 @@ fn check_voxel_map(ev: &dyn Evaluator) {
         assert!(near <= 1.488 + 1e-9, "voxel {idx:?} beyond the maximum reach");
     }
     assert!(map.max_distance <= 1.4881, "a sample reached {} m", map.max_distance);
+}
+
+/// `--polish` on the voxels near home: no voxel gets worse in any measure, every polished best
+/// configuration lies in its voxel and reproduces its best M3 in f64, the home voxel reaches
+/// cond(J) ≤ 1.1, and no voxel's polished M3 is beaten by dense sampling of its own self-motion
+/// neighbourhood (random joint perturbations projected back onto the held point).
+#[test]
+fn polish_improves_voxels_without_leaving_them() {
+    let robot = rediestro();
+    let mut map =
+        voxel_map(&robot, &CpuEvaluator::new(), &VoxelMapOptions { voxel: 0.05, samples: 200_000, seed: 5 }).unwrap();
+    let home = forward(&robot, robot.home.as_ref().unwrap()).tool.pos;
+    let hv = map.index_of([home.x, home.y, home.z]);
+    map.voxels.retain(|k, _| (0..3).all(|d| (k[d] - hv[d]).abs() <= 2));
+    let before = map.clone();
+    let report = polish(&robot, &mut map).unwrap();
+    assert!(report.improved > 0, "{report:?}");
+    for (idx, v) in &map.voxels {
+        let b = &before.voxels[idx];
+        for (k, m) in MapMeasure::ALL.iter().enumerate() {
+            assert!(
+                !m.better(b.best[k], v.best[k]),
+                "voxel {idx:?} got worse in {}: {} → {}",
+                m.name(),
+                b.best[k],
+                v.best[k]
+            );
+        }
+        let p = forward(&robot, &v.best_m3_q).tool.pos;
+        assert_eq!(map.index_of([p.x, p.y, p.z]), *idx, "polished configuration left its voxel");
+        assert!((m3(&robot, &v.best_m3_q) - v.best[2]).abs() < 1e-4, "best_m3 not reproduced");
+    }
+    let cj = map.voxels[&hv].best[1];
+    eprintln!("home voxel: cond(J) {} sampled → {} polished ({report:?})", before.voxels[&hv].best[1], cj);
+    assert!(cj <= 1.1, "home voxel best cond(J) {cj}");
+    // Dense sampling around each polished optimum of the home voxel and its 26 neighbours: no
+    // perturbed configuration whose point stays in the voxel beats it (to 1e-9).
+    let mut rng = SplitMix64::new(11);
+    for (idx, v) in map.voxels.iter().filter(|(k, _)| (0..3).all(|d| (k[d] - hv[d]).abs() <= 1)) {
+        let mut tried = 0;
+        for _ in 0..2000 {
+            let x: Vec<f64> = v.best_m3_q.iter().map(|a| a + 0.02 * rng.normal()).collect();
+            let p = forward(&robot, &x).tool.pos;
+            if map.index_of([p.x, p.y, p.z]) == *idx {
+                tried += 1;
+                let f = m3(&robot, &x);
+                assert!(f <= v.best[2] + 1e-9, "voxel {idx:?}: a sample beats the polished M3: {f} > {}", v.best[2]);
+            }
+        }
+        assert!(tried > 100, "voxel {idx:?}: only {tried} samples stayed in the voxel");
+    }
 }
 
 #[test]

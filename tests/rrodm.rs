@@ -152,7 +152,7 @@ fn runs() -> &'static Vec<(String, f64, Scenario, RrodmResult)> {
         for name in ["planar-rrodm", "rediestro-rrodm"] {
             for qs in [1.0, 0.0] {
                 let s = builtin_scenario(name).unwrap();
-                let mut o = rrodm_options(&s, Some(qs)).unwrap();
+                let o = rrodm_options(&s, Some(qs)).unwrap();
                 let r = solve_rrodm(&s, o, &CpuEvaluator::new()).unwrap();
                 v.push((name.to_string(), qs, s, r));
             }
@@ -244,6 +244,33 @@ fn returned_torques_reproduce_the_motion_and_are_optimal() {
         if name == "rediestro-rrodm" && *qs != 0.0 {
             continue; // one REDIESTRO run keeps the test short; both planar runs are checked
         }
+        check_optimal(name, *qs, s, r);
+    }
+}
+
+/// A REDIESTRO line on which Newton fails from the kinematic guess (directly and with
+/// continuation in Q): continuation in S solves it, and the result passes the same independent
+/// checks of optimality.
+#[test]
+fn continuation_in_s_solves_a_line_the_kinematic_guess_cannot() {
+    let mut s = builtin_scenario("rediestro-rrodm").unwrap();
+    let start = s.path.at(0.0);
+    s.path = TaskPath::line(start.p, nalgebra::Vector3::new(0.2382, 0.1739, 0.2380), start.r, 1.0);
+    let o = rrodm_options(&s, None).unwrap();
+    let r = solve_rrodm(&s, o, &CpuEvaluator::new()).unwrap();
+    assert!(
+        r.run.continuation.first().is_some_and(|c| c.0.starts_with("S ×")),
+        "expected continuation in S, got {:?} ({})",
+        r.run.continuation,
+        r.run.guess
+    );
+    check_optimal("rediestro line", 1.0, &s, &r);
+}
+
+/// The returned torques, simulated by an independent integrator, reproduce the motion and P, and
+/// smooth perturbations of them raise P by O(ε²).
+fn check_optimal(name: &str, qs: f64, s: &Scenario, r: &RrodmResult) {
+    {
         let n = s.robot.dof();
         let zero = |_t: f64| vec![0.0; n];
         let (q, p0) = simulate(s, r, 0.0, &zero);

@@ -53,7 +53,7 @@ fn a_sweep_killed_and_resumed_gives_the_same_points() {
     let full = *REFERENCE_SECONDS.get().expect("timed");
     let d = tmp("kill");
     let args = ["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--out", d.to_str().unwrap()];
-    // Three SIGKILLs at random moments of a run's length (seeded by the clock, printed), each
+    // Three SIGKILLs at random moments of a run (seeded by the clock, printed), each
     // followed by --resume; a cut row, a half-written node file or a kill before any row at all
     // must all leave a folder that resumes to the same rows.
     let mut state = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64 | 1;
@@ -62,7 +62,8 @@ fn a_sweep_killed_and_resumed_gives_the_same_points() {
         state ^= state << 13;
         state ^= state >> 7;
         state ^= state << 17;
-        let wait = full * (state % 1000) as f64 / 1000.0;
+        // The last kill falls in the first 5 % of a run (start-up: sweep.json, the header).
+        let wait = full * (state % 1000) as f64 / 1000.0 * if k == 2 { 0.05 } else { 1.0 };
         let mut cmd = bin();
         cmd.args(args);
         if k > 0 {

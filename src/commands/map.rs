@@ -26,11 +26,13 @@ pub struct MapConfig {
     pub samples: u64,
     /// Quasi-random sequence seed.
     pub seed: u64,
+    /// Voxel maps: refine each voxel's best sample by SQP with the position held.
+    pub polish: bool,
 }
 
 impl Default for MapConfig {
     fn default() -> Self {
-        Self { measure: MapMeasure::M3, cell: None, phi_samples: 720, samples: 1_000_000, seed: 1 }
+        Self { measure: MapMeasure::M3, cell: None, phi_samples: 720, samples: 1_000_000, seed: 1, polish: false }
     }
 }
 
@@ -63,6 +65,12 @@ impl MapConfig {
     pub fn check(&self, robot: &Robot) -> Result<()> {
         if self.samples == 0 || self.phi_samples == 0 {
             return Err(crate::Error::invalid("--samples/--phi-samples", "must be at least 1"));
+        }
+        if self.polish && planar3r_lengths(robot).is_ok() {
+            return Err(crate::Error::invalid(
+                "--polish",
+                "refines voxel maps; a planar 3R map is already the best over the self-motion (to the φ sampling)",
+            ));
         }
         crate::explore::map::check_request(robot, self.cell_for(robot))
     }
@@ -157,13 +165,11 @@ pub fn write_map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, dir: &Path)
         }
     } else {
         let opts = VoxelMapOptions { voxel: cfg.cell.unwrap_or(0.05), samples: cfg.samples, seed: cfg.seed };
-        let map = voxel_map(robot, ev, &opts)?;
+        let mut map = voxel_map(robot, ev, &opts)?;
+        let sampled_home = home_voxel(robot, &map);
+        let polished = if cfg.polish { Some(crate::explore::map::polish(robot, &mut map)?) } else { None };
         write_voxel_outputs(robot, &map, &order, dir)?;
-        let home_voxel = robot.home.as_ref().map(|h| {
-            let p = crate::kinematics::forward(robot, h).tool.pos;
-            let idx = map.index_of([p.x, p.y, p.z]);
-            json!({ "index": idx, "voxel": map.voxels.get(&idx).map(|v| json!({"count": v.count, "best_m3": v.best[2], "best_cond_j": v.best[1]})) })
-        });
+        let home_voxel = home_voxel(robot, &map);
         MapSummary {
             kind: "voxel".into(),
             robot: robot.name.clone(),
@@ -176,11 +182,21 @@ pub fn write_map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, dir: &Path)
                 "seed": opts.seed,
                 "max_distance_m": map.max_distance,
                 "home_voxel": home_voxel,
+                "polish": polished.map(|p| json!({"report": p, "home_voxel_before": sampled_home})),
             }),
         }
     };
     write_json(&dir.join("summary.json"), &summary)?;
     Ok(summary)
+}
+
+/// The voxel holding the robot's home operation point: index, count, best M3 and cond(J).
+fn home_voxel(robot: &Robot, map: &VoxelMap) -> Option<serde_json::Value> {
+    robot.home.as_ref().map(|h| {
+        let p = crate::kinematics::forward(robot, h).tool.pos;
+        let idx = map.index_of([p.x, p.y, p.z]);
+        json!({ "index": idx, "voxel": map.voxels.get(&idx).map(|v| json!({"count": v.count, "best_m3": v.best[2], "best_cond_j": v.best[1]})) })
+    })
 }
 
 /// map.csv, the VTK grid and the PNG slices of a voxel map.

@@ -154,7 +154,7 @@ fn maps(ctx: &Context) -> Result<String> {
     let sp = write_map(&p3, ev, &cfg, &d)?;
     let r7 = rediestro();
     let d = ctx.dir.file("maps/rediestro/x")?.parent().expect("dir").to_path_buf();
-    let sr = write_map(&r7, ev, &cfg, &d)?;
+    let sr = write_map(&r7, ev, &MapConfig { polish: true, ..cfg.clone() }, &d)?;
     writeln!(
         s,
         "Backend: {}. Files: `maps/planar3/` and `maps/rediestro/` (`map.csv`, `summary.json`, PNGs; \
@@ -190,12 +190,21 @@ fn maps(ctx: &Context) -> Result<String> {
         s,
         "**rediestro**: {} configurations (Halton over [−π, π]⁷) binned into {} reachable 5 cm voxels in {:.1} s; \
          largest reach sampled {:.4} m (Table 5.1: 1.488 m). The voxel of the home point holds {} samples; \
-         its best sample has cond(J) = {:.3} (M3 = {:.4}).\n",
+         its best sample has cond(J) = {:.3} (M3 = {:.4}). `--polish` (SQP ascent of M3 with the operation \
+         point held, from every voxel's best sample) improved best M3 in {} of {} voxels (median gain {:.1}%, \
+         {} SQP runs did not converge and kept their sample) and brought the home voxel to cond(J) = {:.4} \
+         (M3 = {:.5}); no voxel got worse, by construction and as `tests/maps.rs` checks.\n",
         sr.configurations,
         sr.cells,
         sr.seconds,
         sr.details["max_distance_m"].as_f64().unwrap_or(f64::NAN),
-        sr.details["home_voxel"]["voxel"]["count"],
+        sr.details["polish"]["home_voxel_before"]["voxel"]["count"],
+        sr.details["polish"]["home_voxel_before"]["voxel"]["best_cond_j"].as_f64().unwrap_or(f64::NAN),
+        sr.details["polish"]["home_voxel_before"]["voxel"]["best_m3"].as_f64().unwrap_or(f64::NAN),
+        sr.details["polish"]["report"]["improved"],
+        sr.details["polish"]["report"]["voxels"],
+        100.0 * sr.details["polish"]["report"]["median_gain"].as_f64().unwrap_or(f64::NAN),
+        sr.details["polish"]["report"]["failed"],
         sr.details["home_voxel"]["voxel"]["best_cond_j"].as_f64().unwrap_or(f64::NAN),
         sr.details["home_voxel"]["voxel"]["best_m3"].as_f64().unwrap_or(f64::NAN),
     )
@@ -635,8 +644,8 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
 /// The grids of the sweep section: around each robot's thesis weights (multiplier 1 at the
 /// centre), and the smaller grids timed in every mode.
 const SWEEPS: [(&str, &str, &str, &str); 2] = [
-    ("planar3", "planar-rrodm", "q=0.1:10:5;r=0.1:10:5;s=0.1:10:5", "q=0.1,1,10;r=0.1,1,10;s=0.1,1,10"),
-    ("rediestro", "rediestro-rrodm", "q=0.1,1,10;r=0.1,1,10;s=0.1,1,10", "r=0.5,1,2;s=0.5,1,2"),
+    ("planar3", "planar-rrodm", "q=0.1:10:5;r=0.1:10:5;s=0.1:10:5", "r=0.1,1,10;s=0.1,1,10"),
+    ("rediestro", "rediestro-rrodm", "q=0.1,1,10;r=0.1,1,10;s=0.1,1,10", "r=0.5,1,2"),
 ];
 
 fn run_sweep(
@@ -774,9 +783,11 @@ fn sweep_section(ctx: &Context) -> Result<String> {
     writeln!(
         s,
         "### Sweep throughput on this machine ({} threads)\n\n\
-         Continuation: `neighbours` solves each point from a solved neighbour (the default); `none` solves every \
-         point from the kinematic (RROKM) guess with continuation in Q; `GPU seeds` from the best GPU rollouts \
-         (scorer: {}), the kinematic guess only where they fail.\n\n\
+         Guesses: `neighbours` solves each point from a solved neighbour (the default); `none` solves every \
+         point from the kinematic (RROKM) guess, continuing in Q and then in S where Newton fails; `GPU seeds` \
+         from the best GPU rollouts (scorer: {}), continuing in S from the best, the kinematic guess only where \
+         they fail. Newton iterations cost the same everywhere (≈ 0.4 s for REDIESTRO's 30 segments × 10 RK4 \
+         steps with exact sensitivities, on one core), so points/s follows the iterations a guess needs.\n\n\
          | robot | grid | guesses | points | converged | seconds | points/s |\n|---|---|---|---|---|---|---|",
         rayon::current_num_threads(),
         scorer.describe()
@@ -811,8 +822,8 @@ fn seeding_summary(s: &mut String) {
          {} REDIESTRO RRODM problems (lines from home to home + d, d uniform in a 0.3 m ball, fixed by seed {}, \
          kept where RROKM follows them), each solved from the default guess and from GPU seeds (scorer: {}).\n\n\
          | guess | converged | median seconds | median Newton iterations |\n|---|---|---|---|\n\
-         | default (kinematic, continuation in Q) | {:.0}% | {:.2} | {} |\n\
-         | GPU seeds (Newton alone) | {:.0}% | {:.2} | {} |\n\n\
+         | default (kinematic, then continuation in Q, then in S) | {:.0}% | {:.2} | {} |\n\
+         | GPU seeds, then continuation in S from the best, then the default chain | {:.0}% | {:.2} | {} |\n\n\
          Where both converged ({}), the seeded solution has the lower P in {} problems and the default in {}.",
         v["problems"],
         v["seed"],

@@ -117,25 +117,14 @@ pub fn seeding_study(count: usize, seed: u64, scorer: &dyn RolloutScorer, out: &
             iterations: d.as_ref().map_or(0, |r| r.run.total_iterations),
             objective: d.as_ref().map_or(f64::NAN, |r| r.metrics.objective),
         };
-        // Seeded: GPU rollouts, the best-ranked guesses by Newton, then continuation in S from the
-        // best one (no kinematic fallback).
+        // Seeded (what `--gpu-seeds` does): GPU rollouts, the best-ranked guesses by Newton, then
+        // continuation in S from the best one, then the default guess's chain.
         let t = Instant::now();
         let so = RrodmSeedOptions { reference: Some(o.seed), ..Default::default() };
         let seeded = (|| -> Result<(usize, f64)> {
             let Initial::Given(q0) = &s.initial else { unreachable!() };
             let (g, _) = crate::explore::seed::rrodm_seeds(&s.robot, &s.path, q0, &o.weights, o.segments, scorer, &so)?;
-            let mut no_fallback = o.clone();
-            no_fallback.continuation.clear();
-            let run = crate::resolve::rrodm::rrodm_with(
-                &s.robot,
-                &s.path,
-                q0,
-                &vec![0.0; q0.len()],
-                &no_fallback,
-                &g,
-                1,
-                false,
-            )?;
+            let run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &vec![0.0; q0.len()], &o, &g, 1, true)?;
             let problem = crate::resolve::rrodm::RrodmProblem {
                 robot: &s.robot,
                 path: &s.path,

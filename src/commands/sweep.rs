@@ -6,7 +6,7 @@ use crate::explore::rollout::RolloutScorer;
 use crate::explore::seed::RrodmSeedOptions;
 use crate::explore::sweep::{Grid, pareto_front, shard_plan};
 use crate::report::plot::scatter;
-use crate::report::{fmt_number, write_json};
+use crate::report::{fmt_number, write_json, write_text};
 use crate::resolve::rrodm::{HALVINGS, RrodmOptions, RrodmProblem, RrodmRun, Weights, weight_homotopy};
 use crate::scenario::{Initial, Method, Scenario};
 use nalgebra::DVector;
@@ -114,9 +114,7 @@ fn finish(dir: &Path, grid: &Grid, identity: &SweepIdentity, elapsed: f64) -> Re
     for &i in &front {
         text += &(head.iter().map(|k| rows[i][k].clone()).collect::<Vec<_>>().join(",") + "\n");
     }
-    let tmp = dir.join(".pareto.csv.tmp");
-    std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
-    std::fs::rename(&tmp, dir.join("pareto.csv")).map_err(|e| Error::io(dir, e))?;
+    write_text(&dir.join("pareto.csv"), &text)?;
     // The thesis's own weights: every multiplier 1.
     let thesis = (0..grid.len()).find(|&p| {
         let (w, e) = grid.multipliers(p);
@@ -271,8 +269,13 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
             _ => {}
         }
     }
+    // sweep.json first (atomically), so that a folder killed at any later moment is one --resume
+    // recognizes; the points.csv header and any cut-row repair are atomic too.
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    if !id_path.exists() {
+        write_json(&id_path, &identity)?;
+    }
     std::fs::create_dir_all(out.join("nodes")).map_err(|e| Error::io(out, e))?;
-    write_json(&id_path, &identity)?;
     let head = header(grid);
     // Completed rows (after a kill: drop a cut last line).
     let mut done: HashMap<usize, bool> = HashMap::new();
@@ -289,10 +292,10 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
         let text = std::fs::read_to_string(&points).map_err(|e| Error::io(&points, e))?;
         let keep = text.rfind('\n').map_or(0, |i| i + 1);
         if keep < text.len() {
-            std::fs::write(&points, &text[..keep]).map_err(|e| Error::io(&points, e))?;
+            write_text(&points, &text[..keep])?;
         }
     } else {
-        std::fs::write(&points, head.join(",") + "\n").map_err(|e| Error::io(&points, e))?;
+        write_text(&points, &(head.join(",") + "\n"))?;
     }
     let file = std::fs::OpenOptions::new().append(true).open(&points).map_err(|e| Error::io(&points, e))?;
     let (owned, levels) = shard_plan(grid, shard, shards);

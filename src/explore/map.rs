@@ -508,3 +508,204 @@ pub fn voxel_map(robot: &Robot, ev: &dyn Evaluator, opts: &VoxelMapOptions) -> R
         .collect();
     Ok(VoxelMap { voxel: opts.voxel, voxels, samples: opts.samples, max_distance })
 }
+
+/// The polish problem of one voxel: max M3(q) over configurations whose operation point p(q)
+/// lies in the voxel, written with a slack s ∈ voxel (bounds) and the equality p(q) − s = 0, so
+/// that the SQP's bound handling keeps the point inside. Variables x = (q, s).
+struct InVoxel<'a> {
+    robot: &'a Robot,
+    lo: nalgebra::Vector3<f64>,
+    hi: nalgebra::Vector3<f64>,
+}
+
+impl InVoxel<'_> {
+    fn split<'x>(&self, x: &'x nalgebra::DVector<f64>) -> (&'x [f64], nalgebra::Vector3<f64>) {
+        let n = self.robot.dof();
+        (&x.as_slice()[..n], nalgebra::Vector3::new(x[n], x[n + 1], x[n + 2]))
+    }
+}
+
+impl crate::solver::Nlp for InVoxel<'_> {
+    fn n(&self) -> usize {
+        self.robot.dof() + 3
+    }
+
+    fn values(&self, x: &nalgebra::DVector<f64>) -> Result<(f64, nalgebra::DVector<f64>)> {
+        let (q, s) = self.split(x);
+        let chain = forward(self.robot, q);
+        let km = crate::measures::KinematicMeasures::of(&crate::kinematics::measure_jacobian(self.robot, &chain));
+        let f = -km.get(crate::measures::Measure::M3);
+        let d = chain.tool.pos - s;
+        Ok((if f.is_finite() { f } else { f64::MAX }, nalgebra::DVector::from_column_slice(d.as_slice())))
+    }
+
+    fn point(&self, x: &nalgebra::DVector<f64>) -> Result<crate::solver::NlpPoint> {
+        let (q, s) = self.split(x);
+        let n = self.robot.dof();
+        let z = nalgebra::Vector3::zeros();
+        let target = crate::trajectory::Target { t: 0.0, p: s, v: z, a: z, r: forward(self.robot, q).tool.rot, w: z };
+        let kp = crate::resolve::task::kinematic_point(self.robot, q, &target);
+        let km = crate::measures::KinematicMeasures::of(&kp.j);
+        let g = crate::measures::measure_gradient_from(&kp.j, &kp.dj, crate::measures::Measure::M3)?;
+        let mut grad = nalgebra::DVector::zeros(n + 3);
+        grad.rows_mut(0, n).copy_from(&(-g));
+        // The task error's first three rows are the position error p(q) − s.
+        let mut jac = nalgebra::DMatrix::zeros(3, n + 3);
+        jac.view_mut((0, 0), (3, n)).copy_from(&kp.de.rows(0, 3));
+        jac.view_mut((0, n), (3, 3)).copy_from(&(-nalgebra::Matrix3::<f64>::identity()));
+        Ok(crate::solver::NlpPoint {
+            f: -km.get(crate::measures::Measure::M3),
+            grad,
+            c: kp.e.rows(0, 3).into_owned(),
+            jac,
+        })
+    }
+
+    fn bounds(&self) -> Option<(nalgebra::DVector<f64>, nalgebra::DVector<f64>)> {
+        let joints = &self.robot.joints;
+        let lo = joints.iter().map(|j| j.limits.map_or(f64::NEG_INFINITY, |l| l[0])).chain(self.lo.iter().copied());
+        let hi = joints.iter().map(|j| j.limits.map_or(f64::INFINITY, |l| l[1])).chain(self.hi.iter().copied());
+        let n = self.n();
+        Some((nalgebra::DVector::from_iterator(n, lo), nalgebra::DVector::from_iterator(n, hi)))
+    }
+}
+
+/// What [`polish`] did.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PolishReport {
+    /// Voxels polished.
+    pub voxels: usize,
+    /// Voxels whose best M3 improved.
+    pub improved: usize,
+    /// Voxels whose own sample's SQP did not converge (they may still gain from a neighbour).
+    pub failed: usize,
+    /// Voxels whose final best started from a neighbour's polished configuration.
+    pub from_neighbour: usize,
+    /// Passes run (the first from the samples, then neighbour propagation).
+    pub passes: usize,
+    /// SQP solves in all passes.
+    pub solves: usize,
+    /// Median relative gain of best M3 over the improved voxels.
+    pub median_gain: f64,
+}
+
+/// Neighbour-propagation passes after the first (each only where a neighbour improved).
+const POLISH_PASSES: usize = 8;
+
+/// SQP ascent of M3 in voxel `k` from `q0` ([`InVoxel`]); `None` where it does not converge.
+fn polish_one(robot: &Robot, k: [i32; 3], voxel: f64, q0: &[f64]) -> Option<Vec<f64>> {
+    let opts = crate::solver::SqpOptions { max_iterations: 100, optimality_tol: 1e-8, ..Default::default() };
+    // The voxel, shrunk by a margin well above the SQP's feasibility tolerance.
+    let margin = 1e-7 * voxel;
+    let lo = nalgebra::Vector3::from_iterator(k.iter().map(|&i| i as f64 * voxel + margin));
+    let hi = nalgebra::Vector3::from_iterator(k.iter().map(|&i| (i + 1) as f64 * voxel - margin));
+    let s0 = forward(robot, q0).tool.pos.zip_zip_map(&lo, &hi, |p, l, h| p.clamp(l, h));
+    let x0 = nalgebra::DVector::from_iterator(q0.len() + 3, q0.iter().copied().chain(s0.iter().copied()));
+    let (x, _) = crate::solver::sqp(&InVoxel { robot, lo, hi }, &x0, None, &opts).ok()?;
+    Some(x.as_slice()[..q0.len()].to_vec())
+}
+
+/// `--polish`: refines each voxel's best-M3 sample by SQP ascent of M3 over the configurations
+/// whose operation point stays in the voxel ([`InVoxel`]), on all threads. Local ascent from one
+/// sample can end on a poor local maximum (on REDIESTRO the home voxel's best sample of 2·10⁵
+/// climbs only to cond(J) ≈ 3.6, while most starts reach ≈ 1.0001), so the optima then spread:
+/// in each further pass every voxel with a neighbour (of 26) that improved and now beats it starts
+/// once more from the best such neighbour's configuration, until no voxel improves. Every measure
+/// keeps the better of its sampled best and each polished configuration's f64 value, so no voxel
+/// gets worse.
+pub fn polish(robot: &Robot, map: &mut VoxelMap) -> Result<PolishReport> {
+    use rayon::prelude::*;
+    if !matches!(robot.task, Task::Position | Task::Pose) {
+        return Err(Error::invalid("--polish", "needs a spatial (position or pose) task"));
+    }
+    let n = robot.dof();
+    let m3 = MapMeasure::ALL.iter().position(|&m| m == MapMeasure::M3).expect("M3");
+    let mut keys: Vec<[i32; 3]> = map.voxels.keys().copied().collect();
+    keys.sort();
+    let slot: HashMap<[i32; 3], usize> = keys.iter().enumerate().map(|(i, k)| (*k, i)).collect();
+    let sampled: Vec<f64> = keys.iter().map(|k| map.voxels[k].best[m3]).collect();
+    let mut origin = vec![false; keys.len()];
+    let mut starts: Vec<(usize, Vec<f64>)> =
+        keys.iter().enumerate().map(|(i, k)| (i, map.voxels[k].best_m3_q.clone())).collect();
+    let (mut failed, mut passes, mut solves) = (0, 0, 0);
+    let inv = 1.0 / map.voxel;
+    while !starts.is_empty() && passes <= POLISH_PASSES {
+        let bar = progress(starts.len() as u64, &format!("voxel map: polish, pass {}", passes + 1));
+        let polished: Vec<Option<Vec<f64>>> = starts
+            .par_iter()
+            .map(|(i, q0)| {
+                let r = polish_one(robot, keys[*i], map.voxel, q0);
+                bar.inc(1);
+                r
+            })
+            .collect();
+        bar.finish_and_clear();
+        solves += starts.len();
+        if passes == 0 {
+            failed = polished.iter().filter(|r| r.is_none()).count();
+        }
+        let ok: Vec<usize> = (0..starts.len()).filter(|&j| polished[j].is_some()).collect();
+        let qs: Vec<f64> = ok.iter().flat_map(|&j| polished[j].clone().expect("some")).collect();
+        let exact = crate::batch::CpuEvaluator::new().evaluate(robot, &qs, Outputs::ALL)?;
+        let mut improved = vec![false; keys.len()];
+        for (s, (e, &j)) in exact.iter().zip(&ok).enumerate() {
+            let i = starts[j].0;
+            // The position is held to the SQP's feasibility tolerance; a point that drifted out
+            // of its voxel (on a face) is not used.
+            if e.position.map(|x| (x * inv).floor() as i32) != keys[i] {
+                continue;
+            }
+            let v = map.voxels.get_mut(&keys[i]).expect("voxel");
+            for (b, m) in v.best.iter_mut().zip(MapMeasure::ALL) {
+                let x = m.value(e);
+                if m.better(x, *b) {
+                    if m == MapMeasure::M3 {
+                        improved[i] = x > *b + 1e-9 * b.abs().max(1.0);
+                        v.best_m3_q = qs[s * n..(s + 1) * n].to_vec();
+                        origin[i] = passes > 0;
+                    }
+                    *b = x;
+                }
+            }
+        }
+        // The next pass: each voxel starts from its best improved neighbour that beats it.
+        let best = |i: usize| map.voxels[&keys[i]].best[m3];
+        starts = (0..keys.len())
+            .filter_map(|i| {
+                let k = keys[i];
+                let mut top: Option<usize> = None;
+                for d in 0..27 {
+                    let o = [d / 9 - 1, d / 3 % 3 - 1, d % 3 - 1];
+                    let nb = [k[0] + o[0], k[1] + o[1], k[2] + o[2]];
+                    if let Some(&u) = slot.get(&nb) {
+                        if u != i
+                            && improved[u]
+                            && best(u) > best(i) * (1.0 + 1e-6)
+                            && top.is_none_or(|t| best(u) > best(t))
+                        {
+                            top = Some(u);
+                        }
+                    }
+                }
+                top.map(|u| (i, map.voxels[&keys[u]].best_m3_q.clone()))
+            })
+            .collect();
+        passes += 1;
+    }
+    let mut gains: Vec<f64> = keys
+        .iter()
+        .zip(&sampled)
+        .map(|(k, &b)| (map.voxels[k].best[m3] - b) / b.abs().max(1e-300))
+        .filter(|g| *g > 0.0)
+        .collect();
+    gains.sort_by(f64::total_cmp);
+    Ok(PolishReport {
+        voxels: keys.len(),
+        improved: gains.len(),
+        failed,
+        from_neighbour: origin.iter().filter(|&&o| o).count(),
+        passes,
+        solves,
+        median_gain: gains.get(gains.len() / 2).copied().unwrap_or(0.0),
+    })
+}

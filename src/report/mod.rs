@@ -77,15 +77,19 @@ impl Drop for StagedDir {
     }
 }
 
-/// Writes pretty JSON to a file.
+/// Writes pretty JSON to a file, atomically (see [`write_text`]).
 pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
     let text = serde_json::to_string_pretty(value).map_err(|e| Error::invalid("json", e.to_string()))?;
-    fs::write(path, text + "\n").map_err(|e| Error::io(path, e))
+    write_text(path, &(text + "\n"))
 }
 
-/// Writes a text file.
+/// Writes a text file atomically: to a temporary file beside it, then renamed over it, so that a
+/// process killed at any moment leaves the old file or the new one, never a cut one.
 pub fn write_text(path: &Path, text: &str) -> Result<()> {
-    fs::write(path, text).map_err(|e| Error::io(path, e))
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
+    fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
+    fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
 
 /// A CSV table written row by row: a header, then rows of numbers (`inf`, `-inf`, `nan` spelled

@@ -69,27 +69,38 @@ pub struct SqpReport {
     pub hessian: DMatrix<f64>,
 }
 
-/// Least-squares multipliers and the KKT residual; variables at a bound whose gradient pushes
-/// outward are excluded.
+/// Least-squares multipliers and the KKT residual. Variables at a bound are left out of the
+/// least-squares fit; each contributes instead the part of its Lagrangian gradient ∇f + ∂cᵀλ that
+/// has the wrong sign (pushing it back inside), so a slack held at its bound by the constraints
+/// alone (∇f = 0 there) counts as optimal.
 fn kkt(p: &NlpPoint, x: &DVector<f64>, bounds: &Option<(DVector<f64>, DVector<f64>)>) -> (DVector<f64>, f64) {
     let n = x.len();
-    let active: Vec<bool> = (0..n)
-        .map(|i| {
-            bounds.as_ref().is_some_and(|(lo, hi)| {
-                (x[i] <= lo[i] + 1e-12 && p.grad[i] > 0.0) || (x[i] >= hi[i] - 1e-12 && p.grad[i] < 0.0)
-            })
+    // −1: at the lower bound, +1: at the upper bound, 0: free.
+    let side: Vec<i8> = (0..n)
+        .map(|i| match bounds {
+            Some((lo, hi)) if x[i] <= lo[i] + 1e-12 => -1,
+            Some((lo, hi)) if x[i] >= hi[i] - 1e-12 => 1,
+            _ => 0,
         })
         .collect();
     let m = p.c.len();
-    if m == 0 {
-        let r = (0..n).filter(|&i| !active[i]).map(|i| p.grad[i].abs()).fold(0.0, f64::max);
-        return (DVector::zeros(0), r);
-    }
-    let free: Vec<usize> = (0..n).filter(|&i| !active[i]).collect();
-    let at = DMatrix::from_fn(free.len(), m, |r, c| p.jac[(c, free[r])]);
-    let g = DVector::from_iterator(free.len(), free.iter().map(|&i| p.grad[i]));
-    let lambda = at.clone().svd(true, true).solve(&(-&g), 1e-14).unwrap_or_else(|_| DVector::zeros(m));
-    let r = (g + at * &lambda).amax();
+    let free: Vec<usize> = (0..n).filter(|&i| side[i] == 0).collect();
+    let lambda = if m == 0 {
+        DVector::zeros(0)
+    } else {
+        let at = DMatrix::from_fn(free.len(), m, |r, c| p.jac[(c, free[r])]);
+        let g = DVector::from_iterator(free.len(), free.iter().map(|&i| p.grad[i]));
+        at.svd(true, true).solve(&(-&g), 1e-14).unwrap_or_else(|_| DVector::zeros(m))
+    };
+    let grad_l = &p.grad + p.jac.transpose() * &lambda;
+    // At a lower bound ∇L ≥ 0 is optimal (the step would leave), at an upper bound ∇L ≤ 0.
+    let r = (0..n)
+        .map(|i| match side[i] {
+            0 => grad_l[i].abs(),
+            -1 => (-grad_l[i]).max(0.0),
+            _ => grad_l[i].max(0.0),
+        })
+        .fold(0.0, f64::max);
     (lambda, r)
 }
 
