@@ -71,6 +71,17 @@ pub enum Error {
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
+    /// A [`Error::NotConverged`] with `extra` appended to its context (where and after what it
+    /// failed); any other error unchanged.
+    pub fn with_context(self, extra: impl std::fmt::Display) -> Self {
+        match self {
+            Error::NotConverged { solver, iterations, residual, tolerance, context } => {
+                Error::NotConverged { solver, iterations, residual, tolerance, context: format!("{context}{extra}") }
+            }
+            other => other,
+        }
+    }
+
     /// Shorthand for [`Error::InvalidValue`].
     pub fn invalid(what: impl Into<String>, reason: impl Into<String>) -> Self {
         Error::InvalidValue { what: what.into(), reason: reason.into() }

@@ -50,7 +50,7 @@ enum Command {
         /// Seed of the quasi-random sequence.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Voxel maps: refine each voxel's best sample by SQP ascent of M3 with the position held.
+        /// Voxel maps: refine each voxel's best sample by SQP ascent of M3 within the voxel, then spread optima to neighbours.
         #[arg(long)]
         polish: bool,
         #[command(flatten)]

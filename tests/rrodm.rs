@@ -267,6 +267,19 @@ fn continuation_in_s_solves_a_line_the_kinematic_guess_cannot() {
     check_optimal("rediestro line", 1.0, &s, &r);
 }
 
+#[test]
+fn a_line_whose_rrokm_guess_folds_is_solved_from_the_pseudoinverse_guess() {
+    // Problem 19 of studies/seeding: the M3-optimal self-motion folds along this line, the RROKM
+    // motion jumps and its guess cannot be integrated.
+    let mut s = builtin_scenario("rediestro-rrodm").unwrap();
+    let start = s.path.at(0.0);
+    s.path = TaskPath::line(start.p, nalgebra::Vector3::new(-0.181865, 0.168498, 0.018073), start.r, 1.0);
+    let o = rrodm_options(&s, None).unwrap();
+    let r = solve_rrodm(&s, o, &CpuEvaluator::new()).unwrap();
+    assert!(r.run.guess.contains("pinv"), "expected the pseudoinverse guess, got {}", r.run.guess);
+    check_optimal("rediestro line (pinv guess)", 1.0, &s, &r);
+}
+
 /// The returned torques, simulated by an independent integrator, reproduce the motion and P, and
 /// smooth perturbations of them raise P by O(ε²).
 fn check_optimal(name: &str, qs: f64, s: &Scenario, r: &RrodmResult) {

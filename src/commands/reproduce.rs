@@ -190,10 +190,12 @@ fn maps(ctx: &Context) -> Result<String> {
         s,
         "**rediestro**: {} configurations (Halton over [−π, π]⁷) binned into {} reachable 5 cm voxels in {:.1} s; \
          largest reach sampled {:.4} m (Table 5.1: 1.488 m). The voxel of the home point holds {} samples; \
-         its best sample has cond(J) = {:.3} (M3 = {:.4}). `--polish` (SQP ascent of M3 with the operation \
-         point held, from every voxel's best sample) improved best M3 in {} of {} voxels (median gain {:.1}%, \
-         {} SQP runs did not converge and kept their sample) and brought the home voxel to cond(J) = {:.4} \
-         (M3 = {:.5}); no voxel got worse, by construction and as `tests/maps.rs` checks.\n",
+         its best sample has cond(J) = {:.3} (M3 = {:.4}). `--polish` (SQP ascent of M3 over the configurations \
+         whose point stays in the voxel, from every voxel's best sample, then {} passes spreading each improved \
+         optimum to the neighbours it beats, {} SQP solves in all) improved best M3 in {} of {} voxels (median \
+         gain {:.1}%; {} voxels' final best came from a neighbour's start; {} first-pass solves did not converge) \
+         and brought the home voxel to cond(J) = {:.4} (M3 = {:.5}); no voxel got worse, by construction and as \
+         `tests/maps.rs` checks (which also samples around polished optima and finds nothing better).\n",
         sr.configurations,
         sr.cells,
         sr.seconds,
@@ -201,9 +203,12 @@ fn maps(ctx: &Context) -> Result<String> {
         sr.details["polish"]["home_voxel_before"]["voxel"]["count"],
         sr.details["polish"]["home_voxel_before"]["voxel"]["best_cond_j"].as_f64().unwrap_or(f64::NAN),
         sr.details["polish"]["home_voxel_before"]["voxel"]["best_m3"].as_f64().unwrap_or(f64::NAN),
+        sr.details["polish"]["report"]["passes"].as_u64().unwrap_or(1).saturating_sub(1),
+        sr.details["polish"]["report"]["solves"],
         sr.details["polish"]["report"]["improved"],
         sr.details["polish"]["report"]["voxels"],
         100.0 * sr.details["polish"]["report"]["median_gain"].as_f64().unwrap_or(f64::NAN),
+        sr.details["polish"]["report"]["from_neighbour"],
         sr.details["polish"]["report"]["failed"],
         sr.details["home_voxel"]["voxel"]["best_cond_j"].as_f64().unwrap_or(f64::NAN),
         sr.details["home_voxel"]["voxel"]["best_m3"].as_f64().unwrap_or(f64::NAN),
@@ -822,7 +827,7 @@ fn seeding_summary(s: &mut String) {
          {} REDIESTRO RRODM problems (lines from home to home + d, d uniform in a 0.3 m ball, fixed by seed {}, \
          kept where RROKM follows them), each solved from the default guess and from GPU seeds (scorer: {}).\n\n\
          | guess | converged | median seconds | median Newton iterations |\n|---|---|---|---|\n\
-         | default (kinematic, then continuation in Q, then in S) | {:.0}% | {:.2} | {} |\n\
+         | default (RROKM guess, then continuation in Q, then in S; the same from the pseudoinverse guess where that fails) | {:.0}% | {:.2} | {} |\n\
          | GPU seeds, then continuation in S from the best, then the default chain | {:.0}% | {:.2} | {} |\n\n\
          Where both converged ({}), the seeded solution has the lower P in {} problems and the default in {}.",
         v["problems"],

@@ -592,6 +592,9 @@ pub struct PolishReport {
 /// Neighbour-propagation passes after the first (each only where a neighbour improved).
 const POLISH_PASSES: usize = 8;
 
+/// A neighbour's configuration is tried where its best M3 beats the voxel's by this fraction.
+const PROPAGATE_GAIN: f64 = 1e-3;
+
 /// SQP ascent of M3 in voxel `k` from `q0` ([`InVoxel`]); `None` where it does not converge.
 fn polish_one(robot: &Robot, k: [i32; 3], voxel: f64, q0: &[f64]) -> Option<Vec<f64>> {
     let opts = crate::solver::SqpOptions { max_iterations: 100, optimality_tol: 1e-8, ..Default::default() };
@@ -680,7 +683,7 @@ pub fn polish(robot: &Robot, map: &mut VoxelMap) -> Result<PolishReport> {
                     if let Some(&u) = slot.get(&nb) {
                         if u != i
                             && improved[u]
-                            && best(u) > best(i) * (1.0 + 1e-6)
+                            && best(u) > best(i) * (1.0 + PROPAGATE_GAIN)
                             && top.is_none_or(|t| best(u) > best(t))
                         {
                             top = Some(u);

@@ -518,7 +518,8 @@ pub fn guess_from_motion(
         .collect())
 }
 
-/// Solves RRODM: Newton from the kinematic guess, and if that fails, continuation in Q.
+/// Solves RRODM: Newton from the kinematic guess, and if that fails, continuation in Q, then in S
+/// (see [`solve_coarse`]).
 pub fn rrodm(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &RrodmOptions) -> Result<RrodmRun> {
     rrodm_with(robot, path, q0, qd0, opts, &[], 1, true)
 }
@@ -679,16 +680,7 @@ pub fn weight_homotopy(
                 h *= 2.0;
             }
             Err(e) if h <= 0.5f64.powi(halvings as i32) => {
-                return Err(match e {
-                    Error::NotConverged { solver, iterations, residual, tolerance, context } => Error::NotConverged {
-                        solver,
-                        iterations,
-                        residual,
-                        tolerance,
-                        context: format!("{context}; in weight continuation at {next:.3} of the way, step {h}"),
-                    },
-                    other => other,
-                });
+                return Err(e.with_context(format!("; in weight continuation at {next:.3} of the way, step {h}")));
             }
             Err(_) => h /= 2.0,
         }
@@ -743,7 +735,32 @@ fn tracking_continuation(
     Err(last)
 }
 
+/// The default chain ([`solve_chain`]) from the configured kinematic guess; where it fails from
+/// the RROKM guess, the same chain from the pseudoinverse guess. RROKM follows the M3-optimal
+/// branch of the self-motion, which can fold on the way: the motion then jumps between samples
+/// and its guess may not even integrate, while the pseudoinverse motion stays smooth (measured:
+/// one of the 50 REDIESTRO lines of `studies/seeding` is solved only this way).
 fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &RrodmOptions) -> Result<RrodmRun> {
+    match solve_chain(robot, path, q0, qd0, opts, opts.seed) {
+        Err(e @ (Error::NotConverged { .. } | Error::NotPositiveDefinite { .. } | Error::Singular { .. }))
+            if opts.seed == SeedKind::Rrokm =>
+        {
+            solve_chain(robot, path, q0, qd0, opts, SeedKind::Pinv)
+                .map_err(|e2| e2.with_context(format!("; and before that, from the RROKM guess: {e}")))
+        }
+        other => other,
+    }
+}
+
+/// Newton from the kinematic guess of `seed`; if it fails, continuation in Q, then in S.
+fn solve_chain(
+    robot: &Robot,
+    path: &TaskPath,
+    q0: &[f64],
+    qd0: &[f64],
+    opts: &RrodmOptions,
+    seed: SeedKind,
+) -> Result<RrodmRun> {
     let (n, m) = (robot.dof(), robot.task_dim());
     opts.weights.check(n, m)?;
     robot.check_q("initial configuration", q0)?;
@@ -756,9 +773,9 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
     }
     let times: Vec<f64> = (0..=opts.segments).map(|i| path.duration * i as f64 / opts.segments as f64).collect();
     let t = std::time::Instant::now();
-    let guess = kinematic_guess(robot, path, q0, &opts.weights, opts.seed, &times, opts.shooting.substeps)?;
+    let guess = kinematic_guess(robot, path, q0, &opts.weights, seed, &times, opts.shooting.substeps)?;
     let seed_seconds = t.elapsed().as_secs_f64();
-    let label = format!("kinematic ({:?})", opts.seed).to_lowercase();
+    let label = format!("kinematic ({seed:?})").to_lowercase();
     let problem = |w: &Weights| RrodmProblem { robot, path, weights: w.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
     let finish = |solution: crate::solver::ShootingSolution, continuation: Vec<(String, usize)>, guess: String| {
         let total_iterations = continuation.iter().map(|c| c.1).sum::<usize>().max(solution.report.iterations);
@@ -839,17 +856,10 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
             Err(e) => failures.push(format!("continuation in S: {e}")),
         }
     }
-    Err(match first {
-        Error::NotConverged { solver, iterations, residual, tolerance, context } if !failures.is_empty() => {
-            Error::NotConverged {
-                solver,
-                iterations,
-                residual,
-                tolerance,
-                context: format!("{context} from the kinematic guess; then {}", failures.join("; then ")),
-            }
-        }
-        other => other,
+    Err(if failures.is_empty() {
+        first
+    } else {
+        first.with_context(format!(" from the {label} guess; then {}", failures.join("; then ")))
     })
 }
 

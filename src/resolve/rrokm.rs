@@ -148,16 +148,7 @@ pub fn solve_sample(
             }
             match sqp(&prob, &DVector::from_column_slice(&qp), None, &opts.sqp) {
                 Ok((x, r)) => Ok((x.as_slice().to_vec(), r)),
-                Err(_) => Err(match first {
-                    Error::NotConverged { solver, iterations, residual, tolerance, context } => Error::NotConverged {
-                        solver,
-                        iterations,
-                        residual,
-                        tolerance,
-                        context: format!("{context} at sample {sample} (t = {:.4} s)", target.t),
-                    },
-                    other => other,
-                }),
+                Err(_) => Err(first.with_context(format!(" at sample {sample} (t = {:.4} s)", target.t))),
             }
         }
     }

@@ -146,7 +146,15 @@ pub fn shoot(
         ));
     }
     let mut s = guess;
-    let mut ev = evaluate(rhs, bc, times, &s, opts.substeps, true, false)?;
+    // A guess whose integration fails (e.g. a motion that blows up to NaN, where the mass
+    // matrix is no longer positive definite) is a solver failure from that guess, said as such.
+    let mut ev = evaluate(rhs, bc, times, &s, opts.substeps, true, false).map_err(|e| Error::NotConverged {
+        solver: "multiple-shooting Newton".into(),
+        iterations: 0,
+        residual: f64::INFINITY,
+        tolerance: opts.tolerance,
+        context: format!(" (the initial guess cannot be integrated: {e})"),
+    })?;
     let mut report = ShootingReport { iterations: 0, residuals: vec![ev.scaled], damping: Vec::new(), seconds: 0.0 };
     let fail = |report: &ShootingReport, why: &str| Error::NotConverged {
         solver: "multiple-shooting Newton".into(),
