@@ -244,7 +244,7 @@ fn returned_torques_reproduce_the_motion_and_are_optimal() {
         if name == "rediestro-rrodm" && *qs != 0.0 {
             continue; // one REDIESTRO run keeps the test short; both planar runs are checked
         }
-        check_optimal(name, *qs, s, r);
+        check_optimal(name, *qs, s, r, [3e-3, 1e-3, 3e-4]);
     }
 }
 
@@ -264,7 +264,7 @@ fn continuation_in_s_solves_a_line_the_kinematic_guess_cannot() {
         r.run.continuation,
         r.run.guess
     );
-    check_optimal("rediestro line", 1.0, &s, &r);
+    check_optimal("rediestro line", 1.0, &s, &r, [3e-3, 1e-3, 3e-4]);
 }
 
 #[test]
@@ -277,12 +277,15 @@ fn a_line_whose_rrokm_guess_folds_is_solved_from_the_pseudoinverse_guess() {
     let o = rrodm_options(&s, None).unwrap();
     let r = solve_rrodm(&s, o, &CpuEvaluator::new()).unwrap();
     assert!(r.run.guess.contains("pinv"), "expected the pseudoinverse guess, got {}", r.run.guess);
-    check_optimal("rediestro line (pinv guess)", 1.0, &s, &r);
+    // This motion is far stiffer to torque perturbations than the others ((P(ε) − P(0))/ε² of
+    // 3e8 to 4e10): at ε = 1e-3 P already grows tenfold, so the quadratic regime is probed
+    // 100 times lower.
+    check_optimal("rediestro line (pinv guess)", 1.0, &s, &r, [3e-5, 1e-5, 3e-6]);
 }
 
 /// The returned torques, simulated by an independent integrator, reproduce the motion and P, and
 /// smooth perturbations of them raise P by O(ε²).
-fn check_optimal(name: &str, qs: f64, s: &Scenario, r: &RrodmResult) {
+fn check_optimal(name: &str, qs: f64, s: &Scenario, r: &RrodmResult, eps: [f64; 3]) {
     {
         let n = s.robot.dof();
         let zero = |_t: f64| vec![0.0; n];
@@ -309,7 +312,8 @@ fn check_optimal(name: &str, qs: f64, s: &Scenario, r: &RrodmResult) {
                     .collect()
             };
             let ratios: Vec<f64> =
-                [3e-3, 1e-3, 3e-4].iter().map(|&e| (simulate(s, r, e, &dtau).1 - p0) / (e * e)).collect();
+                eps.iter().map(|&e| (simulate(s, r, e, &dtau).1 - p0) / (e * e)).collect();
+            eprintln!("{name}: ratios {ratios:?}");
             assert!(ratios.iter().all(|x| *x > 0.0), "{name}: P decreased: {ratios:?}");
             let (big, small) = (ratios[0], ratios[2]);
             assert!(
