@@ -188,7 +188,7 @@ fn maps(ctx: &Context) -> Result<String> {
     s += "| ![](maps/planar3/map_m3.png) | ![](maps/planar3/joint_map_cond_j.png) | ![](maps/planar3/map_cond_m.png) |\n\n";
     writeln!(
         s,
-        "**rediestro**: {} configurations (Halton over [−π, π]⁷) binned into {} reachable 5 cm voxels in {:.1} s; \
+        "**rediestro**: {} configurations (Halton over [−π, π]⁷) binned into {} reachable 5 cm voxels, sampled and polished in {:.1} s; \
          largest reach sampled {:.4} m (Table 5.1: 1.488 m). The voxel of the home point holds {} samples; \
          its best sample has cond(J) = {:.3} (M3 = {:.4}). `--polish` (SQP ascent of M3 over the configurations \
          whose point stays in the voxel, from every voxel's best sample, then {} passes spreading each improved \
@@ -650,7 +650,8 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
 /// centre), and the smaller grids timed in every mode.
 const SWEEPS: [(&str, &str, &str, &str); 2] = [
     ("planar3", "planar-rrodm", "q=0.1:10:5;r=0.1:10:5;s=0.1:10:5", "r=0.1,1,10;s=0.1,1,10"),
-    ("rediestro", "rediestro-rrodm", "q=0.1,1,10;r=0.1,1,10;s=0.1,1,10", "r=0.5,1,2"),
+    // Q barely moves REDIESTRO (its DCI term is 0.9 of P = 63), so its grid spans R and S.
+    ("rediestro", "rediestro-rrodm", "r=0.1,1,10;s=0.1,1,10", "r=0.5,1,2"),
 ];
 
 fn run_sweep(
@@ -778,6 +779,11 @@ fn sweep_section(ctx: &Context) -> Result<String> {
     let scorer = crate::batch::rollout_scorer(ctx.backend)?;
     for (tag, scenario, _, small) in SWEEPS {
         for (mode, cont, seeds) in [("neighbours", true, false), ("none", false, false), ("GPU seeds", false, true)] {
+            if tag == "rediestro" && mode == "none" {
+                // Measured on 2026-12-12: 3 points in 335 s, 1 converged; too long for this run
+                // (the seeding study compares the guesses on 50 REDIESTRO problems instead).
+                continue;
+            }
             let rel = format!("sweep/throughput/{tag}_{}", mode.replace(' ', "_").to_lowercase());
             let t = Instant::now();
             let sc = if seeds { Some(scorer.as_ref()) } else { None };
@@ -792,7 +798,9 @@ fn sweep_section(ctx: &Context) -> Result<String> {
          point from the kinematic (RROKM) guess, continuing in Q and then in S where Newton fails; `GPU seeds` \
          from the best GPU rollouts (scorer: {}), continuing in S from the best, the kinematic guess only where \
          they fail. Newton iterations cost the same everywhere (≈ 0.4 s for REDIESTRO's 30 segments × 10 RK4 \
-         steps with exact sensitivities, on one core), so points/s follows the iterations a guess needs.\n\n\
+         steps with exact sensitivities, on one core), so points/s follows the iterations a guess needs. REDIESTRO with `none` is left out of this run (measured on \
+         2026-12-12: 3 points in 335 s, 1 converged); the seeding study below compares the guesses on 50 REDIESTRO \
+         problems.\n\n\
          | robot | grid | guesses | points | converged | seconds | points/s |\n|---|---|---|---|---|---|---|",
         rayon::current_num_threads(),
         scorer.describe()

@@ -360,10 +360,13 @@ pub fn scatter(
     let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path, e))?;
     let (main, bar) = root.split_horizontally(WIDTH - 190);
-    let all_x = points.iter().map(|p| p.0).chain(marks.iter().map(|m| m.1));
-    let all_y = points.iter().map(|p| p.1).chain(marks.iter().map(|m| m.2));
-    let (x0, x1) = range(all_x, log_xy.0);
-    let (y0, y1) = range(all_y, log_xy.1);
+    let all_x = || points.iter().map(|p| p.0).chain(marks.iter().map(|m| m.1));
+    let all_y = || points.iter().map(|p| p.1).chain(marks.iter().map(|m| m.2));
+    // A logarithmic axis over less than a decade shows almost no ticks: use a linear one.
+    let wide = |(a, b): (f64, f64)| b / a > 20.0;
+    let log_xy = (log_xy.0 && wide(range(all_x(), true)), log_xy.1 && wide(range(all_y(), true)));
+    let (x0, x1) = range(all_x(), log_xy.0);
+    let (y0, y1) = range(all_y(), log_xy.1);
     let (c0, c1) = range(points.iter().map(|p| p.2), false);
     let mut builder = ChartBuilder::on(&main);
     builder.caption(title, (FONT, 28)).margin(20).x_label_area_size(70).y_label_area_size(110);
