@@ -79,6 +79,16 @@ fn forward(n: u32) -> vec3<real> {
     return p;
 }
 
+// Column i of the geometric Jacobian (5.1) at the point `tool`, for the frames of forward():
+// (linear, angular); a prismatic joint moves along z and does not turn.
+fn jacobian_column(i: u32, tool: vec3<real>) -> array<vec3<real>, 2> {
+    let z = frame_rot[i][2];
+    if (revolute(i)) {
+        return array<vec3<real>, 2>(cross(z, tool - frame_org[i]), z);
+    }
+    return array<vec3<real>, 2>(z, vec3<real>(0.0, 0.0, 0.0));
+}
+
 // Composite-rigid-body mass matrix into `mass` (see src/dynamics.rs, mass_matrix_at).
 fn crba(n: u32) {
     var m_c: real = 0.0;

@@ -33,13 +33,9 @@ var<private> jac: array<array<real, 16>, 6>;
 fn jacobian(n: u32, tool: vec3<real>) -> u32 {
     let inv_l = robot[12u];
     for (var i = 0u; i < n; i++) {
-        let z = frame_rot[i][2];
-        var lin = z;
-        var ang = vec3<real>(0.0, 0.0, 0.0);
-        if (revolute(i)) {
-            lin = cross(z, tool - frame_org[i]);
-            ang = z;
-        }
+        let col = jacobian_column(i, tool);
+        var lin = col[0];
+        let ang = col[1];
         if (params.task == 2u) {
             lin = lin * inv_l;
         }

@@ -83,13 +83,9 @@ fn error_and_jacobian(n: u32, m: u32, k: u32, tool: vec3<real>) {
         err[5] = 0.5 * l * (e[0][1] - e[1][0]);
     }
     for (var i = 0u; i < n; i++) {
-        let z = frame_rot[i][2];
-        var lin = z;
-        var ang = vec3<real>(0.0, 0.0, 0.0);
-        if (revolute(i)) {
-            lin = cross(z, tool - frame_org[i]);
-            ang = z * l;
-        }
+        let col = jacobian_column(i, tool);
+        let lin = col[0];
+        let ang = col[1] * l;
         jt[0][i] = lin.x;
         jt[1][i] = lin.y;
         jt[2][i] = lin.z;

@@ -311,8 +311,7 @@ fn check_optimal(name: &str, qs: f64, s: &Scenario, r: &RrodmResult, eps: [f64; 
                     .map(|(c, m)| m * (c[0] * (std::f64::consts::PI * t).sin() + c[1] * (3.0 * t).cos() + c[2] * t * t))
                     .collect()
             };
-            let ratios: Vec<f64> =
-                eps.iter().map(|&e| (simulate(s, r, e, &dtau).1 - p0) / (e * e)).collect();
+            let ratios: Vec<f64> = eps.iter().map(|&e| (simulate(s, r, e, &dtau).1 - p0) / (e * e)).collect();
             eprintln!("{name}: ratios {ratios:?}");
             assert!(ratios.iter().all(|x| *x > 0.0), "{name}: P decreased: {ratios:?}");
             let (big, small) = (ratios[0], ratios[2]);

@@ -370,6 +370,24 @@ impl GpuEvaluator {
     }
 
     /// Dispatches `count` configurations; with `read`, copies the results to the read-back buffer.
+    /// Maps the first `size` bytes of a read-back buffer, waits for them and returns them as f64.
+    fn read_back(&self, buf: &wgpu::Buffer, size: u64, precision: Precision) -> Result<Vec<f64>> {
+        let slice = buf.slice(..size);
+        let (tx, rx) = mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| Error::Gpu { reason: format!("{}: {e}", self.adapter) })?;
+        rx.recv()
+            .map_err(|e| Error::Gpu { reason: e.to_string() })?
+            .map_err(|e| Error::Gpu { reason: format!("read-back failed: {e}") })?;
+        let v = from_bytes(&slice.get_mapped_range().map_err(|e| Error::Gpu { reason: e.to_string() })?, precision);
+        buf.unmap();
+        Ok(v)
+    }
+
     fn run(&self, bufs: &Buffers, count: usize, read: bool) -> Result<()> {
         let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("measures") });
         {
@@ -422,22 +440,7 @@ impl Evaluator for GpuEvaluator {
             self.queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&Self::params(robot, count, outputs)));
             self.run(&bufs, count, true)?;
             let size = (count * OUT_STRIDE * self.precision.bytes()) as u64;
-            let slice = bufs.readback.slice(..size);
-            let (tx, rx) = mpsc::channel();
-            slice.map_async(wgpu::MapMode::Read, move |r| {
-                let _ = tx.send(r);
-            });
-            self.device
-                .poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| Error::Gpu { reason: format!("{}: {e}", self.adapter) })?;
-            rx.recv()
-                .map_err(|e| Error::Gpu { reason: e.to_string() })?
-                .map_err(|e| Error::Gpu { reason: format!("read-back failed: {e}") })?;
-            let raw = from_bytes(
-                &slice.get_mapped_range().map_err(|e| Error::Gpu { reason: e.to_string() })?,
-                self.precision,
-            );
-            bufs.readback.unmap();
+            let raw = self.read_back(&bufs.readback, size, self.precision)?;
             let inf = |x: f64| if x < 0.0 { f64::INFINITY } else { x };
             for r in raw.chunks_exact(OUT_STRIDE) {
                 let mut e = Eval::empty();
@@ -676,27 +679,8 @@ impl crate::explore::rollout::RolloutScorer for GpuEvaluator {
         enc.copy_buffer_to_buffer(&out, 0, &readback, 0, size);
         enc.copy_buffer_to_buffer(&costs, 0, &cost_back, 0, cost_size);
         self.queue.submit([enc.finish()]);
-        let read = |buf: &wgpu::Buffer| -> Result<Vec<f64>> {
-            let slice = buf.slice(..);
-            let (tx, rx) = mpsc::channel();
-            slice.map_async(wgpu::MapMode::Read, move |r| {
-                let _ = tx.send(r);
-            });
-            self.device
-                .poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| Error::Gpu { reason: format!("{}: {e}", self.adapter) })?;
-            rx.recv()
-                .map_err(|e| Error::Gpu { reason: e.to_string() })?
-                .map_err(|e| Error::Gpu { reason: format!("read-back failed: {e}") })?;
-            let v = from_bytes(
-                &slice.get_mapped_range().map_err(|e| Error::Gpu { reason: e.to_string() })?,
-                Precision::F32,
-            );
-            buf.unmap();
-            Ok(v)
-        };
-        let raw = read(&readback)?;
-        let per_point = read(&cost_back)?;
+        let raw = self.read_back(&readback, readback.size(), Precision::F32)?;
+        let per_point = self.read_back(&cost_back, cost_back.size(), Precision::F32)?;
         let k1 = problem.steps() + 1;
         let h = problem.h;
         Ok(raw

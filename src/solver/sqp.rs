@@ -364,4 +364,35 @@ mod tests {
         let (x, r) = sqp(&Bounded, &DVector::from_vec(vec![0.0, 0.0]), None, &SqpOptions::default()).unwrap();
         assert!((x[0] - 1.0).abs() < 1e-12 && (x[1] - 0.5).abs() < 1e-12, "{x} {r:?}");
     }
+
+    #[test]
+    fn sqp_converges_with_a_slack_held_at_its_bound() {
+        // min (x − 2)² + (y − 1)² s.t. x − s = 0, s ∈ [−1, 1]: f does not depend on the slack s,
+        // only the constraint holds it at s = 1; the optimum is (x, y, s) = (1, 1, 1), λ = 2.
+        struct Slack;
+        impl Nlp for Slack {
+            fn n(&self) -> usize {
+                3
+            }
+            fn values(&self, x: &DVector<f64>) -> Result<(f64, DVector<f64>)> {
+                Ok(((x[0] - 2.0).powi(2) + (x[1] - 1.0).powi(2), DVector::from_vec(vec![x[0] - x[2]])))
+            }
+            fn point(&self, x: &DVector<f64>) -> Result<NlpPoint> {
+                let (f, c) = self.values(x)?;
+                Ok(NlpPoint {
+                    f,
+                    grad: DVector::from_vec(vec![2.0 * (x[0] - 2.0), 2.0 * (x[1] - 1.0), 0.0]),
+                    c,
+                    jac: DMatrix::from_row_slice(1, 3, &[1.0, 0.0, -1.0]),
+                })
+            }
+            fn bounds(&self) -> Option<(DVector<f64>, DVector<f64>)> {
+                let inf = f64::INFINITY;
+                Some((DVector::from_vec(vec![-inf, -inf, -1.0]), DVector::from_vec(vec![inf, inf, 1.0])))
+            }
+        }
+        let (x, r) = sqp(&Slack, &DVector::from_vec(vec![0.0, 0.0, 0.0]), None, &SqpOptions::default()).unwrap();
+        assert!((&x - DVector::from_vec(vec![1.0, 1.0, 1.0])).amax() < 1e-10, "{x} {r:?}");
+        assert!((r.lambda[0].abs() - 2.0).abs() < 1e-8, "{r:?}");
+    }
 }
