@@ -190,3 +190,124 @@ pub fn coriolis_matrix(robot: &Robot, q: &[f64], qd: &[f64]) -> DMatrix<f64> {
     let dm = mass_matrix_derivatives(robot, q);
     DMatrix::from_fn(n, n, |i, j| (0..n).map(|k| 0.5 * (dm[k][(i, j)] + dm[j][(i, k)] - dm[i][(j, k)]) * qd[k]).sum())
 }
+
+/// A spatial vector at the base origin: (angular part; linear part). Motion vectors are
+/// (ω; v_O), the velocity of the body point at the origin; force vectors are (n_O; f).
+type Spatial<T> = (Vector3<T>, Vector3<T>);
+
+#[inline]
+fn cross_motion<T: Real>(a: &Spatial<T>, b: &Spatial<T>) -> Spatial<T> {
+    (a.0.cross(&b.0), a.0.cross(&b.1) + a.1.cross(&b.0))
+}
+
+#[inline]
+fn cross_force<T: Real>(a: &Spatial<T>, f: &Spatial<T>) -> Spatial<T> {
+    (a.0.cross(&f.0) + a.1.cross(&f.1), a.0.cross(&f.1))
+}
+
+#[inline]
+fn pair<T: Real>(m: &Spatial<T>, f: &Spatial<T>) -> T {
+    m.0.dot(&f.0) + m.1.dot(&f.1)
+}
+
+#[inline]
+fn add<T: Real>(a: &Spatial<T>, b: &Spatial<T>) -> Spatial<T> {
+    (a.0 + b.0, a.1 + b.1)
+}
+
+impl<T: Real> WorldInertia<T> {
+    /// The spatial momentum I·V of a motion (ω; v_O): (I_c ω + c × p; p), p = m(v_O + ω × c).
+    #[inline]
+    fn apply(&self, v: &Spatial<T>) -> Spatial<T> {
+        let p = (v.1 + v.0.cross(&self.com)) * self.mass;
+        (self.inertia * v.0 + self.com.cross(&p), p)
+    }
+}
+
+/// Inverse dynamics and the gradient of its power along ν, from one forward and one backward
+/// sweep: ψ(q, q̇) = νᵀ ID(q, q̇, q̈) at fixed q̈ and ν, the scalar whose gradient
+/// ([∂ID/∂q]ᵀν, [∂ID/∂q̇]ᵀν) is the costate equations' dynamic term (SPEC §5).
+#[derive(Clone, Debug)]
+pub struct PowerGradient<T: Real> {
+    /// τ = ID(q, q̇, q̈) with gravity (4.1).
+    pub tau: DVector<T>,
+    /// M(q) ν.
+    pub m_nu: DVector<T>,
+    /// ∂ψ/∂q = [∂ID/∂q]ᵀ ν.
+    pub dq: DVector<T>,
+    /// ∂ψ/∂q̇ = [∂ID/∂q̇]ᵀ ν.
+    pub dqd: DVector<T>,
+}
+
+/// [`PowerGradient`] in base coordinates. With U_i = Σ_{j≤i} S_j ν_j the velocity that ν gives
+/// link i and F_i = I_i A_i + V_i ×* I_i V_i its net wrench, ψ = Σ_i ⟨U_i, F_i⟩. Turning joint k
+/// moves links k…n rigidly, which leaves each pairing unchanged, so only the parts of V, A, U
+/// that stay with link k − 1 contribute: with c_X = S_k × X_{k−1},
+/// ∂ψ/∂q_k = −⟨c_U, ΣF⟩ − ⟨c_A, ΣIU⟩ + ⟨c_V × V_{k−1}, ΣIU⟩ + ⟨c_V, W_k⟩ and
+/// ∂ψ/∂q̇_k = −⟨S_k, W_k⟩ − 2⟨c_V, ΣIU⟩, sums over links i ≥ k and
+/// W_k = Σ (U_i ×* I_iV_i + I_i(V_i × U_i) − V_i ×* I_iU_i). O(n), no per-column recursion.
+pub fn power_gradient<T: Real>(
+    robot: &Robot,
+    chain: &Chain<T>,
+    bodies: &[WorldInertia<T>],
+    qd: &[T],
+    qdd: &[T],
+    nu: &[T],
+) -> PowerGradient<T> {
+    let n = robot.dof();
+    let zero: Spatial<T> = (Vector3::zeros(), Vector3::zeros());
+    let g: Vector3<T> = robot.gravity.map(lift);
+    // Parent quantities of each joint (X_{k−1}) and the per-link terms.
+    let mut axis = Vec::with_capacity(n);
+    let mut parent = Vec::with_capacity(n); // (V, A, U) of link k − 1
+    let mut terms = Vec::with_capacity(n); // (F, IU, W-term) of link i
+    let (mut v, mut a, mut u): (Spatial<T>, Spatial<T>, Spatial<T>) = (zero, (Vector3::zeros(), -g), zero);
+    for i in 0..n {
+        let f = &chain.joint[i];
+        let z = f.rot.column(2).into_owned();
+        let s: Spatial<T> = match robot.joints[i].kind {
+            JointKind::Revolute => (z, f.pos.cross(&z)),
+            JointKind::Prismatic => (Vector3::zeros(), z),
+        };
+        parent.push((v, a, u));
+        let sv = (s.0 * qd[i], s.1 * qd[i]);
+        let cv = cross_motion(&v, &sv);
+        v = add(&v, &sv);
+        a = (a.0 + s.0 * qdd[i] + cv.0, a.1 + s.1 * qdd[i] + cv.1);
+        u = (u.0 + s.0 * nu[i], u.1 + s.1 * nu[i]);
+        let b = &bodies[i];
+        let h = b.apply(&v);
+        let ia = b.apply(&a);
+        let fnet = add(&ia, &cross_force(&v, &h));
+        let iu = b.apply(&u);
+        let k = cross_force(&u, &h);
+        let nn = b.apply(&cross_motion(&v, &u));
+        let gg = cross_force(&v, &iu);
+        let w = (k.0 + nn.0 - gg.0, k.1 + nn.1 - gg.1);
+        axis.push(s);
+        terms.push((fnet, iu, w));
+    }
+    let mut out = PowerGradient {
+        tau: DVector::zeros(n),
+        m_nu: DVector::zeros(n),
+        dq: DVector::zeros(n),
+        dqd: DVector::zeros(n),
+    };
+    let (mut fc, mut pc, mut wc) = (zero, zero, zero);
+    let two = lift::<T>(2.0);
+    for k in (0..n).rev() {
+        fc = add(&fc, &terms[k].0);
+        pc = add(&pc, &terms[k].1);
+        wc = add(&wc, &terms[k].2);
+        let s = &axis[k];
+        let (vp, ap, up) = &parent[k];
+        let c_v = cross_motion(s, vp);
+        let c_a = cross_motion(s, ap);
+        let c_u = cross_motion(s, up);
+        out.tau[k] = pair(s, &fc);
+        out.m_nu[k] = pair(s, &pc);
+        out.dq[k] = pair(&c_v, &wc) + pair(&cross_motion(&c_v, vp), &pc) - pair(&c_u, &fc) - pair(&c_a, &pc);
+        out.dqd[k] = -pair(s, &wc) - two * pair(&c_v, &pc);
+    }
+    out
+}

@@ -174,3 +174,36 @@ fn dci_of_an_isotropic_mass_matrix_is_zero_and_matches_its_definition() {
     let w = DciWeights(Some(vec![1.0, 2.0, 3.0]));
     assert!((dci(&m, &w) - 0.5 * (1.0 + 2.0 + 3.0)).abs() < 1e-15);
 }
+
+#[test]
+fn power_gradient_matches_finite_differences_of_nu_dot_inverse_dynamics() {
+    // ψ(q, q̇) = νᵀ ID(q, q̇, q̈) at fixed q̈, ν: its analytic gradient (one sweep, rigid-motion
+    // invariance) against central differences of the RNEA, and τ, Mν against RNEA and CRBA.
+    use dexplore::dynamics::{power_gradient, world_inertias};
+    let mut rng = SplitMix64::new(29);
+    let h = 1e-6;
+    for robot in robots() {
+        let n = robot.dof();
+        for _ in 0..CONFIGS {
+            let (q, qd, qdd) = random_state(&robot, &mut rng);
+            let nu: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+            let chain = forward(&robot, &q);
+            let p = power_gradient(&robot, &chain, &world_inertias(&robot, &chain), &qd, &qdd, &nu);
+            let psi = |q: &[f64], qd: &[f64]| -> f64 {
+                inverse_dynamics(&robot, q, qd, &qdd, true).iter().zip(&nu).map(|(a, b)| a * b).sum()
+            };
+            let tau = inverse_dynamics(&robot, &q, &qd, &qdd, true);
+            let m_nu = mass_matrix(&robot, &q) * nalgebra::DVector::from_column_slice(&nu);
+            let scale = 1.0 + tau.amax() + m_nu.amax();
+            assert!((&p.tau - &tau).amax() < 1e-9 * scale, "{}: τ", robot.name);
+            assert!((&p.m_nu - &m_nu).amax() < 1e-9 * scale, "{}: Mν", robot.name);
+            for k in 0..n {
+                let dq = (psi(&bump(&q, k, h), &qd) - psi(&bump(&q, k, -h), &qd)) / (2.0 * h);
+                let dv = (psi(&q, &bump(&qd, k, h)) - psi(&q, &bump(&qd, k, -h))) / (2.0 * h);
+                let s = 1.0 + dq.abs() + dv.abs();
+                assert!((p.dq[k] - dq).abs() < 1e-6 * s, "{}: ∂ψ/∂q{k}: {} vs FD {dq}", robot.name, p.dq[k]);
+                assert!((p.dqd[k] - dv).abs() < 1e-6 * s, "{}: ∂ψ/∂q̇{k}: {} vs FD {dv}", robot.name, p.dqd[k]);
+            }
+        }
+    }
+}

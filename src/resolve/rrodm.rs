@@ -8,12 +8,14 @@
 //! - λ₂' = −λ₁ + [∂b/∂q̇]ᵀν
 //! - q(t₀) = q₀, q̇(t₀) = q̇₀;  (λ₁, λ₂)(t_f) = ∇_{(q, q̇)} φ (4.53–4.54)
 //!
-//! The right-hand side's Jacobian is exact: first derivatives by dual numbers through the RNEA,
-//! CRBA and task error, second derivatives (the Hessians of νᵀID, μ and e) by hyper-dual numbers.
+//! The right-hand side's Jacobian is exact: the costate's dynamic terms are the gradient of the
+//! power ψ = νᵀID ([`power_gradient`], one sweep), differentiated by dual numbers (one pass per
+//! joint angle and per joint rate) for ∂ID/∂(q, q̇), ∂(Mν)/∂q and the Hessian of ψ; ∇μ and ∂e/∂q
+//! by dual numbers, the Hessians of μ and e by hyper-dual numbers.
 
 use super::task::{task_error, task_rate};
 use crate::dynamics::{
-    WorldInertia, inverse_dynamics_at, inverse_dynamics_with, mass_matrix_at, mass_matrix_with, world_inertias,
+    inverse_dynamics_at, inverse_dynamics_with, mass_matrix_at, mass_matrix_with, power_gradient, world_inertias,
 };
 use crate::error::{Error, Result};
 use crate::kinematics::{Chain, forward};
@@ -166,12 +168,13 @@ impl RrodmProblem<'_> {
         let target = self.path.at(t);
         let w = &self.weights;
         let chain: Chain<f64> = forward(robot, q);
-        let m = mass_matrix_at(robot, &chain);
+        let bodies = world_inertias(robot, &chain);
+        let m = mass_matrix_with(robot, &chain, &bodies);
         let chol = Cholesky::new(&m, "mass matrix")?;
         let nu = chol.solve(&DVector::from_column_slice(l2));
         let tau: DVector<f64> = DVector::from_iterator(n, nu.iter().zip(&w.r).map(|(x, r)| -x / r));
         let zero = vec![0.0; n];
-        let b = inverse_dynamics_at(robot, &chain, v, &zero, true);
+        let b = inverse_dynamics_with(robot, &chain, &bodies, v, &zero, true);
         let a = chol.solve(&(&tau - &b));
         let e = task_error(robot, &chain, &target);
         let se = DVector::from_iterator(e.len(), e.iter().zip(&w.s).map(|(x, s)| x * s));
@@ -179,82 +182,79 @@ impl RrodmProblem<'_> {
         // With Q = 0 (S = 0) the DCI (tracking) terms and their derivatives vanish: skip them.
         let with_dci = w.q.iter().any(|x| *x != 0.0);
         let with_tracking = w.s.iter().any(|x| *x != 0.0);
-        // First derivatives: one dual chain per joint angle, one dual velocity per joint.
+        // The dynamic costate terms [∂ID/∂q]ᵀν, [∂ID/∂q̇]ᵀν in one sweep.
+        let power = power_gradient(robot, &chain, &bodies, v, a.as_slice(), nu.as_slice());
+        // One dual chain per joint angle: ∂e/∂q, ∇μ and, for the Jacobian, the q-columns of
+        // ∂ID/∂q, ∂(Mν)/∂q and of the Hessian of ψ = νᵀID (the power gradient differentiated).
         let mut did_dq = DMatrix::zeros(n, n);
         let mut did_dv = DMatrix::zeros(n, n);
         let mut dm_nu = DMatrix::zeros(n, n);
+        let mut t_psi = DMatrix::zeros(2 * n, 2 * n);
         let mut grad_mu = DVector::zeros(n);
         let mut je = DMatrix::zeros(e.len(), n);
         let (vd, ad, nud): (Vec<Dual64>, Vec<Dual64>, Vec<Dual64>) = (lift(v), lift(a.as_slice()), lift(nu.as_slice()));
-        let zd = vec![Dual64::from(0.0); n];
-        let chain_d: Chain<Dual64> = forward(robot, &lift::<Dual64>(q));
-        let bodies_d = world_inertias(robot, &chain_d);
         for k in 0..n {
             let ck = forward(robot, &seeded_dual(q, Some(k)));
-            let bk = world_inertias(robot, &ck);
-            did_dq.set_column(k, &inverse_dynamics_with(robot, &ck, &bk, &vd, &ad, true).map(|x| x.eps));
-            if want_jac {
-                dm_nu.set_column(k, &inverse_dynamics_with(robot, &ck, &bk, &zd, &nud, false).map(|x| x.eps));
+            je.set_column(k, &task_error(robot, &ck, &target).map(|x| x.eps));
+            if !(with_dci || want_jac) {
+                continue;
             }
+            let bk = world_inertias(robot, &ck);
             if with_dci {
                 grad_mu[k] = dci(&mass_matrix_with(robot, &ck, &bk), &qw).eps;
             }
-            je.set_column(k, &task_error(robot, &ck, &target).map(|x| x.eps));
-            let vk = seeded_dual(v, Some(k));
-            did_dv.set_column(k, &inverse_dynamics_with(robot, &chain_d, &bodies_d, &vk, &ad, true).map(|x| x.eps));
+            if want_jac {
+                let p = power_gradient(robot, &ck, &bk, &vd, &ad, &nud);
+                for i in 0..n {
+                    did_dq[(i, k)] = p.tau[i].eps;
+                    dm_nu[(i, k)] = p.m_nu[i].eps;
+                    t_psi[(i, k)] = p.dq[i].eps;
+                    t_psi[(n + i, k)] = p.dqd[i].eps;
+                }
+            }
         }
         let mut f = DVector::zeros(4 * n);
         f.rows_mut(0, n).copy_from_slice(v);
         f.rows_mut(n, n).copy_from(&a);
-        let dl1 = -&grad_mu - je.transpose() * &se + did_dq.transpose() * &nu;
-        let dl2 = -DVector::from_column_slice(l1) + did_dv.transpose() * &nu;
+        let dl1 = -&grad_mu - je.transpose() * &se + &power.dq;
+        let dl2 = -DVector::from_column_slice(l1) + &power.dqd;
         f.rows_mut(2 * n, n).copy_from(&dl1);
         f.rows_mut(3 * n, n).copy_from(&dl2);
         if !want_jac {
             return Ok(Pieces { f, jac: None });
         }
+        // One dual velocity per joint: ∂ID/∂q̇ and the q̇-columns of the Hessian of ψ.
+        let chain_d: Chain<Dual64> = forward(robot, &lift::<Dual64>(q));
+        let bodies_d = world_inertias(robot, &chain_d);
+        for k in 0..n {
+            let p = power_gradient(robot, &chain_d, &bodies_d, &seeded_dual(v, Some(k)), &ad, &nud);
+            for i in 0..n {
+                did_dv[(i, k)] = p.tau[i].eps;
+                t_psi[(i, n + k)] = p.dq[i].eps;
+                t_psi[(n + i, n + k)] = p.dqd[i].eps;
+            }
+        }
 
-        // Second derivatives by hyper-dual numbers: ψ = νᵀID(q, q̇, q̈) over (q, q̇); μ and e over q.
-        let mut t_psi = DMatrix::zeros(2 * n, 2 * n);
+        // Second derivatives of μ and e over q by hyper-dual numbers.
         let mut hess_mu = DMatrix::zeros(n, n);
         let mut hess_e = DMatrix::zeros(n, n);
-        let (vh, ah): (Vec<HyperDual64>, Vec<HyperDual64>) = (lift(v), lift(a.as_slice()));
-        let psi = |c: &Chain<HyperDual64>, b: &[WorldInertia<HyperDual64>], vv: &[HyperDual64]| -> f64 {
-            let id = inverse_dynamics_with(robot, c, b, vv, &ah, true);
-            id.iter().zip(nu.iter()).map(|(x, y)| x.eps1eps2 * y).sum()
-        };
-        let chain_h: Chain<HyperDual64> = forward(robot, &lift::<HyperDual64>(q));
-        let bodies_h = world_inertias(robot, &chain_h);
-        for i in 0..n {
-            for j in i..n {
-                let c = forward(robot, &hyper(q, Some(i), Some(j)));
-                let bc = world_inertias(robot, &c);
-                let p = psi(&c, &bc, &vh);
-                t_psi[(i, j)] = p;
-                t_psi[(j, i)] = p;
-                if with_dci {
-                    let h = dci(&mass_matrix_with(robot, &c, &bc), &qw).eps1eps2;
-                    hess_mu[(i, j)] = h;
-                    hess_mu[(j, i)] = h;
+        if with_dci || with_tracking {
+            for i in 0..n {
+                for j in i..n {
+                    let c = forward(robot, &hyper(q, Some(i), Some(j)));
+                    if with_dci {
+                        let bc = world_inertias(robot, &c);
+                        let h = dci(&mass_matrix_with(robot, &c, &bc), &qw).eps1eps2;
+                        hess_mu[(i, j)] = h;
+                        hess_mu[(j, i)] = h;
+                    }
+                    if with_tracking {
+                        let he: f64 =
+                            task_error(robot, &c, &target).iter().zip(se.iter()).map(|(x, s)| x.eps1eps2 * s).sum();
+                        hess_e[(i, j)] = he;
+                        hess_e[(j, i)] = he;
+                    }
                 }
-                if with_tracking {
-                    let he: f64 =
-                        task_error(robot, &c, &target).iter().zip(se.iter()).map(|(x, s)| x.eps1eps2 * s).sum();
-                    hess_e[(i, j)] = he;
-                    hess_e[(j, i)] = he;
-                }
-            }
-            let ci = forward(robot, &hyper(q, Some(i), None));
-            let bi = world_inertias(robot, &ci);
-            for j in 0..n {
-                let p = psi(&ci, &bi, &hyper(v, None, Some(j)));
-                t_psi[(i, n + j)] = p;
-                t_psi[(n + j, i)] = p;
-            }
-            for j in i..n {
-                let p = psi(&chain_h, &bodies_h, &hyper(v, Some(i), Some(j)));
-                t_psi[(n + i, n + j)] = p;
-                t_psi[(n + j, n + i)] = p;
             }
         }
         let hess_e = je.transpose() * DMatrix::from_diagonal(&DVector::from_column_slice(&w.s)) * &je + hess_e;

@@ -40,6 +40,11 @@ pub fn rk4(
     let n = rhs.dim();
     let mut z = z0.clone();
     let mut p = if sensitivity { Some(DMatrix::identity(n, n)) } else { None };
+    let (mut stage, mut acc, mut x) = if sensitivity {
+        (DMatrix::zeros(n, n), DMatrix::zeros(n, n), DMatrix::zeros(n, n))
+    } else {
+        (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0), DMatrix::zeros(0, 0))
+    };
     let mut samples = Vec::new();
     if record {
         samples.push((t0, z.clone()));
@@ -47,15 +52,20 @@ pub fn rk4(
     for s in 0..steps {
         let t = t0 + h * s as f64;
         if let Some(pm) = p.as_mut() {
+            // Φ' = AΦ through the same four stages: T_i = A_i (Φ + c_i h T_{i−1}).
             let (k1, a1) = rhs.f_jac(t, &z)?;
             let (k2, a2) = rhs.f_jac(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
             let (k3, a3) = rhs.f_jac(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
             let (k4, a4) = rhs.f_jac(t + h, &(&z + &k3 * h))?;
-            let p1 = &a1 * &*pm;
-            let p2 = &a2 * (&*pm + &p1 * (h / 2.0));
-            let p3 = &a3 * (&*pm + &p2 * (h / 2.0));
-            let p4 = &a4 * (&*pm + &p3 * h);
-            *pm += (p1 + p2 * 2.0 + p3 * 2.0 + p4) * (h / 6.0);
+            gemm(&a1, pm, &mut stage);
+            acc.copy_from(&stage);
+            for (a, c) in [(&a2, 0.5), (&a3, 0.5), (&a4, 1.0)] {
+                x.copy_from(pm);
+                axpy(&mut x, c * h, &stage);
+                gemm(a, &x, &mut stage);
+                axpy(&mut acc, if c == 1.0 { 1.0 } else { 2.0 }, &stage);
+            }
+            axpy(pm, h / 6.0, &acc);
             z += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
         } else {
             let k1 = rhs.f(t, &z)?;
@@ -69,6 +79,38 @@ pub fn rk4(
         }
     }
     Ok(Segment { end: z, sensitivity: p, samples })
+}
+
+/// y += α·x, entrywise.
+fn axpy(y: &mut DMatrix<f64>, alpha: f64, x: &DMatrix<f64>) {
+    y.iter_mut().zip(x.iter()).for_each(|(a, b)| *a += alpha * b);
+}
+
+/// c = a·b for square column-major matrices of one size, by the blocked kernel of
+/// `matrixmultiply` (nalgebra's generic product is several times slower at these sizes).
+fn gemm(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &mut DMatrix<f64>) {
+    let n = a.nrows();
+    debug_assert!(a.ncols() == n && b.nrows() == n && b.ncols() == n && c.nrows() == n && c.ncols() == n);
+    // SAFETY: all three are n × n, contiguous, column-major (row stride 1, column stride n), and
+    // `c` is a distinct, exclusively borrowed buffer.
+    unsafe {
+        matrixmultiply::dgemm(
+            n,
+            n,
+            n,
+            1.0,
+            a.as_ptr(),
+            1,
+            n as isize,
+            b.as_ptr(),
+            1,
+            n as isize,
+            0.0,
+            c.as_mut_ptr(),
+            1,
+            n as isize,
+        );
+    }
 }
 
 #[cfg(test)]
