@@ -353,13 +353,13 @@ fn run(cli: Cli) -> Result<()> {
             };
             let summary = dexplore::commands::rrodm_command(&s, q_scale, ev.as_ref(), scorer.as_deref(), &out)?;
             eprintln!(
-                "rrodm {}: {} Newton iterations (continuation: {}), residual {:.1e}, P = {:.4} in {:.1} s → {}",
+                "rrodm {}: {} Newton iterations (continuation: {}), residual {:.1e}, P = {:.4} in {:.2} s wall (all attempts) → {}",
                 s.name,
                 summary["iterations_total"],
                 summary["needed_continuation"],
                 summary["residual"].as_f64().unwrap_or(f64::NAN),
                 summary["metrics"]["objective"].as_f64().unwrap_or(f64::NAN),
-                summary["seconds_newton"].as_f64().unwrap_or(0.0),
+                summary["seconds_total"].as_f64().unwrap_or(0.0),
                 out.display()
             );
         }

@@ -588,7 +588,7 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
     s += "| Fig 4.11, 4.12 relative errors, δτ̃ = (0.001, 0.001, 0.0001)∘τ̃ | ![](rrodm/fig4_11_relative_error_with_dci.png) ![](rrodm/fig4_12_relative_error_without_dci.png) |\n";
     s += "| Fig 5.7 joints, 5.8 tracking error, 5.9–5.10 torques, 5.10 DCI (Q = 0.01) | ![](rrodm/fig5_7_joints.png) ![](rrodm/fig5_8_tracking_error.png) ![](rrodm/fig5_9_10_torques.png) ![](rrodm/fig5_10_dci.png) |\n";
     s += "| Fig 5.11 (5.12) cond(M) with and without DCI | ![](rrodm/fig5_11_cond_m_with_and_without_dci.png) |\n\n";
-    s += "| run | Newton iterations | continuation | last residuals (scaled) | solve time | P | track RMS | final error | mean / max cond(M) |\n|---|---|---|---|---|---|---|---|---|\n";
+    s += "| run | Newton iterations | continuation | last residuals (scaled) | wall time, all attempts | P | track RMS | final error | mean / max cond(M) |\n|---|---|---|---|---|---|---|---|---|\n";
     for (name, qs, _, r) in &runs {
         let rep = &r.run.solution.report;
         let mut tail: Vec<String> =
@@ -610,7 +610,7 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
             if *qs == 0.0 { "0" } else { "0.01 I" },
             r.run.total_iterations,
             tail.join(" → "),
-            rep.seconds,
+            r.seconds_total,
             r.metrics.objective,
             r.metrics.track_rms,
             r.metrics.final_error,

@@ -27,6 +27,9 @@ pub struct RrodmResult {
     pub q0: Vec<f64>,
     /// The GPU seeding, when used.
     pub seeding: Option<crate::explore::seed::RrodmSeedReport>,
+    /// Wall-clock seconds a user waits for the whole solve: start configuration, seeds, every
+    /// attempt and continuation step (failed ones too) and the refinement.
+    pub seconds_total: f64,
 }
 
 /// The scenario's RRODM options with the DCI weight multiplied by `q_scale`.
@@ -61,6 +64,7 @@ pub fn solve_rrodm_with(
     seeding: Option<(&dyn crate::explore::rollout::RolloutScorer, &crate::explore::seed::RrodmSeedOptions)>,
     guesses: &[(String, Vec<nalgebra::DVector<f64>>)],
 ) -> Result<RrodmResult> {
+    let start = std::time::Instant::now();
     let (q0, _) = super::start_configuration(s, Measure::M3, ev)?;
     let n = s.robot.dof();
     let qd0 = options.initial_velocity.clone().unwrap_or_else(|| vec![0.0; n]);
@@ -80,7 +84,8 @@ pub fn solve_rrodm_with(
         RrodmProblem { robot: &s.robot, path: &s.path, weights: options.weights.clone(), q0: q0.clone(), qd0 };
     let samples = problem.samples(&run.solution.trajectory)?;
     let metrics = problem.metrics(&samples);
-    Ok(RrodmResult { options, run, samples, metrics, q0, seeding: seed_report })
+    let seconds_total = start.elapsed().as_secs_f64();
+    Ok(RrodmResult { options, run, samples, metrics, q0, seeding: seed_report, seconds_total })
 }
 
 /// The perturbation study of (4.62)–(4.63): relative errors ‖δq̈‖/‖q̈‖ and ‖δτ̃‖/‖τ̃‖ for
@@ -233,6 +238,7 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_js
         "continuation": r.run.continuation.iter().map(|(c, it)| json!({"step": c, "iterations": it})).collect::<Vec<_>>(),
         "needed_continuation": !r.run.continuation.is_empty(),
         "refinement": r.run.refinement.map(|(k, it, change)| json!({"substeps": k, "iterations": it, "largest_node_change": change})),
+        "seconds_total": r.seconds_total,
         "seconds_newton": rep.seconds,
         "seconds_seed": r.run.seed_seconds,
         "residual": rep.residuals.last(),
