@@ -348,3 +348,32 @@ fn the_dci_weight_changes_the_objective_in_the_expected_direction() {
     assert!(with.metrics.objective <= m.objective + 1e-6, "{} vs {}", with.metrics.objective, m.objective);
     let _ = inverse_dynamics(&s.robot, &[0.0; 3], &[0.0; 3], &[0.0; 3], false);
 }
+
+#[test]
+fn the_certificate_tells_the_saddle_from_the_minimum() {
+    use dexplore::commands::continue_from;
+    use dexplore::solver::Certificate;
+    for (name, qs, _, r) in runs() {
+        eprintln!("{name} Q×{qs}: P = {:.4}, {:?}", r.metrics.objective, r.certificate);
+        if name == "planar-rrodm" {
+            // Both planar runs are minima (check_optimal confirms it with perturbations).
+            assert!(matches!(r.certificate, Certificate::LocalMinimum { .. }), "{name} Q×{qs}: {:?}", r.certificate);
+        }
+    }
+    // REDIESTRO without DCI from the default guess: the second variation has a conjugate point.
+    let (_, _, s, direct) = runs().iter().find(|r| r.0 == "rediestro-rrodm" && r.1 == 0.0).unwrap();
+    let (_, _, _, with) = runs().iter().find(|r| r.0 == "rediestro-rrodm" && r.1 == 1.0).unwrap();
+    assert!(matches!(direct.certificate, Certificate::ConjugatePoint { .. }), "{:?}", direct.certificate);
+    // The Q = 0 motion reached from the Q = 0.01 solution by continuation: a lower P for the
+    // same weights (so the saddle was not the best motion; independent of the Jacobi test), and
+    // a certified minimum.
+    let cont = continue_from(s, with, rrodm_options(s, Some(0.0)).unwrap()).unwrap();
+    eprintln!("continued: P = {:.4}, {:?}", cont.metrics.objective, cont.certificate);
+    assert!(
+        cont.metrics.objective < direct.metrics.objective - 1e-3,
+        "{} vs {}",
+        cont.metrics.objective,
+        direct.metrics.objective
+    );
+    assert!(matches!(cont.certificate, Certificate::LocalMinimum { .. }), "{:?}", cont.certificate);
+}

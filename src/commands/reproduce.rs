@@ -495,10 +495,48 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
     let mut s = String::new();
     let fig = |name: &str| ctx.dir.file(format!("rrodm/{name}.png"));
     let mut runs = Vec::new();
+    // Each weighting from the default guess, then each also by continuation from the other's
+    // solution: the lower P is kept (a certified minimum before one with a conjugate point), so
+    // that with and without DCI are compared on one family of motions (issue: the thesis's claim).
+    let mut basins = String::new();
     for name in ["planar-rrodm", "rediestro-rrodm"] {
+        let sc = crate::scenario::builtin_scenario(name).expect("built-in");
+        let mut pair = Vec::new();
         for qs in [1.0, 0.0] {
-            let sc = crate::scenario::builtin_scenario(name).expect("built-in");
-            let r = super::solve_rrodm(&sc, super::rrodm_options(&sc, Some(qs))?, ctx.evaluator()?)?;
+            pair.push(super::solve_rrodm(&sc, super::rrodm_options(&sc, Some(qs))?, ctx.evaluator()?)?);
+        }
+        for (i, qs) in [1.0, 0.0].into_iter().enumerate() {
+            let other = &pair[1 - i];
+            let crossed = super::continue_from(&sc, other, super::rrodm_options(&sc, Some(qs))?);
+            let direct = &pair[i];
+            let line = match &crossed {
+                Ok(c) => format!(
+                    "| {name}, Q = {} | {:.4} ({}) | {:.4} ({}) |",
+                    if qs == 0.0 { "0" } else { "0.01 I" },
+                    direct.metrics.objective,
+                    direct.certificate.describe(),
+                    c.metrics.objective,
+                    c.certificate.describe()
+                ),
+                Err(e) => format!(
+                    "| {name}, Q = {} | {:.4} ({}) | continuation failed: {e} |",
+                    if qs == 0.0 { "0" } else { "0.01 I" },
+                    direct.metrics.objective,
+                    direct.certificate.describe()
+                ),
+            };
+            basins += &line;
+            basins.push('\n');
+            if let Ok(c) = crossed {
+                let certified =
+                    |r: &super::RrodmResult| matches!(r.certificate, crate::solver::Certificate::LocalMinimum { .. });
+                let better = (certified(&c), -c.metrics.objective) > (certified(direct), -direct.metrics.objective);
+                if better {
+                    pair[i] = c;
+                }
+            }
+        }
+        for (qs, r) in [1.0, 0.0].into_iter().zip(pair) {
             let d = ctx
                 .dir
                 .file(format!("rrodm/runs/{name}_q{}/x", if qs == 0.0 { "0" } else { "0.01" }))?
@@ -506,7 +544,7 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
                 .expect("dir")
                 .to_path_buf();
             super::write_rrodm(&sc, &r, &d)?;
-            runs.push((name, qs, sc, r));
+            runs.push((name, qs, sc.clone(), r));
         }
     }
     let get = |name: &str, qs: f64| runs.iter().find(|r| r.0 == name && r.1 == qs).expect("run");
@@ -588,6 +626,14 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
     s += "| Fig 4.11, 4.12 relative errors, δτ̃ = (0.001, 0.001, 0.0001)∘τ̃ | ![](rrodm/fig4_11_relative_error_with_dci.png) ![](rrodm/fig4_12_relative_error_without_dci.png) |\n";
     s += "| Fig 5.7 joints, 5.8 tracking error, 5.9–5.10 torques, 5.10 DCI (Q = 0.01) | ![](rrodm/fig5_7_joints.png) ![](rrodm/fig5_8_tracking_error.png) ![](rrodm/fig5_9_10_torques.png) ![](rrodm/fig5_10_dci.png) |\n";
     s += "| Fig 5.11 (5.12) cond(M) with and without DCI | ![](rrodm/fig5_11_cond_m_with_and_without_dci.png) |\n\n";
+    s += "Every solve is checked by the Jacobi test of the second variation (backward integration of the \
+          linearized Hamiltonian system from (I; φ_yy) at t_f; no conjugate point on [t₀, t_f] with \
+          H_ττ = R ≻ 0 ⇒ strict local minimum). Each weighting is solved from the default guess and by \
+          continuation from the other weighting's solution; the run kept below is the certified one with the \
+          lower P (the wall time of a continued run includes the solve it was continued from).\n\n\
+          | run | P from the default guess (certificate) | P by continuation from the other weighting (certificate) |\n|---|---|---|\n";
+    s += &basins;
+    s += "\n";
     s += "| run | Newton iterations | continuation | last residuals (scaled) | wall time, all attempts | P | track RMS | final error | mean / max cond(M) |\n|---|---|---|---|---|---|---|---|---|\n";
     for (name, qs, _, r) in &runs {
         let rep = &r.run.solution.report;

@@ -27,6 +27,9 @@ pub struct RrodmResult {
     pub q0: Vec<f64>,
     /// The GPU seeding, when used.
     pub seeding: Option<crate::explore::seed::RrodmSeedReport>,
+    /// The Jacobi test of the second variation at the returned motion: a strict local minimum,
+    /// or the conjugate point that makes it a saddle.
+    pub certificate: crate::solver::Certificate,
     /// Wall-clock seconds a user waits for the whole solve: start configuration, seeds, every
     /// attempt and continuation step (failed ones too) and the refinement.
     pub seconds_total: f64,
@@ -80,12 +83,83 @@ pub fn solve_rrodm_with(
     if let Some(r) = &seed_report {
         run.seed_seconds += r.seconds;
     }
+    finish(s, options, run, q0, qd0, seed_report, start)
+}
+
+/// Samples, metrics and the certificate of a converged run.
+fn finish(
+    s: &Scenario,
+    options: RrodmOptions,
+    run: RrodmRun,
+    q0: Vec<f64>,
+    qd0: Vec<f64>,
+    seeding: Option<crate::explore::seed::RrodmSeedReport>,
+    start: std::time::Instant,
+) -> Result<RrodmResult> {
     let problem =
         RrodmProblem { robot: &s.robot, path: &s.path, weights: options.weights.clone(), q0: q0.clone(), qd0 };
     let samples = problem.samples(&run.solution.trajectory)?;
     let metrics = problem.metrics(&samples);
+    // The final integrator: the refinement's steps when there was one.
+    let substeps = run.refinement.map_or(options.shooting.substeps, |r| r.0);
+    let certificate =
+        crate::solver::conjugate_point_test(&problem, &problem, &run.times, &run.solution.nodes, substeps)?;
     let seconds_total = start.elapsed().as_secs_f64();
-    Ok(RrodmResult { options, run, samples, metrics, q0, seeding: seed_report, seconds_total })
+    Ok(RrodmResult { options, run, samples, metrics, q0, seeding, certificate, seconds_total })
+}
+
+/// The solution for `options` reached from another solved run of the same scenario by
+/// continuation in the weights ([`weight_homotopy`](crate::resolve::rrodm::weight_homotopy)
+/// from its weights and nodes, then the refinement): the stationary point in the other's basin,
+/// so that two weightings are compared on one family of motions.
+pub fn continue_from(s: &Scenario, from: &RrodmResult, options: RrodmOptions) -> Result<RrodmResult> {
+    use crate::resolve::rrodm::{HALVINGS, weight_homotopy};
+    let start = std::time::Instant::now();
+    let qd0 = options.initial_velocity.clone().unwrap_or_else(|| vec![0.0; s.robot.dof()]);
+    let times = from.run.times.clone();
+    let (solution, steps) = weight_homotopy(
+        &s.robot,
+        &s.path,
+        &from.q0,
+        &qd0,
+        &times,
+        &options.shooting,
+        &from.options.weights,
+        &options.weights,
+        from.run.solution.nodes.clone(),
+        HALVINGS,
+    )?;
+    let total_iterations = steps.iter().map(|x| x.1).sum();
+    let mut run = RrodmRun {
+        coarse_report: solution.report.clone(),
+        solution,
+        times,
+        continuation: steps,
+        seed_seconds: 0.0,
+        total_iterations,
+        refinement: None,
+        guess: format!("continuation from the solution with Q = {}", from.options.weights.q[0]),
+        tried: Vec::new(),
+    };
+    if options.refine_substeps > options.shooting.substeps {
+        let p = RrodmProblem {
+            robot: &s.robot,
+            path: &s.path,
+            weights: options.weights.clone(),
+            q0: from.q0.clone(),
+            qd0: qd0.clone(),
+        };
+        let o = crate::solver::ShootingOptions { substeps: options.refine_substeps, ..options.shooting.clone() };
+        let fine = crate::solver::shoot(&p, &p, &run.times, run.solution.nodes.clone(), &o)?;
+        let change = fine.nodes.iter().zip(&run.solution.nodes).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max);
+        run.total_iterations += fine.report.iterations;
+        run.refinement = Some((options.refine_substeps, fine.report.iterations, change));
+        run.solution = fine;
+    }
+    let mut r = finish(s, options, run, from.q0.clone(), qd0, None, start)?;
+    // The user waited for the solve this one continues too.
+    r.seconds_total += from.seconds_total;
+    Ok(r)
 }
 
 /// The perturbation study of (4.62)–(4.63): relative errors ‖δq̈‖/‖q̈‖ and ‖δτ̃‖/‖τ̃‖ for
@@ -145,7 +219,8 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_js
     } else {
         format!("Q = {}", r.options.weights.q[0])
     };
-    let title = |what: &str| format!("{} ({q_label}): {what}", s.name);
+    let cert = r.certificate.describe();
+    let title = |what: &str| format!("{} ({q_label}; {cert}): {what}", s.name);
     let comp = ["x", "y", "z", "Lθx", "Lθy", "Lθz"];
     let errs: Vec<Series> = (0..dim)
         .map(|i| {
@@ -238,6 +313,8 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_js
         "continuation": r.run.continuation.iter().map(|(c, it)| json!({"step": c, "iterations": it})).collect::<Vec<_>>(),
         "needed_continuation": !r.run.continuation.is_empty(),
         "refinement": r.run.refinement.map(|(k, it, change)| json!({"substeps": k, "iterations": it, "largest_node_change": change})),
+        "certificate": r.certificate.describe(),
+        "certificate_detail": r.certificate,
         "seconds_total": r.seconds_total,
         "seconds_newton": rep.seconds,
         "seconds_seed": r.run.seed_seconds,

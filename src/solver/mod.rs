@@ -6,5 +6,7 @@ pub mod shooting;
 pub mod sqp;
 
 pub use ode::{Rhs, Segment, rk4};
-pub use shooting::{Boundary, Damping, ShootingOptions, ShootingReport, ShootingSolution, shoot};
+pub use shooting::{
+    Boundary, Certificate, Damping, ShootingOptions, ShootingReport, ShootingSolution, conjugate_point_test, shoot,
+};
 pub use sqp::{Nlp, NlpPoint, SqpOptions, SqpReport, sqp};

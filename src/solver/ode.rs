@@ -24,6 +24,9 @@ pub struct Segment {
     pub sensitivity: Option<DMatrix<f64>>,
     /// (t, z) at every step, start included, when requested.
     pub samples: Vec<(f64, DVector<f64>)>,
+    /// ∂z(t)/∂z(t₀) at every step, start included, when both sensitivities and samples are
+    /// requested (the fine grid of the conjugate-point test).
+    pub step_sensitivities: Vec<DMatrix<f64>>,
 }
 
 /// Integrates z' = f(t, z) from (t₀, z₀) to t₁ in `steps` RK4 steps.
@@ -46,8 +49,12 @@ pub fn rk4(
         (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0), DMatrix::zeros(0, 0))
     };
     let mut samples = Vec::new();
+    let mut step_sensitivities = Vec::new();
     if record {
         samples.push((t0, z.clone()));
+        if let Some(pm) = &p {
+            step_sensitivities.push(pm.clone());
+        }
     }
     for s in 0..steps {
         let t = t0 + h * s as f64;
@@ -76,9 +83,12 @@ pub fn rk4(
         }
         if record {
             samples.push((t + h, z.clone()));
+            if let Some(pm) = &p {
+                step_sensitivities.push(pm.clone());
+            }
         }
     }
-    Ok(Segment { end: z, sensitivity: p, samples })
+    Ok(Segment { end: z, sensitivity: p, samples, step_sensitivities })
 }
 
 /// y += α·x, entrywise.

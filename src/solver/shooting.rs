@@ -256,6 +256,102 @@ pub fn shoot(
     Ok(ShootingSolution { nodes: s, trajectory, report })
 }
 
+/// The outcome of the Jacobi test of the second variation ([`conjugate_point_test`]).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Certificate {
+    /// No conjugate point on [t₀, t_f]: with H_uu ≻ 0 a strict (weak) local minimum.
+    LocalMinimum {
+        /// The smallest σ_min(Y(t)) met, Y from orthonormal columns: the sine of the smallest
+        /// angle between the Jacobi fields and those that vanish in y (1 far from a conjugate
+        /// point, → 0 close to one).
+        margin: f64,
+    },
+    /// det Y changes sign between these grid times: the second variation is indefinite there,
+    /// so the solution is a saddle, not a minimum.
+    ConjugatePoint {
+        /// The grid time before the sign change (s).
+        t: f64,
+        /// The grid time after it (s).
+        t_next: f64,
+    },
+}
+
+impl Certificate {
+    /// "local minimum" or "conjugate point at t = … s".
+    pub fn describe(&self) -> String {
+        match self {
+            Certificate::LocalMinimum { .. } => "local minimum".into(),
+            Certificate::ConjugatePoint { t, t_next } => {
+                format!("conjugate point at t = {:.4} s", 0.5 * (t + t_next))
+            }
+        }
+    }
+}
+
+/// The Jacobi (conjugate-point) test at a solution of an optimal-control TPBVP written as a
+/// Hamiltonian system z = (y, λ), z' = f(t, z), whose initial conditions fix y (r₀ = y − y₀):
+/// the solutions of the linearized system δz' = (∂f/∂z) δz that satisfy the linearized terminal
+/// conditions span X(t) (from the null space of ∂r_f/∂z_f at t_f, e.g. (I; φ_yy)); a conjugate
+/// point is a time where Y(t) = (∂r₀/∂z) X(t) is singular. Integrated backward segment by
+/// segment with the discrete flow of RK4 (`substeps` per segment), re-orthonormalized at every
+/// node (the sign of det Y is tracked through the QR factors), and tested at every RK4 step.
+pub fn conjugate_point_test(
+    rhs: &dyn Rhs,
+    bc: &dyn Boundary,
+    times: &[f64],
+    nodes: &[DVector<f64>],
+    substeps: usize,
+) -> Result<Certificate> {
+    let k = times.len() - 1;
+    let n = rhs.dim();
+    let j0 = bc.initial(&nodes[0])?.1;
+    let jf = bc.terminal(&nodes[k])?.1;
+    let m0 = j0.nrows();
+    // Null space of ∂r_f/∂z_f: eigenvectors of J_fᵀJ_f with the m0 smallest eigenvalues.
+    let eig = nalgebra::SymmetricEigen::new(jf.transpose() * &jf);
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|a, b| eig.eigenvalues[*a].total_cmp(&eig.eigenvalues[*b]));
+    let mut x = DMatrix::zeros(n, m0);
+    for (c, &i) in order.iter().take(m0).enumerate() {
+        x.set_column(c, &eig.eigenvectors.column(i));
+    }
+    // Orthonormal columns: |det Y| ≤ 1, and its sign relative to t_f is what counts.
+    let det_y = |x: &DMatrix<f64>| (&j0 * x).determinant();
+    let mut sign = 1.0f64;
+    let reference = det_y(&x).signum();
+    let mut margin = (&j0 * &x).singular_values().min();
+    let mut t_after = times[k];
+    for i in (0..k).rev() {
+        let seg = rk4(rhs, times[i], times[i + 1], &nodes[i], substeps, true, true)?;
+        let phi = seg.sensitivity.as_ref().expect("sensitivity");
+        let back = phi.clone().lu().solve(&x).ok_or_else(|| Error::Singular {
+            what: format!("the flow of segment {} (conjugate-point test)", i + 1),
+            sigma_min: 0.0,
+        })?;
+        let qr = back.qr();
+        let r = qr.r();
+        sign *= (0..m0).map(|d| r[(d, d)].signum()).product::<f64>();
+        x = qr.q();
+        // Steps from the segment's end back to its start: X(t_j) = P_j X(t_i), orthonormalized
+        // again (X_j = Q_j R_j) so that σ_min(Y) is the distance from a conjugate point.
+        for j in (0..seg.step_sensitivities.len()).rev() {
+            let qr = (&seg.step_sensitivities[j] * &x).qr();
+            let rj = qr.r();
+            let sj = sign * (0..m0).map(|d| rj[(d, d)].signum()).product::<f64>();
+            let y = &j0 * qr.q();
+            let t = seg.samples[j].0;
+            let d = y.determinant();
+            if (d * sj).signum() != reference || d == 0.0 {
+                return Ok(Certificate::ConjugatePoint { t, t_next: t_after });
+            }
+            margin = margin.min(y.singular_values().min());
+            t_after = t;
+        }
+    }
+    Ok(Certificate::LocalMinimum { margin })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -294,6 +390,56 @@ mod tests {
         for (t, z) in &sol.trajectory {
             let y = (20.0 * (1.0 - t)).cosh() / 20.0f64.cosh();
             assert!((z[0] - y).abs() < 1e-5 * (1.0 + y), "t = {t}: {} vs {y}", z[0]);
+        }
+    }
+
+    /// min ½∫₀ᵀ (u² − ω²x²) dt, x' = u, x(0) = 0: H = ½u² − ½ω²x² + λu, u* = −λ, so
+    /// z = (x, λ), x' = −λ, λ' = ω²x, λ(T) = 0. The zero motion is stationary; the Jacobi field
+    /// from T is δx = cos ω(T − t), so a conjugate point sits at t = T − π/(2ω) when ωT > π/2
+    /// (and P(ε) = ½ε²∫(ẋ² − ω²x²) < 0 along x = sin(πt/2T) there), none when ωT < π/2.
+    struct Lq(f64);
+    impl Rhs for Lq {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn f(&self, _t: f64, z: &DVector<f64>) -> Result<DVector<f64>> {
+            Ok(DVector::from_vec(vec![-z[1], self.0 * self.0 * z[0]]))
+        }
+        fn f_jac(&self, t: f64, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+            Ok((self.f(t, z)?, DMatrix::from_row_slice(2, 2, &[0.0, -1.0, self.0 * self.0, 0.0])))
+        }
+    }
+    struct LqBc;
+    impl Boundary for LqBc {
+        fn initial(&self, z0: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+            Ok((DVector::from_vec(vec![z0[0]]), DMatrix::from_row_slice(1, 2, &[1.0, 0.0])))
+        }
+        fn terminal(&self, zf: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+            Ok((DVector::from_vec(vec![zf[1]]), DMatrix::from_row_slice(1, 2, &[0.0, 1.0])))
+        }
+    }
+
+    #[test]
+    fn the_jacobi_test_finds_the_closed_form_conjugate_point() {
+        let times: Vec<f64> = (0..=10).map(|i| i as f64 / 10.0).collect();
+        let nodes = vec![DVector::zeros(2); 11];
+        // ωT = 1 < π/2: a minimum, with the margin cos(ωT) = cos 1 (the unit Jacobi field
+        // (cos ω(T − t), −ω sin ω(T − t)) at t = 0).
+        match conjugate_point_test(&Lq(1.0), &LqBc, &times, &nodes, 20).unwrap() {
+            Certificate::LocalMinimum { margin } => assert!((margin - 1.0f64.cos()).abs() < 1e-6, "{margin}"),
+            c => panic!("ωT = 1: {c:?}"),
+        }
+        // ωT = 2, 4: conjugate points at 1 − π/4 and 1 − π/8 (the last one met going back).
+        for (w, tc) in [(2.0, 1.0 - std::f64::consts::PI / 4.0), (4.0, 1.0 - std::f64::consts::PI / 8.0)] {
+            match conjugate_point_test(&Lq(w), &LqBc, &times, &nodes, 20).unwrap() {
+                Certificate::ConjugatePoint { t, t_next } => {
+                    assert!(
+                        t <= tc + 1e-12 && tc <= t_next + 1e-12 && t_next - t < 0.0051,
+                        "ω = {w}: {t}..{t_next} vs {tc}"
+                    )
+                }
+                c => panic!("ω = {w}: {c:?}"),
+            }
         }
     }
 }
