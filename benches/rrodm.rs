@@ -1,5 +1,6 @@
-//! RRODM solve time (seed, Newton, refinement) for the thesis's two runs with Q as given, on
-//! one core: the figure the thesis called too slow for on-line use.
+//! RRODM solve time (start configuration, seed, every attempt and continuation step, refinement,
+//! certificate) for the thesis's two runs with Q as given and with Q = 0, on one core: the figure
+//! the thesis called too slow for on-line use.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use dexplore::batch::CpuEvaluator;
@@ -10,10 +11,15 @@ fn bench(c: &mut Criterion) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let mut g = c.benchmark_group("rrodm");
     g.sample_size(10);
-    for name in ["planar-rrodm", "rediestro-rrodm"] {
+    for (name, q_scale, label) in [
+        ("planar-rrodm", 1.0, "planar-rrodm"),
+        ("planar-rrodm", 0.0, "planar-rrodm q0"),
+        ("rediestro-rrodm", 1.0, "rediestro-rrodm"),
+        ("rediestro-rrodm", 0.0, "rediestro-rrodm q0"),
+    ] {
         let s = builtin_scenario(name).unwrap();
-        let o = rrodm_options(&s, None).unwrap();
-        g.bench_function(name, |b| {
+        let o = rrodm_options(&s, Some(q_scale)).unwrap();
+        g.bench_function(label, |b| {
             b.iter(|| pool.install(|| solve_rrodm(&s, o.clone(), &CpuEvaluator::new()).unwrap()))
         });
     }

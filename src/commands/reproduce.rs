@@ -530,7 +530,11 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
             if let Ok(c) = crossed {
                 let certified =
                     |r: &super::RrodmResult| matches!(r.certificate, crate::solver::Certificate::LocalMinimum { .. });
-                let better = (certified(&c), -c.metrics.objective) > (certified(direct), -direct.metrics.objective);
+                // The direct solve stays unless the continued one is certified where it is not,
+                // or as certified and lower beyond rounding.
+                let lower =
+                    c.metrics.objective < direct.metrics.objective - 1e-9 * (1.0 + direct.metrics.objective.abs());
+                let better = (certified(&c), lower) > (certified(direct), false);
                 if better {
                     pair[i] = c;
                 }

@@ -109,53 +109,26 @@ fn finish(
 }
 
 /// The solution for `options` reached from another solved run of the same scenario by
-/// continuation in the weights ([`weight_homotopy`](crate::resolve::rrodm::weight_homotopy)
-/// from its weights and nodes, then the refinement): the stationary point in the other's basin,
+/// continuation in the weights ([`continue_in_weights`](crate::resolve::rrodm::continue_in_weights)
+/// from its weights and nodes, then [`refine`](crate::resolve::rrodm::refine)): the stationary point in the other's basin,
 /// so that two weightings are compared on one family of motions.
 pub fn continue_from(s: &Scenario, from: &RrodmResult, options: RrodmOptions) -> Result<RrodmResult> {
-    use crate::resolve::rrodm::{HALVINGS, weight_homotopy};
     let start = std::time::Instant::now();
     let qd0 = options.initial_velocity.clone().unwrap_or_else(|| vec![0.0; s.robot.dof()]);
-    let times = from.run.times.clone();
-    let (solution, steps) = weight_homotopy(
+    let label = format!("continuation from the solution with Q = {}", from.options.weights.q[0]);
+    let mut run = crate::resolve::rrodm::continue_in_weights(
         &s.robot,
         &s.path,
         &from.q0,
         &qd0,
-        &times,
+        from.run.times.clone(),
         &options.shooting,
         &from.options.weights,
         &options.weights,
         from.run.solution.nodes.clone(),
-        HALVINGS,
+        &label,
     )?;
-    let total_iterations = steps.iter().map(|x| x.1).sum();
-    let mut run = RrodmRun {
-        coarse_report: solution.report.clone(),
-        solution,
-        times,
-        continuation: steps,
-        seed_seconds: 0.0,
-        total_iterations,
-        refinement: None,
-        guess: format!("continuation from the solution with Q = {}", from.options.weights.q[0]),
-        tried: Vec::new(),
-    };
-    if options.refine_substeps > options.shooting.substeps {
-        let p = RrodmProblem {
-            robot: &s.robot,
-            path: &s.path,
-            weights: options.weights.clone(),
-            q0: from.q0.clone(),
-            qd0: qd0.clone(),
-        };
-        let o = crate::solver::ShootingOptions { substeps: options.refine_substeps, ..options.shooting.clone() };
-        let fine = crate::solver::shoot(&p, &p, &run.times, run.solution.nodes.clone(), &o)?;
-        let change = fine.nodes.iter().zip(&run.solution.nodes).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max);
-        run.total_iterations += fine.report.iterations;
-        run.refinement = Some((options.refine_substeps, fine.report.iterations, change));
-        run.solution = fine;
-    }
+    crate::resolve::rrodm::refine(&s.robot, &s.path, &from.q0, &qd0, &options, &mut run)?;
     let mut r = finish(s, options, run, from.q0.clone(), qd0, None, start)?;
     // The user waited for the solve this one continues too.
     r.seconds_total += from.seconds_total;

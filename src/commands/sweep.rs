@@ -7,7 +7,7 @@ use crate::explore::seed::RrodmSeedOptions;
 use crate::explore::sweep::{Grid, pareto_front, shard_plan};
 use crate::report::plot::scatter;
 use crate::report::{fmt_number, write_json, write_text};
-use crate::resolve::rrodm::{HALVINGS, RrodmOptions, RrodmProblem, RrodmRun, Weights, weight_homotopy};
+use crate::resolve::rrodm::{RrodmOptions, RrodmProblem, RrodmRun, Weights, continue_in_weights};
 use crate::scenario::{Initial, Method, Scenario};
 use nalgebra::DVector;
 use rayon::prelude::*;
@@ -199,21 +199,7 @@ fn continue_from(
     let times: Vec<f64> = (0..=opts.segments).map(|i| s.path.duration * i as f64 / opts.segments as f64).collect();
     let mut shooting = opts.shooting.clone();
     shooting.max_iterations = shooting.max_iterations.min(STEP_ITERATIONS);
-    let (solution, steps) =
-        weight_homotopy(&s.robot, &s.path, q0, qd0, &times, &shooting, from, &opts.weights, nodes.to_vec(), HALVINGS)?;
-    let total_iterations = steps.iter().map(|x| x.1).sum();
-    let guess = if steps.len() > 1 { format!("{label} in {} weight steps", steps.len()) } else { label.to_string() };
-    Ok(RrodmRun {
-        coarse_report: solution.report.clone(),
-        solution,
-        times,
-        continuation: steps,
-        seed_seconds: 0.0,
-        total_iterations,
-        refinement: None,
-        guess,
-        tried: Vec::new(),
-    })
+    continue_in_weights(&s.robot, &s.path, q0, qd0, times, &shooting, from, &opts.weights, nodes.to_vec(), label)
 }
 
 /// Runs (or resumes) a sweep into `out`.

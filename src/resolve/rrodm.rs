@@ -617,18 +617,64 @@ pub fn rrodm_with(
         }
     };
     run.tried = tried;
-    if opts.refine_substeps > opts.shooting.substeps {
-        let p = RrodmProblem { robot, path, weights: opts.weights.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
-        let o = crate::solver::ShootingOptions { substeps: opts.refine_substeps, ..opts.shooting.clone() };
-        let fine = crate::solver::shoot(&p, &p, &run.times, run.solution.nodes.clone(), &o)?;
-        let change = fine.nodes.iter().zip(&run.solution.nodes).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max);
-        run.total_iterations += fine.report.iterations;
-        run.refinement = Some((opts.refine_substeps, fine.report.iterations, change));
-        let mut report = fine.report.clone();
-        report.seconds += run.solution.report.seconds;
-        run.solution = crate::solver::ShootingSolution { report, ..fine };
-    }
+    refine(robot, path, q0, qd0, opts, &mut run)?;
     Ok(run)
+}
+
+/// The refinement of a converged run: Newton again from its nodes with
+/// `opts.refine_substeps` RK4 steps per segment, when that exceeds `opts.shooting.substeps`.
+pub fn refine(
+    robot: &Robot,
+    path: &TaskPath,
+    q0: &[f64],
+    qd0: &[f64],
+    opts: &RrodmOptions,
+    run: &mut RrodmRun,
+) -> Result<()> {
+    if opts.refine_substeps <= opts.shooting.substeps {
+        return Ok(());
+    }
+    let p = RrodmProblem { robot, path, weights: opts.weights.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
+    let o = crate::solver::ShootingOptions { substeps: opts.refine_substeps, ..opts.shooting.clone() };
+    let fine = crate::solver::shoot(&p, &p, &run.times, run.solution.nodes.clone(), &o)?;
+    let change = fine.nodes.iter().zip(&run.solution.nodes).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max);
+    run.total_iterations += fine.report.iterations;
+    run.refinement = Some((opts.refine_substeps, fine.report.iterations, change));
+    let mut report = fine.report.clone();
+    report.seconds += run.solution.report.seconds;
+    run.solution = crate::solver::ShootingSolution { report, ..fine };
+    Ok(())
+}
+
+/// A run for `to` by [`weight_homotopy`] from a solution (`nodes` at `times`) for the weights
+/// `from`; `label` names where the nodes came from.
+#[allow(clippy::too_many_arguments)]
+pub fn continue_in_weights(
+    robot: &Robot,
+    path: &TaskPath,
+    q0: &[f64],
+    qd0: &[f64],
+    times: Vec<f64>,
+    shooting: &crate::solver::ShootingOptions,
+    from: &Weights,
+    to: &Weights,
+    nodes: Vec<DVector<f64>>,
+    label: &str,
+) -> Result<RrodmRun> {
+    let (solution, steps) = weight_homotopy(robot, path, q0, qd0, &times, shooting, from, to, nodes, HALVINGS)?;
+    let total_iterations = steps.iter().map(|x| x.1).sum();
+    let guess = if steps.len() > 1 { format!("{label} in {} weight steps", steps.len()) } else { label.to_string() };
+    Ok(RrodmRun {
+        coarse_report: solution.report.clone(),
+        solution,
+        times,
+        continuation: steps,
+        seed_seconds: 0.0,
+        total_iterations,
+        refinement: None,
+        guess,
+        tried: Vec::new(),
+    })
 }
 
 /// Weights a fraction `t` of the way from `a` to `b`: geometric in every entry (linear where an

@@ -316,11 +316,11 @@ pub fn conjugate_point_test(
     for (c, &i) in order.iter().take(m0).enumerate() {
         x.set_column(c, &eig.eigenvectors.column(i));
     }
-    // Orthonormal columns: |det Y| ≤ 1, and its sign relative to t_f is what counts.
-    let det_y = |x: &DMatrix<f64>| (&j0 * x).determinant();
+    // Orthonormal columns; the sign of det Y relative to t_f is what counts.
     let mut sign = 1.0f64;
-    let reference = det_y(&x).signum();
-    let mut margin = (&j0 * &x).singular_values().min();
+    let y_f = &j0 * &x;
+    let reference = y_f.determinant().signum();
+    let mut margin = y_f.singular_values().min();
     let mut t_after = times[k];
     for i in (0..k).rev() {
         let seg = rk4(rhs, times[i], times[i + 1], &nodes[i], substeps, true, true)?;
