@@ -68,9 +68,13 @@ impl Scenario {
 
     /// Replaces the sample count (`--samples`).
     pub fn with_samples(mut self, samples: usize) -> Result<Self> {
-        if samples < 2 {
-            let what = if matches!(self.method, Method::Rrodm(_)) { "a node count" } else { "a sample count" };
-            return Err(Error::Scenario { name: self.name, reason: format!("{what} of {samples}: need at least 2") });
+        let (what, least) =
+            if matches!(self.method, Method::Rrodm(_)) { ("a node count", 3) } else { ("a sample count", 2) };
+        if samples < least {
+            return Err(Error::Scenario {
+                name: self.name,
+                reason: format!("{what} of {samples}: need at least {least}"),
+            });
         }
         self.samples = samples;
         if let Method::Rrodm(o) = &mut self.method {
@@ -485,11 +489,15 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
                     return Err(bad(format!("[rrodm] {what}: {x} is not a positive multiplier")));
                 }
             }
+            let substeps = r.substeps.unwrap_or(10);
+            if substeps == 0 {
+                return Err(bad("[rrodm] substeps = 0: need at least 1 RK4 step per segment".into()));
+            }
             Method::Rrodm(RrodmOptions {
                 weights,
-                segments: file.samples.unwrap_or(31).max(2) - 1,
+                segments: samples.saturating_sub(1), // at least 2: checked by with_samples below
                 shooting: ShootingOptions {
-                    substeps: r.substeps.unwrap_or(10).max(1),
+                    substeps,
                     max_iterations: r.max_iterations.unwrap_or(60),
                     damping,
                     ..Default::default()

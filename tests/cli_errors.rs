@@ -307,6 +307,26 @@ fn rrodm_node_count_of_one() {
 }
 
 #[test]
+fn rrodm_node_count_of_two_and_zero_substeps() {
+    let out = temp_out("nodes2");
+    fails_with(
+        &["rrodm", "--scenario", "planar-rrodm", "--samples", "2", "--out", out.to_str().unwrap()],
+        "a node count of 2: need at least 3",
+    );
+    let base = std::fs::read_to_string(data("rrodm_indefinite.toml")).unwrap().replace("-0.002", "0.002");
+    for (edit, needle) in [
+        (base.replace("[rrodm]", "[rrodm]\nsubsteps = 0"), "substeps = 0"),
+        (base.replace("samples = 11", "samples = 2"), "a node count of 2: need at least 3"),
+    ] {
+        let file = std::env::temp_dir().join(format!("dexplore-bad-rrodm-{}.toml", std::process::id()));
+        std::fs::write(&file, edit).unwrap();
+        fails_with(&["rrodm", "--scenario", file.to_str().unwrap(), "--out", out.to_str().unwrap()], needle);
+        std::fs::remove_file(&file).ok();
+    }
+    assert!(!out.exists());
+}
+
+#[test]
 fn rrodm_that_newton_cannot_solve_reports_the_residual() {
     let out = temp_out("unsolvable");
     fails_with(
