@@ -168,6 +168,7 @@ pub fn builtin_scenario(name: &str) -> Option<Scenario> {
                     tracking_continuation: vec![10.0, 100.0],
                     initial_velocity: None,
                     refine_substeps: 0,
+                    descent: Default::default(),
                 }),
                 robot,
             }
@@ -175,6 +176,8 @@ pub fn builtin_scenario(name: &str) -> Option<Scenario> {
         "rediestro-rrodm" => {
             // §5.4: from home at rest along a line to (0.1618, 0.3314, 0.4747), orientation fixed;
             // W₁ = W₂ = 1500 I, R⁻¹ = 50 I, S = 2000 I, Q = 0.01 I; nodes every 1/30 s; gravity on.
+            // The direct method from the pseudoinverse motion reaches a certified minimum with
+            // P = 24.49; from the RROKM motion another, with P = 63.14 (measured).
             let (robot, home, p, r) = home_pose();
             Scenario {
                 name: name.into(),
@@ -186,13 +189,14 @@ pub fn builtin_scenario(name: &str) -> Option<Scenario> {
                     weights: Weights::scalar(7, 6, 0.01, 1.0 / 50.0, 2000.0, 1500.0, 1500.0),
                     segments: 30,
                     shooting: ShootingOptions { damping: Damping::Residual, max_iterations: 120, ..Default::default() },
-                    seed: SeedKind::Rrokm,
+                    seed: SeedKind::Pinv,
                     continuation: vec![0.01, 0.003, 0.001],
                     tracking_continuation: vec![10.0, 100.0],
                     initial_velocity: None,
                     // RK4 with 10 steps per 1/30 s segment misses the fast wrist modes by ~5e-5 rad;
                     // 30 steps bring the motion within 1e-6 rad of its continuous dynamics.
                     refine_substeps: 30,
+                    descent: Default::default(),
                 }),
             }
         }
@@ -232,6 +236,7 @@ struct RrodmEntry {
     tracking_continuation: Option<Vec<f64>>,
     qdot_rad: Option<Vec<f64>>,
     refine_substeps: Option<usize>,
+    direct_iterations: Option<usize>,
 }
 
 /// A diagonal weight: a scalar multiple of I or the diagonal itself.
@@ -474,7 +479,10 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
                 w2: need(&r.w2, "w2", m)?,
             };
             weights.check(n, m)?;
-            let seed = match r.seed.as_deref().unwrap_or("rrokm") {
+            // The direct method builds the guess from the kinematic motion's torques, so the
+            // smooth pseudoinverse motion is the default (RROKM's can fold, and costs an SQP
+            // per sample).
+            let seed = match r.seed.as_deref().unwrap_or("pinv") {
                 "rrokm" => SeedKind::Rrokm,
                 "pinv" => SeedKind::Pinv,
                 x => return Err(bad(format!("[rrodm] seed `{x}` is not rrokm or pinv"))),
@@ -507,6 +515,10 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
                 tracking_continuation: r.tracking_continuation.clone().unwrap_or_else(|| vec![10.0, 100.0]),
                 initial_velocity: r.qdot_rad.clone(),
                 refine_substeps: r.refine_substeps.unwrap_or(0),
+                descent: crate::resolve::direct::DescentOptions {
+                    max_iterations: r.direct_iterations.unwrap_or(1000),
+                    ..Default::default()
+                },
             })
         }
         m => return Err(bad(format!("method `{m}` is not rrokm, local or rrodm"))),

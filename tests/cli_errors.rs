@@ -337,6 +337,27 @@ fn rrodm_that_newton_cannot_solve_reports_the_residual() {
 }
 
 #[test]
+fn rrodm_with_weights_too_stiff_for_the_arm_names_r_and_the_factor() {
+    let out = temp_out("too-stiff");
+    let (code, _, stderr) =
+        dexplore(&["rrodm", "--scenario", data("rrodm_too_stiff.toml").to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.contains("too stiff") && stderr.contains("raise R"), "{stderr}");
+    assert!(stderr.contains("shooting segments (at most 400)"), "{stderr}");
+    // The rate against the scaling law from another run: with R = 0.02 the iiwa's fastest mode
+    // grows at about 400/s (measured), so with R 10⁵ times smaller at about 400 · 10^(5/4) ≈ 7100/s.
+    let rate: f64 = stderr
+        .split("growing at ")
+        .nth(1)
+        .and_then(|t| t.split("/s").next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no rate in {stderr}"));
+    assert!((3500.0..14000.0).contains(&rate), "rate {rate}/s");
+    assert!(!out.exists(), "nothing half-written");
+}
+
+#[test]
 fn rrodm_writes_the_spec_outputs() {
     let out = temp_out("rrodm-ok");
     let (code, _, stderr) = dexplore(&["rrodm", "--scenario", "planar-rrodm", "--out", out.to_str().unwrap()]);

@@ -174,7 +174,11 @@ fn newton_converges_quadratically_on_all_four_builtin_runs() {
         assert!(k >= 3, "{name}: {res:?}");
         let (a, b) = (res[k - 3], res[k - 2]);
         assert!(b <= 10.0 * a.powf(1.5) || b < 1e-7, "{name} Q×{qs}: not quadratic near the end: {res:?}");
-        assert!(last <= 10.0 * b.powf(1.5) || last < 1e-12, "{name} Q×{qs}: not quadratic at the end: {res:?}");
+        // (Below 1e-7 the last step meets the rounding floor of the scaled residual, ~1e-11.)
+        assert!(
+            last <= 10.0 * b.powf(1.5) || last < 1e-12 || (b < 1e-7 && last < 1e-10),
+            "{name} Q×{qs}: not quadratic at the end: {res:?}"
+        );
     }
 }
 
@@ -249,21 +253,16 @@ fn returned_torques_reproduce_the_motion_and_are_optimal() {
 }
 
 /// A REDIESTRO line on which Newton fails from the kinematic guess (directly and with
-/// continuation in Q): continuation in S solves it, and the result passes the same independent
-/// checks of optimality.
+/// continuation in Q; continuation in S solved it before the direct method): the direct method's
+/// guess solves it, and the result passes the same independent checks of optimality.
 #[test]
-fn continuation_in_s_solves_a_line_the_kinematic_guess_cannot() {
+fn the_direct_method_solves_a_line_the_kinematic_guess_cannot() {
     let mut s = builtin_scenario("rediestro-rrodm").unwrap();
     let start = s.path.at(0.0);
     s.path = TaskPath::line(start.p, nalgebra::Vector3::new(0.2382, 0.1739, 0.2380), start.r, 1.0);
     let o = rrodm_options(&s, None).unwrap();
     let r = solve_rrodm(&s, o, &CpuEvaluator::new()).unwrap();
-    assert!(
-        r.run.continuation.first().is_some_and(|c| c.0.starts_with("S ×")),
-        "expected continuation in S, got {:?} ({})",
-        r.run.continuation,
-        r.run.guess
-    );
+    assert!(r.run.guess.starts_with("direct"), "expected the direct method's guess, got {}", r.run.guess);
     check_optimal("rediestro line", 1.0, &s, &r, [3e-3, 1e-3, 3e-4]);
 }
 
@@ -286,13 +285,19 @@ fn a_line_whose_rrokm_guess_folds_is_solved_from_the_pseudoinverse_guess() {
 /// The returned torques, simulated by an independent integrator, reproduce the motion and P, and
 /// smooth perturbations of them raise P by O(ε²).
 fn check_optimal(name: &str, qs: f64, s: &Scenario, r: &RrodmResult, eps: [f64; 3]) {
+    check_optimal_within(name, qs, s, r, eps, 1e-6)
+}
+
+/// [`check_optimal`] with the largest joint-angle difference allowed between the returned motion
+/// and its independent re-simulation.
+fn check_optimal_within(name: &str, qs: f64, s: &Scenario, r: &RrodmResult, eps: [f64; 3], motion_tol: f64) {
     {
         let n = s.robot.dof();
         let zero = |_t: f64| vec![0.0; n];
         let (q, p0) = simulate(s, r, 0.0, &zero);
         let worst =
             q.iter().zip(&r.samples).map(|(a, b)| amax(a.iter().zip(&b.q).map(|(x, y)| x - y))).fold(0.0, f64::max);
-        assert!(worst <= 1e-6, "{name} Q×{qs}: the simulated torques miss the returned motion by {worst} rad");
+        assert!(worst <= motion_tol, "{name} Q×{qs}: the simulated torques miss the returned motion by {worst} rad");
         assert!(
             (p0 - r.metrics.objective).abs() <= 1e-5 * (1.0 + p0.abs()),
             "{name}: P {p0} vs reported {}",
@@ -351,29 +356,54 @@ fn the_dci_weight_changes_the_objective_in_the_expected_direction() {
 
 #[test]
 fn the_certificate_tells_the_saddle_from_the_minimum() {
-    use dexplore::commands::continue_from;
+    use dexplore::commands::solve_rrodm_with;
+    use dexplore::resolve::rrodm::{SeedKind, kinematic_guess};
     use dexplore::solver::Certificate;
     for (name, qs, _, r) in runs() {
         eprintln!("{name} Q×{qs}: P = {:.4}, {:?}", r.metrics.objective, r.certificate);
-        if name == "planar-rrodm" {
-            // Both planar runs are minima (check_optimal confirms it with perturbations).
-            assert!(matches!(r.certificate, Certificate::LocalMinimum { .. }), "{name} Q×{qs}: {:?}", r.certificate);
-        }
+        // Every default solve is a certified minimum (check_optimal confirms some with perturbations).
+        assert!(matches!(r.certificate, Certificate::LocalMinimum { .. }), "{name} Q×{qs}: {:?}", r.certificate);
     }
-    // REDIESTRO without DCI from the default guess: the second variation has a conjugate point.
-    let (_, _, s, direct) = runs().iter().find(|r| r.0 == "rediestro-rrodm" && r.1 == 0.0).unwrap();
-    let (_, _, _, with) = runs().iter().find(|r| r.0 == "rediestro-rrodm" && r.1 == 1.0).unwrap();
-    assert!(matches!(direct.certificate, Certificate::ConjugatePoint { .. }), "{:?}", direct.certificate);
-    // The Q = 0 motion reached from the Q = 0.01 solution by continuation: a lower P for the
-    // same weights (so the saddle was not the best motion; independent of the Jacobi test), and
-    // a certified minimum.
-    let cont = continue_from(s, with, rrodm_options(s, Some(0.0)).unwrap()).unwrap();
-    eprintln!("continued: P = {:.4}, {:?}", cont.metrics.objective, cont.certificate);
+    // REDIESTRO without DCI, Newton from the kinematic (RROKM) guess alone: it converges to a
+    // stationary point whose second variation has a conjugate point, with a P far above the
+    // default solve's certified minimum for the same weights (so it is not the best motion,
+    // independently of the Jacobi test).
+    let (_, _, s, best) = runs().iter().find(|r| r.0 == "rediestro-rrodm" && r.1 == 0.0).unwrap();
+    let o = rrodm_options(s, Some(0.0)).unwrap();
+    let q0 = best.q0.clone();
+    let guess = kinematic_guess(&s.robot, &s.path, &q0, &o.weights, SeedKind::Rrokm, &best.run.times, 10).unwrap();
+    let o = dexplore::resolve::rrodm::RrodmOptions { segments: best.run.times.len() - 1, refine_substeps: 0, ..o };
+    let saddle = solve_rrodm_with(s, o, &CpuEvaluator::new(), None, &[("kinematic (rrokm)".into(), guess)]).unwrap();
+    eprintln!("from the kinematic guess: P = {:.4}, {:?}", saddle.metrics.objective, saddle.certificate);
+    assert!(matches!(saddle.certificate, Certificate::ConjugatePoint { .. }), "{:?}", saddle.certificate);
     assert!(
-        cont.metrics.objective < direct.metrics.objective - 1e-3,
+        best.metrics.objective < saddle.metrics.objective - 1.0,
         "{} vs {}",
-        cont.metrics.objective,
-        direct.metrics.objective
+        best.metrics.objective,
+        saddle.metrics.objective
     );
-    assert!(matches!(cont.certificate, Certificate::LocalMinimum { .. }), "{:?}", cont.certificate);
+}
+
+/// Arms nobody tuned for (issue 10): the Panda (line, pose and position task) and the KUKA LBR
+/// iiwa 14 (line, pose task), vendored public URDFs, REDIESTRO's weights: a certified minimum,
+/// the torques re-simulated by an independent integrator, and O(ε²) perturbations.
+#[test]
+fn rrodm_converges_on_arms_nobody_tuned_for() {
+    use dexplore::solver::Certificate;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    for file in ["panda/line_pose.toml", "iiwa14/line_pose.toml", "panda/line_position.toml"] {
+        let s = dexplore::scenario::load_scenario(dir.join(file).to_str().unwrap()).unwrap();
+        let o = rrodm_options(&s, None).unwrap();
+        let r = solve_rrodm(&s, o, &CpuEvaluator::new()).unwrap_or_else(|e| panic!("{file}: {e}"));
+        eprintln!(
+            "{file}: P = {:.4} in {:.1} s, {} ({:?}), grid {:?}",
+            r.metrics.objective, r.seconds_total, r.run.guess, r.certificate, r.run.grid
+        );
+        assert!(matches!(r.certificate, Certificate::LocalMinimum { .. }), "{file}: {:?}", r.certificate);
+        // Light wrists: P grows tenfold already at ε = 1e-3, so the quadratic regime is probed
+        // lower. The motion within 1e-5 rad of the re-simulation: the Panda's position-task
+        // optimum spins the flange joint at up to 5 rad/s, and its refined RK4 motion differs
+        // from the independent integrator's by 2.6e-6 rad (measured; the built-ins by < 1e-6).
+        check_optimal_within(file, 1.0, &s, &r, [3e-5, 1e-5, 3e-6], 1e-5);
+    }
 }

@@ -101,7 +101,7 @@ fn finish(
     let samples = problem.samples(&run.solution.trajectory)?;
     let metrics = problem.metrics(&samples);
     // The final integrator: the refinement's steps when there was one.
-    let substeps = run.refinement.map_or(options.shooting.substeps, |r| r.0);
+    let substeps = run.refinement.map_or(run.substeps, |r| r.0);
     let certificate =
         crate::solver::conjugate_point_test(&problem, &problem, &run.times, &run.solution.nodes, substeps)?;
     let seconds_total = start.elapsed().as_secs_f64();
@@ -273,8 +273,23 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_js
         "robot": robot.name,
         "method": "rrodm",
         "weights": r.options.weights,
-        "segments": r.options.segments,
-        "substeps": r.options.shooting.substeps,
+        "segments": r.run.times.len() - 1,
+        "substeps": r.run.substeps,
+        "grid": r.run.grid.map(|g| json!({
+            "segments": g.segments,
+            "substeps": g.substeps,
+            "growth_rate": g.growth_rate,
+            "spectral_radius": g.spectral_radius,
+            "refine_substeps": g.refine_substeps,
+            "rule": format!(
+                "segments with (max Re λ)·h ≤ {} and RK4 steps with |λ|·h ≤ {} (refined to {}) for the eigenvalues λ of ∂f/∂z along the direct method's motion, never coarser than the scenario's {} × {}",
+                crate::resolve::rrodm::MAX_SEGMENT_GROWTH_EXPONENT,
+                crate::resolve::rrodm::MAX_STEP_EXPONENT,
+                crate::resolve::rrodm::MAX_REFINE_STEP_EXPONENT,
+                r.options.segments,
+                r.options.shooting.substeps
+            ),
+        })),
         "seed": r.options.seed,
         "initial_guess": r.run.guess,
         "guesses_tried": r.run.tried.iter().map(|(l, o)| json!({"guess": l, "outcome": o})).collect::<Vec<_>>(),

@@ -71,6 +71,7 @@ fn header(grid: &Grid) -> Vec<String> {
             "id",
             "objective",
             "guess",
+            "certificate",
         ]
         .map(String::from),
     );
@@ -94,10 +95,17 @@ pub fn read_rows(path: &Path) -> Result<(Vec<String>, Vec<BTreeMap<String, Strin
     Ok((head, rows))
 }
 
+/// The `certificate` of a row whose second variation has no conjugate point.
+const CERTIFIED: &str = "local minimum";
+
 fn objectives(rows: &[BTreeMap<String, String>]) -> Vec<Vec<f64>> {
     rows.iter()
         .map(|r| {
-            if r.get("converged").map(String::as_str) != Some("true") {
+            // The front holds certified minima only (a saddle of the necessary conditions is not
+            // an optimal trade-off, whatever its objectives).
+            if r.get("converged").map(String::as_str) != Some("true")
+                || r.get("certificate").map(String::as_str) != Some(CERTIFIED)
+            {
                 return vec![f64::NAN; 3];
             }
             FRONT.iter().map(|k| r.get(*k).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)).collect()
@@ -140,7 +148,8 @@ fn finish(dir: &Path, grid: &Grid, identity: &SweepIdentity, elapsed: f64) -> Re
             (true, true),
         )?;
     }
-    let converged = objs.iter().filter(|o| o[0].is_finite()).count();
+    let converged = rows.iter().filter(|r| r.get("converged").map(String::as_str) == Some("true")).count();
+    let certified = objs.iter().filter(|o| o[0].is_finite()).count();
     // A merged sweep has no wall clock of its own: report the points' summed solve time.
     let elapsed = if elapsed > 0.0 {
         elapsed
@@ -152,6 +161,8 @@ fn finish(dir: &Path, grid: &Grid, identity: &SweepIdentity, elapsed: f64) -> Re
         "sweep": identity,
         "points": rows.len(),
         "converged": converged,
+        "certified": certified,
+        "not_certified": converged - certified,
         "front": front.len(),
         "thesis_point": thesis,
         "thesis_on_front": thesis_on_front,
@@ -375,12 +386,24 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                                 .iter()
                                 .map(|x| fmt_number(*x)),
                         );
-                        fields.extend([p.to_string(), fmt_number(m.objective), r.guess.replace(',', ";")]);
+                        let certificate = crate::solver::conjugate_point_test(
+                            &problem,
+                            &problem,
+                            &r.times,
+                            &r.solution.nodes,
+                            r.substeps,
+                        )?;
+                        fields.extend([
+                            p.to_string(),
+                            fmt_number(m.objective),
+                            r.guess.replace(',', ";"),
+                            certificate.describe(),
+                        ]);
                     }
                     Err(_) => {
                         fields.extend(["false".into(), "0".into(), fmt_number(seconds)]);
                         fields.extend(std::iter::repeat_n("nan".to_string(), 6));
-                        fields.extend([p.to_string(), "nan".into(), "none".into()]);
+                        fields.extend([p.to_string(), "nan".into(), "none".into(), "none".into()]);
                     }
                 }
                 if is_owned {

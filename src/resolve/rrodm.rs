@@ -374,6 +374,8 @@ pub struct RrodmOptions {
     pub tracking_continuation: Vec<f64>,
     /// q̇(t₀) (default: at rest).
     pub initial_velocity: Option<Vec<f64>>,
+    /// The direct method that builds the first guess.
+    pub descent: super::direct::DescentOptions,
     /// After convergence, solve again with this many RK4 steps per segment from the converged
     /// nodes (a few Newton iterations) when it exceeds `shooting.substeps`: the accuracy of a fine
     /// integrator for the price of a coarse one's iterations.
@@ -402,6 +404,91 @@ pub struct RrodmRun {
     pub guess: String,
     /// Guesses tried before it (label, outcome).
     pub tried: Vec<(String, String)>,
+    /// Iterations of the direct method ([`super::direct::descend`]) that built the guess (0: none).
+    pub descent_iterations: usize,
+    /// RK4 steps per segment of `solution` (before any refinement).
+    pub substeps: usize,
+    /// The discretization chosen for the problem, when the direct method ran.
+    pub grid: Option<Grid>,
+}
+
+/// The multiple-shooting grid chosen by [`adapted_grid`].
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Grid {
+    /// Segments.
+    pub segments: usize,
+    /// RK4 steps per segment.
+    pub substeps: usize,
+    /// The largest real part of an eigenvalue of ∂f/∂z along the guess (1/s): the rate of the
+    /// fastest growing mode of the state–costate system.
+    pub growth_rate: f64,
+    /// The largest eigenvalue modulus (1/s), which sets the RK4 step.
+    pub spectral_radius: f64,
+    /// RK4 steps per segment of the refinement (see [`RrodmOptions::refine_substeps`]).
+    pub refine_substeps: usize,
+}
+
+/// The largest growth e^{(max Re λ)·h} of a mode over one segment that [`adapted_grid`] allows.
+pub const MAX_SEGMENT_GROWTH_EXPONENT: f64 = 6.0;
+/// The largest |λ|·h over one RK4 step that [`adapted_grid`] allows.
+pub const MAX_STEP_EXPONENT: f64 = 0.6;
+/// The largest |λ|·h over one RK4 step of the refinement: ten times finer, which brings the
+/// motion within ~1e-6 rad of its continuous dynamics (measured on REDIESTRO, |λ| ≈ 55/s, where
+/// 30 steps per 1/30 s segment, |λ|h = 0.06, do).
+pub const MAX_REFINE_STEP_EXPONENT: f64 = 0.06;
+/// The most segments [`adapted_grid`] chooses before calling the problem too stiff.
+pub const MAX_SEGMENTS: usize = 400;
+
+/// The classic multiple-shooting rule (Stoer & Bulirsch §7.3.5; Bock & Plitt 1984): segments
+/// short enough that no mode of the linearized state–costate system grows by more than
+/// e^6 ≈ 400 over one (so the Newton matrix stays well conditioned and its linear model
+/// holds), and RK4 steps with |λ|h ≤ 0.6 for every eigenvalue λ of ∂f/∂z (well inside RK4's
+/// stability region, accurate to ~1e-4 per step on the fastest mode), refined after convergence
+/// to |λ|h ≤ 0.06 (see [`MAX_REFINE_STEP_EXPONENT`]). The eigenvalues are those
+/// of ∂f/∂z at the node guesses. Never coarser than the scenario's grid. A problem whose fastest
+/// mode needs more than [`MAX_SEGMENTS`] segments is too stiff: the error names R, the weight
+/// that sets the costates' gain on the accelerations (−M⁻¹R⁻¹M⁻¹), and the factor by which
+/// raising it would bring the grid within the limit (the rate scales as R^(−1/4)).
+pub fn adapted_grid(
+    problem: &RrodmProblem,
+    times: &[f64],
+    nodes: &[DVector<f64>],
+    segments: usize,
+    substeps: usize,
+) -> Result<Grid> {
+    let duration = times[times.len() - 1] - times[0];
+    let (mut growth, mut radius) = (0.0f64, 0.0f64);
+    for (t, z) in times.iter().zip(nodes) {
+        let (_, j) = problem.f_jac(*t, z)?;
+        for e in j.complex_eigenvalues().iter() {
+            growth = growth.max(e.re);
+            radius = radius.max(e.norm());
+        }
+    }
+    // A motion with modes beyond 1e6/s is a guess gone astray, not a property of the weights.
+    if !(growth.is_finite() && radius.is_finite() && radius < 1e6) {
+        return Err(Error::invalid(
+            "multiple-shooting grid",
+            format!("the guess is unusable (∂f/∂z has an eigenvalue of modulus {radius:e}/s)"),
+        ));
+    }
+    let need = (growth * duration / MAX_SEGMENT_GROWTH_EXPONENT).ceil() as usize;
+    if need > MAX_SEGMENTS {
+        let factor = (need as f64 / MAX_SEGMENTS as f64).powi(4);
+        return Err(Error::invalid(
+            "weights",
+            format!(
+                "too stiff for this arm: the state–costate system has a mode growing at {growth:.0}/s, which \
+                 needs {need} shooting segments (at most {MAX_SEGMENTS}); raise R (the torque weight) at least \
+                 {factor:.1}× (the rate scales as R^(-1/4)), or lower S, W1, W2"
+            ),
+        ));
+    }
+    let segments = segments.max(need);
+    let h = duration / segments as f64;
+    let substeps = substeps.max((radius * h / MAX_STEP_EXPONENT).ceil() as usize);
+    let refine_substeps = (radius * h / MAX_REFINE_STEP_EXPONENT).ceil() as usize;
+    Ok(Grid { segments, substeps, growth_rate: growth, spectral_radius: radius, refine_substeps })
 }
 
 /// Central finite differences of samples on a uniform grid (second-order one-sided at the ends),
@@ -467,6 +554,57 @@ pub fn kinematic_guess(
     let fine: Vec<f64> = (0..=k * substeps).map(|i| path.duration * i as f64 / (k * substeps) as f64).collect();
     let qs = kinematic_motion(robot, path, q0, seed, &fine)?;
     guess_from_motion(robot, weights, &qs, fine[1] - fine[0], substeps)
+}
+
+/// A guess from the direct method ([`super::direct::descend`]): the torques of the kinematic
+/// motion of `seed` (inverse dynamics at the midpoint of every RK4 step of the shooting grid)
+/// lowered by L-BFGS on the discretized P; the states and discrete costates at the nodes.
+#[allow(clippy::too_many_arguments)]
+pub fn descent_guess(
+    robot: &Robot,
+    path: &TaskPath,
+    q0: &[f64],
+    qd0: &[f64],
+    weights: &Weights,
+    seed: SeedKind,
+    times: &[f64],
+    substeps: usize,
+    opts: &super::direct::DescentOptions,
+) -> Result<(Vec<DVector<f64>>, super::direct::Descent)> {
+    let k = times.len() - 1;
+    let fine: Vec<f64> = (0..=k * substeps).map(|i| path.duration * i as f64 / (k * substeps) as f64).collect();
+    let qs = kinematic_motion(robot, path, q0, seed, &fine)?;
+    let h = fine[1] - fine[0];
+    let q: Vec<DVector<f64>> = qs.iter().map(|x| DVector::from_column_slice(x)).collect();
+    let v = derivative(&q, h);
+    let a = derivative(&v, h);
+    let tau: Vec<DVector<f64>> = (0..q.len())
+        .map(|i| inverse_dynamics_at(robot, &forward(robot, q[i].as_slice()), v[i].as_slice(), a[i].as_slice(), true))
+        .collect();
+    let mid: Vec<DVector<f64>> = (0..q.len() - 1).map(|i| (&tau[i] + &tau[i + 1]) * 0.5).collect();
+    let p = RrodmProblem { robot, path, weights: weights.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
+    let d = super::direct::descend(&p, &fine, mid, opts)?;
+    Ok((super::direct::nodes(&d, substeps), d))
+}
+
+/// [`descent_guess`] again on a finer grid (`segments` × `substeps` steps), from the torques of
+/// a descent `d` on another grid (each new step takes the torque of the old step it starts in).
+pub fn refine_descent(
+    problem: &RrodmProblem,
+    d: &super::direct::Descent,
+    segments: usize,
+    substeps: usize,
+    opts: &super::direct::DescentOptions,
+) -> Result<(Vec<DVector<f64>>, super::direct::Descent)> {
+    let duration = problem.path.duration;
+    let steps = segments * substeps;
+    let fine: Vec<f64> = (0..=steps).map(|i| duration * i as f64 / steps as f64).collect();
+    let old = d.torques.len();
+    let tau = (0..steps)
+        .map(|i| d.torques[(((i as f64 + 0.5) / steps as f64 * old as f64) as usize).min(old - 1)].clone())
+        .collect();
+    let d = super::direct::descend(problem, &fine, tau, opts)?;
+    Ok((super::direct::nodes(&d, substeps), d))
 }
 
 /// Node guesses from a kinematic motion sampled every `h` seconds (the nodes every `every`
@@ -568,6 +706,9 @@ pub fn rrodm_with(
                         refinement: None,
                         guess: label.clone(),
                         tried: Vec::new(),
+                        descent_iterations: 0,
+                        substeps: opts.shooting.substeps,
+                        grid: None,
                     };
                     best = Some((p, run));
                 }
@@ -593,6 +734,9 @@ pub fn rrodm_with(
                         refinement: None,
                         guess: format!("{} with continuation in S from × {m}", guesses[0].0),
                         tried: Vec::new(),
+                        descent_iterations: 0,
+                        substeps: opts.shooting.substeps,
+                        grid: None,
                     },
                 ));
             }
@@ -616,13 +760,15 @@ pub fn rrodm_with(
             });
         }
     };
+    tried.append(&mut run.tried);
     run.tried = tried;
     refine(robot, path, q0, qd0, opts, &mut run)?;
     Ok(run)
 }
 
 /// The refinement of a converged run: Newton again from its nodes with
-/// `opts.refine_substeps` RK4 steps per segment, when that exceeds `opts.shooting.substeps`.
+/// `opts.refine_substeps` RK4 steps per segment, or the grid's ([`Grid::refine_substeps`]) where
+/// more, when that exceeds the run's.
 pub fn refine(
     robot: &Robot,
     path: &TaskPath,
@@ -631,15 +777,16 @@ pub fn refine(
     opts: &RrodmOptions,
     run: &mut RrodmRun,
 ) -> Result<()> {
-    if opts.refine_substeps <= opts.shooting.substeps {
+    let target = run.grid.map_or(opts.refine_substeps, |g| g.refine_substeps.max(opts.refine_substeps));
+    if target <= run.substeps {
         return Ok(());
     }
     let p = RrodmProblem { robot, path, weights: opts.weights.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
-    let o = crate::solver::ShootingOptions { substeps: opts.refine_substeps, ..opts.shooting.clone() };
+    let o = crate::solver::ShootingOptions { substeps: target, ..opts.shooting.clone() };
     let fine = crate::solver::shoot(&p, &p, &run.times, run.solution.nodes.clone(), &o)?;
     let change = fine.nodes.iter().zip(&run.solution.nodes).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max);
     run.total_iterations += fine.report.iterations;
-    run.refinement = Some((opts.refine_substeps, fine.report.iterations, change));
+    run.refinement = Some((target, fine.report.iterations, change));
     let mut report = fine.report.clone();
     report.seconds += run.solution.report.seconds;
     run.solution = crate::solver::ShootingSolution { report, ..fine };
@@ -674,6 +821,9 @@ pub fn continue_in_weights(
         refinement: None,
         guess,
         tried: Vec::new(),
+        descent_iterations: 0,
+        substeps: shooting.substeps,
+        grid: None,
     })
 }
 
@@ -781,18 +931,204 @@ fn tracking_continuation(
     Err(last)
 }
 
-/// The default chain ([`solve_chain`]) from the configured kinematic guess; where it fails from
-/// the RROKM guess, the same chain from the pseudoinverse guess. RROKM follows the M3-optimal
-/// branch of the self-motion, which can fold on the way: the motion then jumps between samples
-/// and its guess may not even integrate, while the pseudoinverse motion stays smooth (measured:
-/// one of the 50 REDIESTRO lines of `studies/seeding` is solved only this way).
+/// A converged run, its certificate and P.
+struct Candidate {
+    run: RrodmRun,
+    certified: bool,
+    objective: f64,
+}
+
+impl Candidate {
+    fn of(problem: &RrodmProblem, run: RrodmRun) -> Result<Self> {
+        let certified = matches!(
+            crate::solver::conjugate_point_test(problem, problem, &run.times, &run.solution.nodes, run.substeps)?,
+            crate::solver::Certificate::LocalMinimum { .. }
+        );
+        let objective = problem.metrics(&problem.samples(&run.solution.trajectory)?).objective;
+        Ok(Self { run, certified, objective })
+    }
+
+    /// Certified before not, then the lower P.
+    fn better_than(&self, other: &Candidate) -> bool {
+        (self.certified, -self.objective) > (other.certified, -other.objective)
+    }
+}
+
+/// The default solve: the direct method ([`descent_guess`]) from the configured seed's kinematic
+/// motion and Newton from its states and discrete costates; where that gives no certified
+/// minimum, the same from the other seed's motion; where neither does, the older chain
+/// ([`solve_chain`]: Newton from the kinematic guess, continuation in Q, then in S). Of all
+/// that converged, the certified solution with the lowest P is returned, else the lowest P.
 fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &RrodmOptions) -> Result<RrodmRun> {
-    match solve_chain(robot, path, q0, qd0, opts, opts.seed) {
-        Err(e @ (Error::NotConverged { .. } | Error::NotPositiveDefinite { .. } | Error::Singular { .. }))
-            if opts.seed == SeedKind::Rrokm =>
-        {
-            solve_chain(robot, path, q0, qd0, opts, SeedKind::Pinv)
-                .map_err(|e2| e2.with_context(format!("; and before that, from the RROKM guess: {e}")))
+    let (n, m) = (robot.dof(), robot.task_dim());
+    opts.weights.check(n, m)?;
+    robot.check_q("initial configuration", q0)?;
+    robot.check_q("initial velocity", qd0)?;
+    if opts.segments < 1 {
+        return Err(Error::invalid(
+            "shooting nodes",
+            format!("need at least 2 nodes (1 segment), got {}", opts.segments + 1),
+        ));
+    }
+    let times: Vec<f64> = (0..=opts.segments).map(|i| path.duration * i as f64 / opts.segments as f64).collect();
+    let problem = RrodmProblem { robot, path, weights: opts.weights.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
+    // Weights too stiff for any grid within the limits, told before any solve: the fastest mode
+    // along the pseudoinverse guess (the eigenvalues depend on the state far more than on the
+    // costates).
+    let kinematic = kinematic_guess(robot, path, q0, &opts.weights, SeedKind::Pinv, &times, opts.shooting.substeps)?;
+    if let Err(e @ Error::InvalidValue { .. }) =
+        adapted_grid(&problem, &times, &kinematic, opts.segments, opts.shooting.substeps)
+    {
+        if matches!(&e, Error::InvalidValue { what, .. } if what == "weights") {
+            return Err(e);
+        }
+    }
+    let other = if opts.seed == SeedKind::Rrokm { SeedKind::Pinv } else { SeedKind::Rrokm };
+    let mut best: Option<Candidate> = None;
+    let mut tried = Vec::new();
+    let mut spent = 0.0;
+    // The closest any attempt came (its final scaled residual) and the fastest mode seen.
+    let mut closest = f64::INFINITY;
+    let mut rate: Option<f64> = None;
+    let mut note = |e: &Error| {
+        if let Error::NotConverged { residual, .. } = e {
+            if residual.is_finite() {
+                closest = closest.min(*residual);
+            }
+        }
+    };
+    for seed in [opts.seed, other] {
+        if best.as_ref().is_some_and(|b| b.certified) {
+            break;
+        }
+        let label = format!("direct (iLQR) from the {} motion", format!("{seed:?}").to_lowercase());
+        let t = std::time::Instant::now();
+        let outcome = descent_guess(robot, path, q0, qd0, &opts.weights, seed, &times, opts.shooting.substeps, &opts.descent)
+            .and_then(|(nodes, d)| {
+                // The grid the problem needs, from the eigenvalues along the descent's motion.
+                let grid = adapted_grid(&problem, &times, &nodes, opts.segments, opts.shooting.substeps)?;
+                rate = Some(grid.growth_rate);
+                let (times, nodes, d) = if (grid.segments, grid.substeps) == (opts.segments, opts.shooting.substeps) {
+                    (times.clone(), nodes, d)
+                } else {
+                    let (nodes, d2) = refine_descent(&problem, &d, grid.segments, grid.substeps, &opts.descent)?;
+                    let t: Vec<f64> =
+                        (0..=grid.segments).map(|i| path.duration * i as f64 / grid.segments as f64).collect();
+                    (t, nodes, super::direct::Descent { iterations: d.iterations + d2.iterations, ..d2 })
+                };
+                let seconds = t.elapsed().as_secs_f64();
+                let shooting = crate::solver::ShootingOptions { substeps: grid.substeps, ..opts.shooting.clone() };
+                let solution = shoot_either(&problem, &times, nodes, &shooting)?;
+                Ok(RrodmRun {
+                    coarse_report: solution.report.clone(),
+                    total_iterations: solution.report.iterations,
+                    solution,
+                    times,
+                    continuation: Vec::new(),
+                    seed_seconds: seconds,
+                    refinement: None,
+                    guess: format!("{label}, {} iterations", d.iterations),
+                    tried: Vec::new(),
+                    descent_iterations: d.iterations,
+                    substeps: grid.substeps,
+                    grid: Some(grid),
+                })
+            })
+            .and_then(|run| Candidate::of(&problem, run));
+        spent += t.elapsed().as_secs_f64();
+        match outcome {
+            Ok(c) => {
+                tried.push((
+                    c.run.guess.clone(),
+                    format!(
+                        "converged in {} Newton iterations, P = {:.6}{}",
+                        c.run.total_iterations,
+                        c.objective,
+                        if c.certified { ", a local minimum" } else { ", not a minimum (conjugate point)" }
+                    ),
+                ));
+                if best.as_ref().is_none_or(|b| c.better_than(b)) {
+                    best = Some(c);
+                }
+            }
+            // Weights too stiff for any grid within the limits: the user's to change.
+            Err(e @ Error::InvalidValue { .. }) if matches!(&e, Error::InvalidValue { what, .. } if what == "weights") => {
+                return Err(e);
+            }
+            Err(e) => {
+                note(&e);
+                tried.push((label, format!("failed: {e}")));
+            }
+        }
+    }
+    if !best.as_ref().is_some_and(|b| b.certified) {
+        let t = std::time::Instant::now();
+        let chain = match solve_chain(robot, path, q0, qd0, opts, opts.seed) {
+            Err(e @ (Error::NotConverged { .. } | Error::NotPositiveDefinite { .. } | Error::Singular { .. }))
+                if opts.seed == SeedKind::Rrokm =>
+            {
+                solve_chain(robot, path, q0, qd0, opts, SeedKind::Pinv)
+                    .map_err(|e2| e2.with_context(format!("; and before that, from the RROKM guess: {e}")))
+            }
+            other => other,
+        };
+        spent += t.elapsed().as_secs_f64();
+        match chain.and_then(|run| Candidate::of(&problem, run)) {
+            Ok(c) => {
+                tried.push((c.run.guess.clone(), format!("converged, P = {:.6}", c.objective)));
+                if best.as_ref().is_none_or(|b| c.better_than(b)) {
+                    best = Some(c);
+                }
+            }
+            Err(e) => {
+                note(&e);
+                tried.push(("kinematic guess with continuation".into(), format!("failed: {e}")));
+            }
+        }
+    }
+    match best {
+        Some(c) => {
+            let mut run = c.run;
+            // The whole time of every attempt counts as the guess's.
+            run.seed_seconds = spent - run.coarse_report.seconds;
+            run.tried = tried;
+            Ok(run)
+        }
+        None => Err(Error::NotConverged {
+            solver: "RRODM (every guess)".into(),
+            iterations: opts.shooting.max_iterations,
+            residual: closest,
+            tolerance: opts.shooting.tolerance,
+            context: format!(
+                " after {spent:.1} s in all. To try: more shooting nodes (--samples, now {}), more iterations of \
+                 the direct method ([rrodm] direct_iterations, now {}) or of Newton (max_iterations, now {}){}. \
+                 Attempts: {}",
+                opts.segments + 1,
+                opts.descent.max_iterations,
+                opts.shooting.max_iterations,
+                rate.map_or(String::new(), |g| format!(
+                    ", or a larger R (the state–costate system's fastest mode grows at {g:.0}/s, as R^(-1/4))"
+                )),
+                tried.iter().map(|(l, o)| format!("{l}: {o}")).collect::<Vec<_>>().join("; ")
+            ),
+        }),
+    }
+}
+
+/// Newton with the natural monotonicity test, and if it stalls, again from the same guess with
+/// the residual test (measured: planar-rrodm converges in 17 iterations with the first and 36
+/// with the second from its kinematic guess; rediestro-rrodm stalls with the first and
+/// converges with the second).
+fn shoot_either(
+    p: &RrodmProblem,
+    times: &[f64],
+    g: Vec<DVector<f64>>,
+    o: &crate::solver::ShootingOptions,
+) -> Result<crate::solver::ShootingSolution> {
+    match crate::solver::shoot(p, p, times, g.clone(), o) {
+        Err(Error::NotConverged { .. }) if o.damping == crate::solver::Damping::Natural => {
+            let o = crate::solver::ShootingOptions { damping: crate::solver::Damping::Residual, ..o.clone() };
+            crate::solver::shoot(p, p, times, g, &o)
         }
         other => other,
     }
@@ -807,16 +1143,6 @@ fn solve_chain(
     opts: &RrodmOptions,
     seed: SeedKind,
 ) -> Result<RrodmRun> {
-    let (n, m) = (robot.dof(), robot.task_dim());
-    opts.weights.check(n, m)?;
-    robot.check_q("initial configuration", q0)?;
-    robot.check_q("initial velocity", qd0)?;
-    if opts.segments < 1 {
-        return Err(Error::invalid(
-            "shooting nodes",
-            format!("need at least 2 nodes (1 segment), got {}", opts.segments + 1),
-        ));
-    }
     let times: Vec<f64> = (0..=opts.segments).map(|i| path.duration * i as f64 / opts.segments as f64).collect();
     let t = std::time::Instant::now();
     let guess = kinematic_guess(robot, path, q0, &opts.weights, seed, &times, opts.shooting.substeps)?;
@@ -835,23 +1161,12 @@ fn solve_chain(
             refinement: None,
             guess,
             tried: Vec::new(),
+            descent_iterations: 0,
+            substeps: opts.shooting.substeps,
+            grid: None,
         }
     };
-    // Newton with the natural monotonicity test, and if it stalls, again from the seed with the
-    // residual test (measured: planar-rrodm converges in 17 iterations with the first and 36 with
-    // the second; rediestro-rrodm stalls with the first and converges with the second).
-    let shoot = |p: &RrodmProblem, g: Vec<DVector<f64>>| -> Result<crate::solver::ShootingSolution> {
-        match crate::solver::shoot(p, p, &times, g.clone(), &opts.shooting) {
-            Err(Error::NotConverged { .. }) if opts.shooting.damping == crate::solver::Damping::Natural => {
-                let o = crate::solver::ShootingOptions {
-                    damping: crate::solver::Damping::Residual,
-                    ..opts.shooting.clone()
-                };
-                crate::solver::shoot(p, p, &times, g, &o)
-            }
-            other => other,
-        }
-    };
+    let shoot = |p: &RrodmProblem, g: Vec<DVector<f64>>| shoot_either(p, &times, g, &opts.shooting);
     let first = match shoot(&problem(&opts.weights), guess.clone()) {
         Ok(solution) => return Ok(finish(solution, Vec::new(), label)),
         Err(e) => e,

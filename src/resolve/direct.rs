@@ -1,0 +1,511 @@
+//! A direct method for RRODM's problem (SPEC §5), used to put Newton into its basin: minimize
+//! P = φ + ∫ L dt over piecewise-constant torques τ_i (one per RK4 step of the shooting grid),
+//! the motion integrated forward by the same RK4 and the running cost by the trapezoidal rule,
+//! by iterative LQR ([`descend`]). Every accepted step lowers P, so it cannot stop on a saddle of
+//! the necessary conditions the way Newton's method can; it converges linearly where Newton
+//! converges quadratically, so it only builds the guess: the states at the nodes and the exact
+//! discrete adjoints ∂P/∂y_i there (reverse mode through every RK4 stage), which approximate the
+//! costates λ(t_i) (the gradient of the cost to go, Pontryagin).
+//!
+//! Why it is needed (measured): from a kinematic guess (a path-following motion, its
+//! inverse-dynamics torques and the costates they imply) Newton on the TPBVP stalls on the Panda
+//! (its optimum reconfigures the 4-dimensional null space of the position task under gravity:
+//! the elbow opens by 0.6 rad and the flange joint turns 5 rad within the second), and on
+//! REDIESTRO it lands on a minimum with P = 63.1 where one with P = 24.5 exists. From the
+//! direct method's guess Newton converges in 2–3 iterations on the thesis's runs.
+
+use super::rrodm::RrodmProblem;
+use super::task::task_error;
+use crate::dynamics::{inverse_dynamics_with, mass_matrix_with, power_gradient, world_inertias};
+use crate::error::{Error, Result};
+use crate::kinematics::forward;
+use crate::linalg::Cholesky;
+use crate::measures::{DciWeights, dci};
+use nalgebra::{DMatrix, DVector};
+use num_dual::Dual64;
+
+/// Options of [`descend`].
+#[derive(Clone, Debug)]
+pub struct DescentOptions {
+    /// Iteration limit.
+    pub max_iterations: usize,
+    /// Stop when an iteration lowers P by less than this fraction.
+    pub relative_decrease: f64,
+}
+
+impl Default for DescentOptions {
+    fn default() -> Self {
+        Self { max_iterations: 1000, relative_decrease: 1e-10 }
+    }
+}
+
+/// What [`descend`] returns.
+#[derive(Clone, Debug)]
+pub struct Descent {
+    /// State y = (q, q̇) at every grid time.
+    pub states: Vec<DVector<f64>>,
+    /// ∂P/∂y_i, the discrete costate, at every grid time.
+    pub adjoints: Vec<DVector<f64>>,
+    /// The torque on each step.
+    pub torques: Vec<DVector<f64>>,
+    /// P of the discretized problem.
+    pub objective: f64,
+    /// L-BFGS iterations.
+    pub iterations: usize,
+}
+
+/// y' = g(y, τ) = (q̇, M⁻¹(τ − b)).
+fn dynamics(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>) -> Result<(DVector<f64>, DVector<f64>)> {
+    let n = p.robot.dof();
+    let (q, v) = (&y.as_slice()[..n], &y.as_slice()[n..]);
+    let chain = forward(p.robot, q);
+    let bodies = world_inertias(p.robot, &chain);
+    let m = mass_matrix_with(p.robot, &chain, &bodies);
+    let b = inverse_dynamics_with(p.robot, &chain, &bodies, v, &vec![0.0; n], true);
+    let a = Cholesky::new(&m, "mass matrix")?.solve(&(tau - b));
+    let mut g = DVector::zeros(2 * n);
+    g.rows_mut(0, n).copy_from_slice(v);
+    g.rows_mut(n, n).copy_from(&a);
+    Ok((g, a))
+}
+
+/// The vector–Jacobian product of g at (y, τ) with w = (w_q, w_v): with ν = M⁻¹w_v and q̈ = g's
+/// acceleration, ID(q, q̇, FD(q, q̇, τ)) = τ gives ∂FD/∂(q, q̇) = −M⁻¹∂ID/∂(q, q̇) and ∂FD/∂τ =
+/// M⁻¹, so (ȳ, τ̄) = ((−[∂ID/∂q]ᵀν, w_q − [∂ID/∂q̇]ᵀν), ν) from one power-gradient sweep.
+fn dynamics_vjp(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>, w: &DVector<f64>) -> Result<(DVector<f64>, DVector<f64>)> {
+    let n = p.robot.dof();
+    let (q, v) = (&y.as_slice()[..n], &y.as_slice()[n..]);
+    let chain = forward(p.robot, q);
+    let bodies = world_inertias(p.robot, &chain);
+    let m = mass_matrix_with(p.robot, &chain, &bodies);
+    let chol = Cholesky::new(&m, "mass matrix")?;
+    let b = inverse_dynamics_with(p.robot, &chain, &bodies, v, &vec![0.0; n], true);
+    let a = chol.solve(&(tau - b));
+    let nu = chol.solve(&w.rows(n, n).into_owned());
+    let pg = power_gradient(p.robot, &chain, &bodies, v, a.as_slice(), nu.as_slice());
+    let mut ybar = DVector::zeros(2 * n);
+    ybar.rows_mut(0, n).copy_from(&-&pg.dq);
+    ybar.rows_mut(n, n).copy_from(&(w.rows(0, n) - &pg.dqd));
+    Ok((ybar, nu))
+}
+
+/// The state part of L, μ(q) + ½eᵀSe.
+fn state_cost_value(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> f64 {
+    let n = p.robot.dof();
+    let c = forward(p.robot, &y.as_slice()[..n]);
+    let e = task_error(p.robot, &c, &p.path.at(t));
+    let w = &p.weights;
+    let mut l = e.iter().zip(&w.s).map(|(x, s)| 0.5 * s * x * x).sum::<f64>();
+    if w.q.iter().any(|x| *x != 0.0) {
+        l += dci(&mass_matrix_with(p.robot, &c, &world_inertias(p.robot, &c)), &DciWeights(Some(w.q.clone())));
+    }
+    l
+}
+
+/// The state part of L, μ(q) + ½eᵀSe, and its gradient over y (zero in q̇).
+fn state_cost(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> (f64, DVector<f64>) {
+    let n = p.robot.dof();
+    let q = &y.as_slice()[..n];
+    let target = p.path.at(t);
+    let w = &p.weights;
+    let qw = DciWeights(Some(w.q.clone()));
+    let with_dci = w.q.iter().any(|x| *x != 0.0);
+    let mut grad = DVector::zeros(2 * n);
+    let mut value = 0.0;
+    for k in 0..n {
+        let x: Vec<Dual64> =
+            q.iter().enumerate().map(|(i, &v)| Dual64::new(v, if i == k { 1.0 } else { 0.0 })).collect();
+        let c = forward(p.robot, &x);
+        let e = task_error(p.robot, &c, &target);
+        let mut l = e.iter().zip(&w.s).map(|(x, s)| *x * *x * (0.5 * s)).sum::<Dual64>();
+        if with_dci {
+            l += dci(&mass_matrix_with(p.robot, &c, &world_inertias(p.robot, &c)), &qw);
+        }
+        value = l.re;
+        grad[k] = l.eps;
+    }
+    (value, grad)
+}
+
+/// ∇φ over y at the final state, and φ.
+fn terminal(p: &RrodmProblem, y: &DVector<f64>) -> (f64, DVector<f64>) {
+    let n2 = y.len();
+    let mut grad = DVector::zeros(n2);
+    let mut value = 0.0;
+    for k in 0..n2 {
+        let x: Vec<Dual64> =
+            y.iter().enumerate().map(|(i, &v)| Dual64::new(v, if i == k { 1.0 } else { 0.0 })).collect();
+        let phi = p.terminal_cost(&x[..n2 / 2], &x[n2 / 2..]);
+        value = phi.re;
+        grad[k] = phi.eps;
+    }
+    (value, grad)
+}
+
+/// The stage inputs of one RK4 step and its end.
+struct Step {
+    stages: [DVector<f64>; 4],
+    end: DVector<f64>,
+}
+
+fn rk4_step(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>, h: f64) -> Result<Step> {
+    let k1 = dynamics(p, y, tau)?.0;
+    let y2 = y + &k1 * (0.5 * h);
+    let k2 = dynamics(p, &y2, tau)?.0;
+    let y3 = y + &k2 * (0.5 * h);
+    let k3 = dynamics(p, &y3, tau)?.0;
+    let y4 = y + &k3 * h;
+    let k4 = dynamics(p, &y4, tau)?.0;
+    let end = y + (&k1 + &k2 * 2.0 + &k3 * 2.0 + &k4) * (h / 6.0);
+    Ok(Step { stages: [y.clone(), y2, y3, y4], end })
+}
+
+/// P of the discretized problem (trapezoidal quadrature of L on the grid) and the steps.
+fn objective(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>]) -> Result<(f64, Vec<Step>)> {
+    let mut y = DVector::from_iterator(2 * p.q0.len(), p.q0.iter().chain(&p.qd0).copied());
+    let mut steps = Vec::with_capacity(tau.len());
+    let mut total = 0.0;
+    let mut l_prev = state_cost_value(p, times[0], &y);
+    for (i, u) in tau.iter().enumerate() {
+        let h = times[i + 1] - times[i];
+        let s = rk4_step(p, &y, u, h)?;
+        y = s.end.clone();
+        if !y.iter().all(|x| x.is_finite()) {
+            return Err(Error::invalid("direct method", "the motion blows up"));
+        }
+        let l_next = state_cost_value(p, times[i + 1], &y);
+        let torque: f64 = u.iter().zip(&p.weights.r).map(|(x, r)| 0.5 * r * x * x).sum();
+        total += h * (0.5 * (l_prev + l_next) + torque);
+        l_prev = l_next;
+        steps.push(s);
+    }
+    Ok((total + terminal(p, &y).0, steps))
+}
+
+/// The adjoints ∂P/∂y_i at every grid time and the gradient ∂P/∂τ_i, by reverse mode.
+fn gradient(
+    p: &RrodmProblem,
+    times: &[f64],
+    tau: &[DVector<f64>],
+    steps: &[Step],
+) -> Result<(Vec<DVector<f64>>, Vec<DVector<f64>>)> {
+    let k = tau.len();
+    let mut adj = vec![DVector::zeros(0); k + 1];
+    let mut grad = vec![DVector::zeros(0); k];
+    let h_last = times[k] - times[k - 1];
+    let mut ybar = terminal(p, &steps[k - 1].end).1 + state_cost(p, times[k], &steps[k - 1].end).1 * (0.5 * h_last);
+    adj[k] = ybar.clone();
+    for i in (0..k).rev() {
+        let h = times[i + 1] - times[i];
+        let u = &tau[i];
+        let s = &steps[i];
+        // y⁺ = y + h/6 (k₁ + 2k₂ + 2k₃ + k₄), k_j = g(Y_j), Y₂ = y + h/2 k₁, Y₃ = y + h/2 k₂, Y₄ = y + h k₃.
+        let mut kbar = [&ybar * (h / 6.0), &ybar * (h / 3.0), &ybar * (h / 3.0), &ybar * (h / 6.0)];
+        let mut out = ybar.clone();
+        let mut ubar = DVector::from_iterator(u.len(), u.iter().zip(&p.weights.r).map(|(x, r)| h * r * x));
+        for j in (0..4).rev() {
+            let (yb, tb) = dynamics_vjp(p, &s.stages[j], u, &kbar[j])?;
+            out += &yb;
+            ubar += tb;
+            match j {
+                3 => kbar[2] += &yb * h,
+                2 => kbar[1] += &yb * (0.5 * h),
+                1 => kbar[0] += &yb * (0.5 * h),
+                _ => {}
+            }
+        }
+        let h_prev = if i > 0 { times[i] - times[i - 1] } else { 0.0 };
+        out += state_cost(p, times[i], &s.stages[0]).1 * (0.5 * (h + h_prev));
+        ybar = out;
+        adj[i] = ybar.clone();
+        grad[i] = ubar;
+    }
+    Ok((adj, grad))
+}
+
+/// The state cost's Gauss–Newton quadratization at one grid time: (value, gradient over y,
+/// Hessian over y) with residuals √S e and √Q η (η the DCI's entries, (4.12)).
+fn state_terms(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> (f64, DVector<f64>, DMatrix<f64>) {
+    let n = p.robot.dof();
+    let q = &y.as_slice()[..n];
+    let target = p.path.at(t);
+    let w = &p.weights;
+    let with_dci = w.q.iter().any(|x| *x != 0.0);
+    let mut res: Vec<f64> = Vec::new();
+    let mut columns: Vec<Vec<f64>> = Vec::with_capacity(n);
+    for k in 0..n {
+        let c = forward(p.robot, &seeded(q, k));
+        let mut col = Vec::new();
+        let e = task_error(p.robot, &c, &target);
+        for (i, x) in e.iter().enumerate() {
+            if k == 0 {
+                res.push(x.re * w.s[i].sqrt());
+            }
+            col.push(x.eps * w.s[i].sqrt());
+        }
+        if with_dci {
+            let m = mass_matrix_with(p.robot, &c, &world_inertias(p.robot, &c));
+            let mean = m.trace() / n as f64;
+            let mut idx = 0;
+            for i in 0..n {
+                for j in i..n {
+                    let x = if i == j { m[(i, j)] - mean } else { m[(i, j)] };
+                    let sq = w.q[idx].sqrt();
+                    if k == 0 {
+                        res.push(x.re * sq);
+                    }
+                    col.push(x.eps * sq);
+                    idx += 1;
+                }
+            }
+        }
+        columns.push(col);
+    }
+    let r = res.len();
+    let jr = DMatrix::from_fn(r, n, |i, k| columns[k][i]);
+    let rv = DVector::from_vec(res);
+    let mut grad = DVector::zeros(2 * n);
+    grad.rows_mut(0, n).copy_from(&(jr.transpose() * &rv));
+    let mut hess = DMatrix::zeros(2 * n, 2 * n);
+    hess.view_mut((0, 0), (n, n)).copy_from(&(jr.transpose() * &jr));
+    (0.5 * rv.norm_squared(), grad, hess)
+}
+
+/// φ's Gauss–Newton quadratization: residuals (√W₁ e_f, √W₂ ė_f) over y = (q, q̇).
+fn terminal_terms(p: &RrodmProblem, y: &DVector<f64>) -> (f64, DVector<f64>, DMatrix<f64>) {
+    let n2 = y.len();
+    let n = n2 / 2;
+    let target = p.path.at(p.path.duration);
+    let w = &p.weights;
+    let m = w.w1.len();
+    let mut jr = DMatrix::zeros(2 * m, n2);
+    let mut rv = DVector::zeros(2 * m);
+    for k in 0..n2 {
+        let x = seeded(y.as_slice(), k);
+        let c = forward(p.robot, &x[..n]);
+        let (e, ed) = super::task::task_rate(p.robot, &c, &x[n..], &target);
+        for i in 0..m {
+            rv[i] = e[i].re * w.w1[i].sqrt();
+            rv[m + i] = ed[i].re * w.w2[i].sqrt();
+            jr[(i, k)] = e[i].eps * w.w1[i].sqrt();
+            jr[(m + i, k)] = ed[i].eps * w.w2[i].sqrt();
+        }
+    }
+    (0.5 * rv.norm_squared(), jr.transpose() * &rv, jr.transpose() * &jr)
+}
+
+fn seeded(x: &[f64], k: usize) -> Vec<Dual64> {
+    x.iter().enumerate().map(|(i, &v)| Dual64::new(v, if i == k { 1.0 } else { 0.0 })).collect()
+}
+
+/// ∂g/∂y and ∂g/∂τ of y' = g(y, τ): ∂q̈/∂(q, q̇) = −M⁻¹∂ID/∂(q, q̇) at q̈ = FD, ∂q̈/∂τ = M⁻¹.
+fn dynamics_jacobian(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+    let n = p.robot.dof();
+    let (g, a) = dynamics(p, y, tau)?;
+    let (q, v) = (&y.as_slice()[..n], &y.as_slice()[n..]);
+    let (did_dq, did_dv) = crate::dynamics::inverse_dynamics_derivatives(p.robot, q, v, a.as_slice());
+    let minv = Cholesky::new(&crate::dynamics::mass_matrix(p.robot, q), "mass matrix")?.inverse();
+    let mut jac = DMatrix::zeros(2 * n, 3 * n);
+    jac.view_mut((0, n), (n, n)).copy_from(&DMatrix::identity(n, n));
+    jac.view_mut((n, 0), (n, n)).copy_from(&-(&minv * did_dq));
+    jac.view_mut((n, n), (n, n)).copy_from(&-(&minv * did_dv));
+    jac.view_mut((n, 2 * n), (n, n)).copy_from(&minv);
+    Ok((g, jac))
+}
+
+/// One RK4 step and its Jacobian [A B] over (y, τ), through every stage.
+fn step_jacobian(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>, h: f64) -> Result<DMatrix<f64>> {
+    let n2 = y.len();
+    let cols = n2 + tau.len();
+    let mut dy = DMatrix::zeros(n2, cols);
+    dy.view_mut((0, 0), (n2, n2)).copy_from(&DMatrix::identity(n2, n2));
+    let du = {
+        let mut m = DMatrix::zeros(tau.len(), cols);
+        m.view_mut((0, n2), (tau.len(), tau.len())).copy_from(&DMatrix::identity(tau.len(), tau.len()));
+        m
+    };
+    let stage = |point: &DVector<f64>, dpoint: &DMatrix<f64>| -> Result<(DVector<f64>, DMatrix<f64>)> {
+        let (k, j) = dynamics_jacobian(p, point, tau)?;
+        let dk = j.columns(0, n2) * dpoint + j.columns(n2, tau.len()) * &du;
+        Ok((k, dk))
+    };
+    let (k1, d1) = stage(y, &dy)?;
+    let (k2, d2) = stage(&(y + &k1 * (0.5 * h)), &(&dy + &d1 * (0.5 * h)))?;
+    let (k3, d3) = stage(&(y + &k2 * (0.5 * h)), &(&dy + &d2 * (0.5 * h)))?;
+    let (_, d4) = stage(&(y + &k3 * h), &(&dy + &d3 * h))?;
+    Ok(dy + (d1 + d2 * 2.0 + d3 * 2.0 + d4) * (h / 6.0))
+}
+
+/// Minimizes the discretized P over the step torques from `tau` (one per step of `times`) by
+/// iterative LQR (Li & Todorov 2004; Tassa, Erez & Todorov 2012): a Riccati sweep of the
+/// Gauss–Newton quadratization along the current motion gives feedforward and feedback terms,
+/// the new motion is rolled out under that feedback (which keeps the rollout of an unstable or
+/// chaotic null-space motion near the nominal), with a line search on P and a Levenberg–
+/// Marquardt term on the torque Hessian.
+pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &DescentOptions) -> Result<Descent> {
+    use rayon::prelude::*;
+    let n = p.robot.dof();
+    let k = tau.len();
+    if k + 1 != times.len() || k == 0 {
+        return Err(Error::invalid("direct method", format!("{} torques for {} grid times", k, times.len())));
+    }
+    let mut u = tau;
+    let (mut f, mut steps) = objective(p, times, &u)?;
+    let mut rho = 1e-6;
+    let mut it = 0;
+    let r = DMatrix::from_diagonal(&DVector::from_column_slice(&p.weights.r));
+    while it < opts.max_iterations {
+        let xs: Vec<DVector<f64>> = std::iter::once(steps[0].stages[0].clone()).chain(steps.iter().map(|s| s.end.clone())).collect();
+        // Linearization and quadratization along the motion, in parallel over the steps.
+        let lin: Vec<(DMatrix<f64>, (f64, DVector<f64>, DMatrix<f64>))> = (0..k)
+            .into_par_iter()
+            .map(|i| Ok((step_jacobian(p, &xs[i], &u[i], times[i + 1] - times[i])?, state_terms(p, times[i], &xs[i]))))
+            .collect::<Result<_>>()?;
+        let weight = |i: usize| {
+            let before = if i > 0 { times[i] - times[i - 1] } else { 0.0 };
+            let after = if i < k { times[i + 1] - times[i] } else { 0.0 };
+            0.5 * (before + after)
+        };
+        let (_, vx_f, vxx_f) = terminal_terms(p, &xs[k]);
+        let (_, lx_k, lxx_k) = state_terms(p, times[k], &xs[k]);
+        // Backward Riccati sweep; raise ρ until every Q_uu is positive definite.
+        let sweep = |rho: f64| -> Option<(Vec<DVector<f64>>, Vec<DMatrix<f64>>, f64)> {
+            let mut vx = vx_f.clone() + &lx_k * weight(k);
+            let mut vxx = vxx_f.clone() + &lxx_k * weight(k);
+            let (mut ks, mut gains) = (vec![DVector::zeros(n); k], vec![DMatrix::zeros(n, 2 * n); k]);
+            let mut expected = 0.0;
+            for i in (0..k).rev() {
+                let h = times[i + 1] - times[i];
+                let (ab, (_, lx, lxx)) = &lin[i];
+                let a = ab.columns(0, 2 * n);
+                let b = ab.columns(2 * n, n);
+                let qx = lx * weight(i) + a.transpose() * &vx;
+                let qu = &r * &u[i] * h + b.transpose() * &vx;
+                let qxx = lxx * weight(i) + a.transpose() * &vxx * a;
+                let quu = &r * h + b.transpose() * &vxx * b;
+                let qux = b.transpose() * &vxx * a;
+                let reg = &quu + DMatrix::identity(n, n) * (rho * quu.diagonal().amax().max(1e-300));
+                let chol = reg.cholesky()?;
+                let kk = -chol.solve(&qu);
+                let gg = -chol.solve(&qux);
+                expected += kk.dot(&qu) + 0.5 * kk.dot(&(&quu * &kk));
+                vx = &qx + gg.transpose() * &quu * &kk + gg.transpose() * &qu + qux.transpose() * &kk;
+                vxx = &qxx + gg.transpose() * &quu * &gg + gg.transpose() * &qux + qux.transpose() * &gg;
+                vxx = (&vxx + vxx.transpose()) * 0.5;
+                ks[i] = kk;
+                gains[i] = gg;
+            }
+            Some((ks, gains, expected))
+        };
+        let mut swept = None;
+        while rho < 1e6 {
+            if let Some(s) = sweep(rho) {
+                swept = Some(s);
+                break;
+            }
+            rho *= 10.0;
+        }
+        let Some((ks, gains, expected)) = swept else { break };
+        // Forward rollout under the feedback, with a line search on the feedforward.
+        let mut alpha = 1.0;
+        let accepted = loop {
+            let mut y = xs[0].clone();
+            let mut trial = Vec::with_capacity(k);
+            let mut ok = true;
+            for i in 0..k {
+                let ui = &u[i] + &ks[i] * alpha + &gains[i] * (&y - &xs[i]);
+                match rk4_step(p, &y, &ui, times[i + 1] - times[i]) {
+                    Ok(s) if s.end.iter().all(|x| x.is_finite()) => y = s.end,
+                    _ => {
+                        ok = false;
+                        break;
+                    }
+                }
+                trial.push(ui);
+            }
+            if ok {
+                if let Ok((ft, st)) = objective(p, times, &trial) {
+                    let predicted = -(alpha * expected).min(0.0);
+                    if ft < f && (f - ft) >= 1e-4 * predicted.min(f - ft + 1.0) {
+                        break Some((trial, ft, st));
+                    }
+                }
+            }
+            alpha *= 0.5;
+            if alpha < 1e-4 {
+                break None;
+            }
+        };
+        it += 1;
+        match accepted {
+            Some((trial, ft, st)) => {
+                let decrease = f - ft;
+                (u, f, steps) = (trial, ft, st);
+                rho = if alpha < 0.25 { rho * 4.0 } else { (rho / 3.0).max(1e-9) };
+                if decrease <= opts.relative_decrease * f.abs().max(1e-300) {
+                    break;
+                }
+            }
+            None => {
+                rho *= 10.0;
+                if rho >= 1e6 {
+                    break;
+                }
+            }
+        }
+    }
+    let (adjoints, _) = gradient(p, times, &u, &steps)?;
+    let y0 = DVector::from_iterator(2 * n, p.q0.iter().chain(&p.qd0).copied());
+    let states = std::iter::once(y0).chain(steps.iter().map(|s| s.end.clone())).collect();
+    Ok(Descent { states, adjoints, torques: u, objective: f, iterations: it })
+}
+
+/// Node guesses z = (y, λ) for the TPBVP at every `every`-th grid time of a [`Descent`].
+pub fn nodes(d: &Descent, every: usize) -> Vec<DVector<f64>> {
+    (0..d.states.len()).step_by(every).map(|i| {
+        let n2 = d.states[i].len();
+        let mut z = DVector::zeros(2 * n2);
+        z.rows_mut(0, n2).copy_from(&d.states[i]);
+        z.rows_mut(n2, n2).copy_from(&d.adjoints[i]);
+        z
+    }).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::resolve::rrodm::Weights;
+    use crate::trajectory::TaskPath;
+    use nalgebra::{Matrix3, Vector3};
+
+    /// The reverse-mode gradient of the discretized P against central differences, on planar3
+    /// with every term of P active and random torques.
+    #[test]
+    fn the_discrete_adjoint_is_the_gradient_of_the_discretized_objective() {
+        let robot = crate::robot::planar3();
+        let q0 = robot.home.clone().unwrap();
+        let start = forward(&robot, &q0).tool;
+        let path = TaskPath::line(start.pos, Vector3::new(1.8, 0.1, 0.0), Matrix3::identity(), 1.0);
+        let weights = Weights::scalar(3, 2, 0.01, 0.002, 1e4, 1e3, 1e3);
+        let p = RrodmProblem { robot: &robot, path: &path, weights, q0, qd0: vec![0.3, -0.2, 0.1] };
+        let k = 12;
+        let times: Vec<f64> = (0..=k).map(|i| i as f64 / k as f64).collect();
+        let mut rng = crate::util::SplitMix64::new(5);
+        let tau: Vec<DVector<f64>> = (0..k).map(|_| DVector::from_fn(3, |_, _| 20.0 * rng.normal())).collect();
+        let (_, steps) = objective(&p, &times, &tau).unwrap();
+        let (_, grad) = gradient(&p, &times, &tau, &steps).unwrap();
+        let mut worst: f64 = 0.0;
+        for i in 0..k {
+            for j in 0..3 {
+                let h = 1e-5;
+                let mut up = tau.clone();
+                up[i][j] += h;
+                let mut dn = tau.clone();
+                dn[i][j] -= h;
+                let fd = (objective(&p, &times, &up).unwrap().0 - objective(&p, &times, &dn).unwrap().0) / (2.0 * h);
+                worst = worst.max((fd - grad[i][j]).abs() / (1.0 + fd.abs()));
+            }
+        }
+        assert!(worst < 1e-6, "relative gradient error {worst:e}");
+    }
+}
