@@ -101,7 +101,7 @@ fn shards_merged_equal_the_unsharded_run() {
 }
 
 #[test]
-fn the_pareto_front_holds_exactly_the_non_dominated_points() {
+fn the_pareto_front_holds_exactly_the_non_dominated_certified_points() {
     let d = tmp("pareto");
     run(&["sweep", "--scenario", "planar-rrodm", "--grid", "q=1:3:2;s=0.3:3:3", "--out", d.to_str().unwrap()]);
     let parse = |file: &str| -> Vec<(String, [f64; 3])> {
@@ -109,11 +109,18 @@ fn the_pareto_front_holds_exactly_the_non_dominated_points() {
         let mut lines = text.lines();
         let head: Vec<&str> = lines.next().unwrap().split(',').collect();
         let col = |k: &str| head.iter().position(|h| *h == k).unwrap();
-        let (id, conv) = (col("id"), col("converged"));
+        let (id, conv, cert) = (col("id"), col("converged"), col("certificate"));
         let obj = [col("track_rms"), col("torque_sq"), col("cond_m_mean")];
         lines
             .map(|l| l.split(',').collect::<Vec<_>>())
-            .filter(|f| f[conv] == "true")
+            .inspect(|f| {
+                let c = f[cert];
+                assert!(
+                    c == "local minimum" || c.starts_with("conjugate point at t = ") || (c == "none" && f[conv] == "false"),
+                    "certificate `{c}`"
+                )
+            })
+            .filter(|f| f[conv] == "true" && f[cert] == "local minimum")
             .map(|f| (f[id].to_string(), obj.map(|k| f[k].parse::<f64>().unwrap())))
             .collect()
     };

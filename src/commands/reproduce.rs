@@ -621,8 +621,10 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
     s += "Every run writes `trajectory.csv` (SPEC §7 columns plus the task error), `summary.json` (weights, Newton \
           iterations, residual history, damping factors, continuation steps, times, P and its parts) and plots under \
           `rrodm/runs/`. The conditions solved are those of SPEC §5 (the thesis's (4.52) doubles the M⁻¹R⁻¹M⁻ᵀλ₂ \
-          term and (5.14) holds M constant between samples; neither erratum is used). Multiple shooting: 30 \
-          segments, RK4 with 10 steps each and exact sensitivities, damped Newton, banded LU.\n\n";
+          term and (5.14) holds M constant between samples; neither erratum is used). The guess comes from a direct \
+          method (iLQR on the discretized P from the kinematic motion's torques); multiple shooting runs on the \
+          scenario's grid (30 segments, RK4 with 10 steps each) or the finer one the eigenvalues along the direct \
+          method's motion ask for (table), exact sensitivities, damped Newton, banded LU.\n\n";
     s += "| thesis | dexplore |\n|---|---|\n";
     s += "| Fig 4.2 configurations, 4.3 tracking error, 4.4 DCI, 4.5 torques (Q = 0.01) | ![](rrodm/fig4_2_configurations.png) ![](rrodm/fig4_3_tracking_error.png) ![](rrodm/fig4_4_dci.png) ![](rrodm/fig4_5_torques.png) |\n";
     s += "| Fig 4.6–4.8 without DCI (Q = 0) | ![](rrodm/fig4_6_configurations_without_dci.png) ![](rrodm/fig4_7_tracking_error_without_dci.png) ![](rrodm/fig4_8_torques_without_dci.png) |\n";
@@ -638,7 +640,7 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
           | run | P from the default guess (certificate) | P by continuation from the other weighting (certificate) |\n|---|---|---|\n";
     s += &basins;
     s += "\n";
-    s += "| run | Newton iterations | continuation | last residuals (scaled) | wall time, all attempts | P | track RMS | final error | mean / max cond(M) |\n|---|---|---|---|---|---|---|---|---|\n";
+    s += "| run | iLQR + Newton iterations | grid (segments × RK4 steps) | continuation | last residuals (scaled) | wall time, all attempts | P | track RMS | final error | mean / max cond(M) |\n|---|---|---|---|---|---|---|---|---|---|\n";
     for (name, qs, _, r) in &runs {
         let rep = &r.run.solution.report;
         let mut tail: Vec<String> =
@@ -656,9 +658,12 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
         };
         writeln!(
             s,
-            "| {name}, Q = {} | {} | {cont} | {} | {:.2} s | {:.4} | {:.2e} m | {:.2e} m | {:.2} / {:.2} |",
+            "| {name}, Q = {} | {} + {} | {} × {} | {cont} | {} | {:.2} s | {:.4} | {:.2e} m | {:.2e} m | {:.2} / {:.2} |",
             if *qs == 0.0 { "0" } else { "0.01 I" },
+            r.run.descent_iterations,
             r.run.total_iterations,
+            r.run.times.len() - 1,
+            r.run.substeps,
             tail.join(" → "),
             r.seconds_total,
             r.metrics.objective,
@@ -675,12 +680,16 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
     writeln!(s, "| cond(M) along planar-rrodm is lower with Q = 0.01 than with Q = 0 (Fig 4.9–4.10) | mean {:.3} vs {:.3}, max {:.3} vs {:.3} — {} |", a.cond_m_mean, b.cond_m_mean, a.cond_m_max, b.cond_m_max, if a.cond_m_mean < b.cond_m_mean && a.cond_m_max < b.cond_m_max { "holds (more mildly than the thesis's figures suggest, as SPEC §5 notes)" } else { "FAILS" }).ok();
     writeln!(
         s,
-        "| the conditioning of M(q) is better with DCI on REDIESTRO (Fig 5.12) | mean {:.1} vs {:.1}, max {:.1} vs {:.1}: {} With Q = 0.01 the DCI term is {:.3} of P = {:.2} (torque {:.2}, tracking {:.2}, terminal {:.2}), too small to move the arm's wrist-dominated cond(M) |",
+        "| the conditioning of M(q) is better with DCI on REDIESTRO (Fig 5.12) | mean {:.1} vs {:.1}, max {:.1} vs {:.1}: {} With Q = 0.01 the DCI term is {:.3} of P = {:.2} (torque {:.2}, tracking {:.2}, terminal {:.2}) |",
         c.cond_m_mean,
         d.cond_m_mean,
         c.cond_m_max,
         d.cond_m_max,
-        if c.cond_m_mean < d.cond_m_mean && c.cond_m_max < d.cond_m_max { "holds, barely." } else { "does not hold in the mean (differences of 0.1 %)." },
+        if c.cond_m_mean < d.cond_m_mean && c.cond_m_max < d.cond_m_max {
+            format!("holds ({:.2} % lower in the mean).", 100.0 * (d.cond_m_mean - c.cond_m_mean) / d.cond_m_mean)
+        } else {
+            format!("does not hold (mean {:+.2} %).", 100.0 * (c.cond_m_mean - d.cond_m_mean) / d.cond_m_mean)
+        },
         c.dci_term,
         c.objective,
         c.torque_term,
@@ -688,10 +697,11 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
         c.terminal_term
     )
     .ok();
-    writeln!(s, "| RRODM tracks with a small error that is the weights' compromise (Fig 4.3, 5.8) | planar: RMS {:.2e} m, final {:.2e} m; REDIESTRO: RMS {:.2e} m, final {:.2e} m (holding the arm against gravity) |", a.track_rms, a.final_error, c.track_rms, c.final_error).ok();
+    writeln!(s, "| RRODM tracks with a small error that is the weights' compromise (Fig 4.3, 5.8) | planar: RMS {:.2e} m, final {:.2e} m; REDIESTRO: RMS {:.2e} m, final {:.2e} m |", a.track_rms, a.final_error, c.track_rms, c.final_error).ok();
     s += "\nOptimality is checked in `tests/rrodm.rs`: the returned τ(t), simulated forward by an independent RK4 at 40 \
           steps per output interval, reproduces q(t) to 1e-6 rad, and smooth random perturbations ε·δτ raise P by \
-          O(ε²) ((P(ε) − P(0))/ε² stays bounded and positive as ε goes from 3e-3 to 3e-4, each joint's δτ on the scale of its own torque). The right-hand side, the boundary \
+          O(ε²) ((P(ε) − P(0))/ε² stays bounded and positive as ε goes from 3e-3 to 3e-4, each joint's δτ on the scale of its own torque); \
+          the same checks, with ε from 3e-5 to 3e-6 and the motion within 1e-5 rad, pass for the Panda (line, pose and position task) and the KUKA iiwa 14 (line, pose task) from `tests/data`. The right-hand side, the boundary \
           conditions and their Jacobians are checked against central differences of H and φ.\n";
     Ok(s)
 }
@@ -732,13 +742,15 @@ fn placement(s: &mut String, d: &Path, summary: &serde_json::Value) -> Result<()
     let num = |r: &std::collections::BTreeMap<String, String>, k: &str| {
         r.get(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN)
     };
-    let ok: Vec<_> = rows.iter().filter(|r| r["converged"] == "true").collect();
+    // Certified minima only, as on the front.
+    let ok: Vec<_> =
+        rows.iter().filter(|r| r["converged"] == "true" && r.get("certificate").map(String::as_str) == Some("local minimum")).collect();
     let Some(id) = summary["thesis_point"].as_u64() else {
         writeln!(s, "The grid does not hold the thesis's weights.").ok();
         return Ok(());
     };
     let Some(t) = ok.iter().find(|r| r["id"] == id.to_string()) else {
-        writeln!(s, "RRODM did not converge at the thesis's weights (point {id}).").ok();
+        writeln!(s, "RRODM gave no certified minimum at the thesis's weights (point {id}).").ok();
         return Ok(());
     };
     let dominating: Vec<&str> = ok
@@ -753,7 +765,7 @@ fn placement(s: &mut String, d: &Path, summary: &serde_json::Value) -> Result<()
     if dominating.is_empty() {
         writeln!(
             s,
-            "**The thesis's weights (point {id}) are on the front**: no other converged point is at least as good \
+            "**The thesis's weights (point {id}) are on the front**: no other certified point is at least as good \
              in tracking RMS, ∫τᵀτ and mean cond(M) and better in one."
         )
         .ok();
@@ -769,7 +781,7 @@ fn placement(s: &mut String, d: &Path, summary: &serde_json::Value) -> Result<()
     }
     writeln!(
         s,
-        "\n| objective | thesis weights | rank among {} converged | best on the front | at (q, r, s) × |",
+        "\n| objective | thesis weights | rank among {} certified | best on the front | at (q, r, s) × |",
         ok.len()
     )
     .ok();
@@ -804,9 +816,11 @@ fn sweep_section(ctx: &Context) -> Result<String> {
         s,
         "The thesis chose Q, R, S by trial runs. Here each robot's RRODM scenario is solved on a grid of scalar \
          multiples of its Q (DCI), R (torque) and S (tracking), W₁ and W₂ kept, the thesis's own weights at the \
-         centre. Each point is solved by Newton multiple shooting from its parent's solution in a tree rooted at \
-         the thesis's weights (weight steps halved where Newton fails); the Pareto front is taken over tracking \
-         RMS, ∫τᵀτ dt and mean cond(M). `dexplore sweep` writes the same files for any grid.\n"
+         centre. Each point is solved by the default RRODM solve (the direct method's guess on the adapted grid, \
+         then Newton), and where that fails from its parent's solution in a tree rooted at the thesis's weights \
+         (weight steps halved where Newton fails); every solution gets the Jacobi test, and the Pareto front is \
+         taken over the certified minima in tracking RMS, ∫τᵀτ dt and mean cond(M). `dexplore sweep` writes the \
+         same files for any grid.\n"
     )
     .ok();
     let mut rows = Vec::new();
@@ -816,10 +830,11 @@ fn sweep_section(ctx: &Context) -> Result<String> {
         let secs = t.elapsed().as_secs_f64();
         writeln!(
             s,
-            "### {tag} (`{scenario}`, grid `{grid}`)\n\n{} points, {} converged, {} on the front, in {:.1} s. \
+            "### {tag} (`{scenario}`, grid `{grid}`)\n\n{} points, {} converged, {} of them certified minima \
+             (the front is taken over those), {} on the front, in {:.1} s. \
              Files: `sweep/{tag}/points.csv`, `pareto.csv`, `summary.json`.\n\n\
              ![front](sweep/{tag}/pareto_track_rms_torque_sq.png)\n",
-            sum["points"], sum["converged"], sum["front"], secs
+            sum["points"], sum["converged"], sum["certified"], sum["front"], secs
         )
         .ok();
         placement(&mut s, &d, &sum)?;
@@ -844,12 +859,11 @@ fn sweep_section(ctx: &Context) -> Result<String> {
     writeln!(
         s,
         "### Sweep throughput on this machine ({} threads)\n\n\
-         Guesses: `neighbours` solves each point from a solved neighbour (the default); `none` solves every \
-         point from the kinematic (RROKM) guess, continuing in Q and then in S where Newton fails; `GPU seeds` \
-         from the best GPU rollouts (scorer: {}), continuing in S from the best, the kinematic guess only where \
-         they fail. Newton iterations cost the same everywhere (≈ 0.4 s for REDIESTRO's 30 segments × 10 RK4 \
-         steps with exact sensitivities, on one core), so points/s follows the iterations a guess needs. REDIESTRO with `none` is left out of this run (measured on \
-         2026-12-12: 3 points in 335 s, 1 converged); the seeding study below compares the guesses on 50 REDIESTRO \
+         Guesses: `neighbours` (the default) solves each point by the default solve (the direct method's guess, \
+         then Newton; the older chain where that fails) and, where that fails, from a solved neighbour by \
+         continuation in the weights; `none` without the neighbours; `GPU seeds` from the best GPU rollouts \
+         (scorer: {}) first, continuing in S from the best, the default solve where they fail. REDIESTRO with `none` is left out of this run to keep it short; \
+         the seeding study below (run before the direct method existed) compares the guesses on 50 REDIESTRO \
          problems.\n\n\
          | robot | grid | guesses | points | converged | seconds | points/s |\n|---|---|---|---|---|---|---|",
         rayon::current_num_threads(),
@@ -881,7 +895,7 @@ fn seeding_summary(s: &mut String) {
     let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
     writeln!(
         s,
-        "\n### Seeding benefit (`studies/seeding`, from `dexplore seeding-study`, not re-run here)\n\n\
+        "\n### Seeding benefit (`studies/seeding`, from `dexplore seeding-study`, not re-run here; its default guess predates the direct method)\n\n\
          {} REDIESTRO RRODM problems (lines from home to home + d, d uniform in a 0.3 m ball, fixed by seed {}, \
          kept where RROKM follows them), each solved from the default guess and from GPU seeds (scorer: {}).\n\n\
          | guess | converged | median seconds | median Newton iterations |\n|---|---|---|---|\n\

@@ -325,11 +325,28 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                 let t = Instant::now();
                 let mut opts = base.clone();
                 opts.weights = grid.weights(&base.weights, p)?;
-                opts.refine_substeps = 0;
-                // The nearest solved ancestor, reached by Newton in weight steps, then GPU seeds,
-                // then the kinematic guess with continuation in Q.
-                let mut run = Err(Error::invalid("guess", "none"));
-                if cfg.continuation {
+                // The default solve (GPU seeds first when asked; the direct method's guess on the
+                // adapted grid): measured on REDIESTRO, it reaches the same minima as continuation in
+                // the weights from a neighbour in 4–9 s where that takes 27–57 s (R × 0.1 and S × 10
+                // stiffen the problem beyond the scenario's grid) or fails. Where it fails, the
+                // nearest solved ancestor, reached by Newton in weight steps.
+                let mut seeds = Vec::new();
+                if let (true, Some(sc)) = (cfg.gpu_seeds, scorer) {
+                    let so = RrodmSeedOptions { reference: Some(opts.seed), ..Default::default() };
+                    if let Ok((g, _)) = crate::explore::seed::rrodm_seeds(
+                        &s.robot,
+                        &s.path,
+                        q0,
+                        &opts.weights,
+                        opts.segments,
+                        sc,
+                        &so,
+                    ) {
+                        seeds = g;
+                    }
+                }
+                let mut run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &seeds, 1, true);
+                if run.is_err() && cfg.continuation {
                     let mut a = grid.parent(p);
                     while let Some(x) = a {
                         if let Some(n) = solved.get(&x) {
@@ -339,28 +356,6 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                         }
                         a = grid.parent(x);
                     }
-                }
-                // With continuation, a point no neighbour reaches is reported unsolved unless GPU
-                // seeds help (the kinematic guess rarely does off the scenario's own weights).
-                let is_root = grid.parent(p).is_none();
-                if run.is_err() && (is_root || !cfg.continuation || cfg.gpu_seeds) {
-                    let mut seeds = Vec::new();
-                    if let (true, Some(sc)) = (cfg.gpu_seeds, scorer) {
-                        let so = RrodmSeedOptions { reference: Some(opts.seed), ..Default::default() };
-                        if let Ok((g, _)) = crate::explore::seed::rrodm_seeds(
-                            &s.robot,
-                            &s.path,
-                            q0,
-                            &opts.weights,
-                            opts.segments,
-                            sc,
-                            &so,
-                        ) {
-                            seeds = g;
-                        }
-                    }
-                    let fallback = is_root || !cfg.continuation;
-                    run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &seeds, 1, fallback);
                 }
                 let seconds = t.elapsed().as_secs_f64();
                 let (whole, entries) = grid.multipliers(p);
