@@ -339,8 +339,13 @@ fn rrodm_that_newton_cannot_solve_reports_the_residual() {
 #[test]
 fn rrodm_with_weights_too_stiff_for_the_arm_names_r_and_the_factor() {
     let out = temp_out("too-stiff");
-    let (code, _, stderr) =
-        dexplore(&["rrodm", "--scenario", data("rrodm_too_stiff.toml").to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let (code, _, stderr) = dexplore(&[
+        "rrodm",
+        "--scenario",
+        data("rrodm_too_stiff.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_ne!(code, 0);
     assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
     assert!(stderr.contains("too stiff") && stderr.contains("raise R"), "{stderr}");

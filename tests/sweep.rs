@@ -116,7 +116,9 @@ fn the_pareto_front_holds_exactly_the_non_dominated_certified_points() {
             .inspect(|f| {
                 let c = f[cert];
                 assert!(
-                    c == "local minimum" || c.starts_with("conjugate point at t = ") || (c == "none" && f[conv] == "false"),
+                    c == "local minimum"
+                        || c.starts_with("conjugate point at t = ")
+                        || (c == "none" && f[conv] == "false"),
                     "certificate `{c}`"
                 )
             })

@@ -743,8 +743,10 @@ fn placement(s: &mut String, d: &Path, summary: &serde_json::Value) -> Result<()
         r.get(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN)
     };
     // Certified minima only, as on the front.
-    let ok: Vec<_> =
-        rows.iter().filter(|r| r["converged"] == "true" && r.get("certificate").map(String::as_str) == Some("local minimum")).collect();
+    let ok: Vec<_> = rows
+        .iter()
+        .filter(|r| r["converged"] == "true" && r.get("certificate").map(String::as_str) == Some("local minimum"))
+        .collect();
     let Some(id) = summary["thesis_point"].as_u64() else {
         writeln!(s, "The grid does not hold the thesis's weights.").ok();
         return Ok(());

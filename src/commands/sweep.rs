@@ -333,15 +333,9 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                 let mut seeds = Vec::new();
                 if let (true, Some(sc)) = (cfg.gpu_seeds, scorer) {
                     let so = RrodmSeedOptions { reference: Some(opts.seed), ..Default::default() };
-                    if let Ok((g, _)) = crate::explore::seed::rrodm_seeds(
-                        &s.robot,
-                        &s.path,
-                        q0,
-                        &opts.weights,
-                        opts.segments,
-                        sc,
-                        &so,
-                    ) {
+                    if let Ok((g, _)) =
+                        crate::explore::seed::rrodm_seeds(&s.robot, &s.path, q0, &opts.weights, opts.segments, sc, &so)
+                    {
                         seeds = g;
                     }
                 }

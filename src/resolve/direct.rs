@@ -72,7 +72,12 @@ fn dynamics(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>) -> Result<(D
 /// The vector–Jacobian product of g at (y, τ) with w = (w_q, w_v): with ν = M⁻¹w_v and q̈ = g's
 /// acceleration, ID(q, q̇, FD(q, q̇, τ)) = τ gives ∂FD/∂(q, q̇) = −M⁻¹∂ID/∂(q, q̇) and ∂FD/∂τ =
 /// M⁻¹, so (ȳ, τ̄) = ((−[∂ID/∂q]ᵀν, w_q − [∂ID/∂q̇]ᵀν), ν) from one power-gradient sweep.
-fn dynamics_vjp(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>, w: &DVector<f64>) -> Result<(DVector<f64>, DVector<f64>)> {
+fn dynamics_vjp(
+    p: &RrodmProblem,
+    y: &DVector<f64>,
+    tau: &DVector<f64>,
+    w: &DVector<f64>,
+) -> Result<(DVector<f64>, DVector<f64>)> {
     let n = p.robot.dof();
     let (q, v) = (&y.as_slice()[..n], &y.as_slice()[n..]);
     let chain = forward(p.robot, q);
@@ -182,13 +187,11 @@ fn objective(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>]) -> Result<(f
     Ok((total + terminal(p, &y).0, steps))
 }
 
+/// Vectors per grid time or step.
+type Series = Vec<DVector<f64>>;
+
 /// The adjoints ∂P/∂y_i at every grid time and the gradient ∂P/∂τ_i, by reverse mode.
-fn gradient(
-    p: &RrodmProblem,
-    times: &[f64],
-    tau: &[DVector<f64>],
-    steps: &[Step],
-) -> Result<(Vec<DVector<f64>>, Vec<DVector<f64>>)> {
+fn gradient(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>], steps: &[Step]) -> Result<(Series, Series)> {
     let k = tau.len();
     let mut adj = vec![DVector::zeros(0); k + 1];
     let mut grad = vec![DVector::zeros(0); k];
@@ -223,9 +226,12 @@ fn gradient(
     Ok((adj, grad))
 }
 
-/// The state cost's Gauss–Newton quadratization at one grid time: (value, gradient over y,
-/// Hessian over y) with residuals √S e and √Q η (η the DCI's entries, (4.12)).
-fn state_terms(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> (f64, DVector<f64>, DMatrix<f64>) {
+/// A cost's value, gradient and (Gauss–Newton) Hessian over y.
+type Quadratic = (f64, DVector<f64>, DMatrix<f64>);
+
+/// The state cost's Gauss–Newton quadratization at one grid time, with residuals √S e and √Q η
+/// (η the DCI's entries, (4.12)).
+fn state_terms(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> Quadratic {
     let n = p.robot.dof();
     let q = &y.as_slice()[..n];
     let target = p.path.at(t);
@@ -272,7 +278,7 @@ fn state_terms(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> (f64, DVector<f64>
 }
 
 /// φ's Gauss–Newton quadratization: residuals (√W₁ e_f, √W₂ ė_f) over y = (q, q̇).
-fn terminal_terms(p: &RrodmProblem, y: &DVector<f64>) -> (f64, DVector<f64>, DMatrix<f64>) {
+fn terminal_terms(p: &RrodmProblem, y: &DVector<f64>) -> Quadratic {
     let n2 = y.len();
     let n = n2 / 2;
     let target = p.path.at(p.path.duration);
@@ -355,9 +361,10 @@ pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &D
     let mut it = 0;
     let r = DMatrix::from_diagonal(&DVector::from_column_slice(&p.weights.r));
     while it < opts.max_iterations {
-        let xs: Vec<DVector<f64>> = std::iter::once(steps[0].stages[0].clone()).chain(steps.iter().map(|s| s.end.clone())).collect();
+        let xs: Vec<DVector<f64>> =
+            std::iter::once(steps[0].stages[0].clone()).chain(steps.iter().map(|s| s.end.clone())).collect();
         // Linearization and quadratization along the motion, in parallel over the steps.
-        let lin: Vec<(DMatrix<f64>, (f64, DVector<f64>, DMatrix<f64>))> = (0..k)
+        let lin: Vec<(DMatrix<f64>, Quadratic)> = (0..k)
             .into_par_iter()
             .map(|i| Ok((step_jacobian(p, &xs[i], &u[i], times[i + 1] - times[i])?, state_terms(p, times[i], &xs[i]))))
             .collect::<Result<_>>()?;
@@ -368,8 +375,9 @@ pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &D
         };
         let (_, vx_f, vxx_f) = terminal_terms(p, &xs[k]);
         let (_, lx_k, lxx_k) = state_terms(p, times[k], &xs[k]);
-        // Backward Riccati sweep; raise ρ until every Q_uu is positive definite.
-        let sweep = |rho: f64| -> Option<(Vec<DVector<f64>>, Vec<DMatrix<f64>>, f64)> {
+        // Backward Riccati sweep (feedforward k_i, feedback K_i, expected decrease); raise ρ
+        // until every Q_uu is positive definite.
+        let sweep = |rho: f64| -> Option<(Series, Vec<DMatrix<f64>>, f64)> {
             let mut vx = vx_f.clone() + &lx_k * weight(k);
             let mut vxx = vxx_f.clone() + &lxx_k * weight(k);
             let (mut ks, mut gains) = (vec![DVector::zeros(n); k], vec![DMatrix::zeros(n, 2 * n); k]);
@@ -423,12 +431,10 @@ pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &D
                 }
                 trial.push(ui);
             }
-            if ok {
-                if let Ok((ft, st)) = objective(p, times, &trial) {
-                    let predicted = -(alpha * expected).min(0.0);
-                    if ft < f && (f - ft) >= 1e-4 * predicted.min(f - ft + 1.0) {
-                        break Some((trial, ft, st));
-                    }
+            if ok && let Ok((ft, st)) = objective(p, times, &trial) {
+                let predicted = -(alpha * expected).min(0.0);
+                if ft < f && (f - ft) >= 1e-4 * predicted.min(f - ft + 1.0) {
+                    break Some((trial, ft, st));
                 }
             }
             alpha *= 0.5;
@@ -462,13 +468,16 @@ pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &D
 
 /// Node guesses z = (y, λ) for the TPBVP at every `every`-th grid time of a [`Descent`].
 pub fn nodes(d: &Descent, every: usize) -> Vec<DVector<f64>> {
-    (0..d.states.len()).step_by(every).map(|i| {
-        let n2 = d.states[i].len();
-        let mut z = DVector::zeros(2 * n2);
-        z.rows_mut(0, n2).copy_from(&d.states[i]);
-        z.rows_mut(n2, n2).copy_from(&d.adjoints[i]);
-        z
-    }).collect()
+    (0..d.states.len())
+        .step_by(every)
+        .map(|i| {
+            let n2 = d.states[i].len();
+            let mut z = DVector::zeros(2 * n2);
+            z.rows_mut(0, n2).copy_from(&d.states[i]);
+            z.rows_mut(n2, n2).copy_from(&d.adjoints[i]);
+            z
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -931,6 +931,11 @@ fn tracking_continuation(
     Err(last)
 }
 
+/// The error of [`adapted_grid`] for weights too stiff for the arm.
+fn too_stiff(e: &Error) -> bool {
+    matches!(e, Error::InvalidValue { what, .. } if what == "weights")
+}
+
 /// A converged run, its certificate and P.
 struct Candidate {
     run: RrodmRun,
@@ -976,12 +981,10 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
     // along the pseudoinverse guess (the eigenvalues depend on the state far more than on the
     // costates).
     let kinematic = kinematic_guess(robot, path, q0, &opts.weights, SeedKind::Pinv, &times, opts.shooting.substeps)?;
-    if let Err(e @ Error::InvalidValue { .. }) =
-        adapted_grid(&problem, &times, &kinematic, opts.segments, opts.shooting.substeps)
+    if let Err(e) = adapted_grid(&problem, &times, &kinematic, opts.segments, opts.shooting.substeps)
+        && too_stiff(&e)
     {
-        if matches!(&e, Error::InvalidValue { what, .. } if what == "weights") {
-            return Err(e);
-        }
+        return Err(e);
     }
     let other = if opts.seed == SeedKind::Rrokm { SeedKind::Pinv } else { SeedKind::Rrokm };
     let mut best: Option<Candidate> = None;
@@ -991,10 +994,10 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
     let mut closest = f64::INFINITY;
     let mut rate: Option<f64> = None;
     let mut note = |e: &Error| {
-        if let Error::NotConverged { residual, .. } = e {
-            if residual.is_finite() {
-                closest = closest.min(*residual);
-            }
+        if let Error::NotConverged { residual, .. } = e
+            && residual.is_finite()
+        {
+            closest = closest.min(*residual);
         }
     };
     for seed in [opts.seed, other] {
@@ -1003,38 +1006,40 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
         }
         let label = format!("direct (iLQR) from the {} motion", format!("{seed:?}").to_lowercase());
         let t = std::time::Instant::now();
-        let outcome = descent_guess(robot, path, q0, qd0, &opts.weights, seed, &times, opts.shooting.substeps, &opts.descent)
-            .and_then(|(nodes, d)| {
-                // The grid the problem needs, from the eigenvalues along the descent's motion.
-                let grid = adapted_grid(&problem, &times, &nodes, opts.segments, opts.shooting.substeps)?;
-                rate = Some(grid.growth_rate);
-                let (times, nodes, d) = if (grid.segments, grid.substeps) == (opts.segments, opts.shooting.substeps) {
-                    (times.clone(), nodes, d)
-                } else {
-                    let (nodes, d2) = refine_descent(&problem, &d, grid.segments, grid.substeps, &opts.descent)?;
-                    let t: Vec<f64> =
-                        (0..=grid.segments).map(|i| path.duration * i as f64 / grid.segments as f64).collect();
-                    (t, nodes, super::direct::Descent { iterations: d.iterations + d2.iterations, ..d2 })
-                };
-                let seconds = t.elapsed().as_secs_f64();
-                let shooting = crate::solver::ShootingOptions { substeps: grid.substeps, ..opts.shooting.clone() };
-                let solution = shoot_either(&problem, &times, nodes, &shooting)?;
-                Ok(RrodmRun {
-                    coarse_report: solution.report.clone(),
-                    total_iterations: solution.report.iterations,
-                    solution,
-                    times,
-                    continuation: Vec::new(),
-                    seed_seconds: seconds,
-                    refinement: None,
-                    guess: format!("{label}, {} iterations", d.iterations),
-                    tried: Vec::new(),
-                    descent_iterations: d.iterations,
-                    substeps: grid.substeps,
-                    grid: Some(grid),
+        let outcome =
+            descent_guess(robot, path, q0, qd0, &opts.weights, seed, &times, opts.shooting.substeps, &opts.descent)
+                .and_then(|(nodes, d)| {
+                    // The grid the problem needs, from the eigenvalues along the descent's motion.
+                    let grid = adapted_grid(&problem, &times, &nodes, opts.segments, opts.shooting.substeps)?;
+                    rate = Some(grid.growth_rate);
+                    let (times, nodes, d) = if (grid.segments, grid.substeps) == (opts.segments, opts.shooting.substeps)
+                    {
+                        (times.clone(), nodes, d)
+                    } else {
+                        let (nodes, d2) = refine_descent(&problem, &d, grid.segments, grid.substeps, &opts.descent)?;
+                        let t: Vec<f64> =
+                            (0..=grid.segments).map(|i| path.duration * i as f64 / grid.segments as f64).collect();
+                        (t, nodes, super::direct::Descent { iterations: d.iterations + d2.iterations, ..d2 })
+                    };
+                    let seconds = t.elapsed().as_secs_f64();
+                    let shooting = crate::solver::ShootingOptions { substeps: grid.substeps, ..opts.shooting.clone() };
+                    let solution = shoot_either(&problem, &times, nodes, &shooting)?;
+                    Ok(RrodmRun {
+                        coarse_report: solution.report.clone(),
+                        total_iterations: solution.report.iterations,
+                        solution,
+                        times,
+                        continuation: Vec::new(),
+                        seed_seconds: seconds,
+                        refinement: None,
+                        guess: format!("{label}, {} iterations", d.iterations),
+                        tried: Vec::new(),
+                        descent_iterations: d.iterations,
+                        substeps: grid.substeps,
+                        grid: Some(grid),
+                    })
                 })
-            })
-            .and_then(|run| Candidate::of(&problem, run));
+                .and_then(|run| Candidate::of(&problem, run));
         spent += t.elapsed().as_secs_f64();
         match outcome {
             Ok(c) => {
@@ -1052,9 +1057,7 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
                 }
             }
             // Weights too stiff for any grid within the limits: the user's to change.
-            Err(e @ Error::InvalidValue { .. }) if matches!(&e, Error::InvalidValue { what, .. } if what == "weights") => {
-                return Err(e);
-            }
+            Err(e) if too_stiff(&e) => return Err(e),
             Err(e) => {
                 note(&e);
                 tried.push((label, format!("failed: {e}")));
