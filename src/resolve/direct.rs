@@ -16,13 +16,12 @@
 
 use super::rrodm::RrodmProblem;
 use super::task::task_error;
-use crate::dynamics::{inverse_dynamics_with, mass_matrix_with, power_gradient, world_inertias};
+use crate::dynamics::{inverse_dynamics_with, mass_matrix_with, power_gradient, seeded, world_inertias};
 use crate::error::{Error, Result};
 use crate::kinematics::forward;
 use crate::linalg::Cholesky;
 use crate::measures::{DciWeights, dci};
 use nalgebra::{DMatrix, DVector};
-use num_dual::Dual64;
 
 /// Options of [`descend`].
 #[derive(Clone, Debug)]
@@ -107,46 +106,6 @@ fn state_cost_value(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> f64 {
     l
 }
 
-/// The state part of L, μ(q) + ½eᵀSe, and its gradient over y (zero in q̇).
-fn state_cost(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> (f64, DVector<f64>) {
-    let n = p.robot.dof();
-    let q = &y.as_slice()[..n];
-    let target = p.path.at(t);
-    let w = &p.weights;
-    let qw = DciWeights(Some(w.q.clone()));
-    let with_dci = w.q.iter().any(|x| *x != 0.0);
-    let mut grad = DVector::zeros(2 * n);
-    let mut value = 0.0;
-    for k in 0..n {
-        let x: Vec<Dual64> =
-            q.iter().enumerate().map(|(i, &v)| Dual64::new(v, if i == k { 1.0 } else { 0.0 })).collect();
-        let c = forward(p.robot, &x);
-        let e = task_error(p.robot, &c, &target);
-        let mut l = e.iter().zip(&w.s).map(|(x, s)| *x * *x * (0.5 * s)).sum::<Dual64>();
-        if with_dci {
-            l += dci(&mass_matrix_with(p.robot, &c, &world_inertias(p.robot, &c)), &qw);
-        }
-        value = l.re;
-        grad[k] = l.eps;
-    }
-    (value, grad)
-}
-
-/// ∇φ over y at the final state, and φ.
-fn terminal(p: &RrodmProblem, y: &DVector<f64>) -> (f64, DVector<f64>) {
-    let n2 = y.len();
-    let mut grad = DVector::zeros(n2);
-    let mut value = 0.0;
-    for k in 0..n2 {
-        let x: Vec<Dual64> =
-            y.iter().enumerate().map(|(i, &v)| Dual64::new(v, if i == k { 1.0 } else { 0.0 })).collect();
-        let phi = p.terminal_cost(&x[..n2 / 2], &x[n2 / 2..]);
-        value = phi.re;
-        grad[k] = phi.eps;
-    }
-    (value, grad)
-}
-
 /// The stage inputs of one RK4 step and its end.
 struct Step {
     stages: [DVector<f64>; 4],
@@ -165,15 +124,22 @@ fn rk4_step(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>, h: f64) -> R
     Ok(Step { stages: [y.clone(), y2, y3, y4], end })
 }
 
-/// P of the discretized problem (trapezoidal quadrature of L on the grid) and the steps.
-fn objective(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>]) -> Result<(f64, Vec<Step>)> {
+/// A rollout from (q₀, q̇₀) with the torque `control(i, y_i)` on step i: P of the discretized
+/// problem (trapezoidal quadrature of L on the grid), the steps and the torques applied.
+fn rollout(
+    p: &RrodmProblem,
+    times: &[f64],
+    control: impl Fn(usize, &DVector<f64>) -> DVector<f64>,
+) -> Result<(f64, Vec<Step>, Series)> {
+    let k = times.len() - 1;
     let mut y = DVector::from_iterator(2 * p.q0.len(), p.q0.iter().chain(&p.qd0).copied());
-    let mut steps = Vec::with_capacity(tau.len());
+    let (mut steps, mut taus) = (Vec::with_capacity(k), Vec::with_capacity(k));
     let mut total = 0.0;
     let mut l_prev = state_cost_value(p, times[0], &y);
-    for (i, u) in tau.iter().enumerate() {
+    for i in 0..k {
         let h = times[i + 1] - times[i];
-        let s = rk4_step(p, &y, u, h)?;
+        let u = control(i, &y);
+        let s = rk4_step(p, &y, &u, h)?;
         y = s.end.clone();
         if !y.iter().all(|x| x.is_finite()) {
             return Err(Error::invalid("direct method", "the motion blows up"));
@@ -183,8 +149,15 @@ fn objective(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>]) -> Result<(f
         total += h * (0.5 * (l_prev + l_next) + torque);
         l_prev = l_next;
         steps.push(s);
+        taus.push(u);
     }
-    Ok((total + terminal(p, &y).0, steps))
+    let n = p.q0.len();
+    Ok((total + p.terminal_cost(&y.as_slice()[..n], &y.as_slice()[n..]), steps, taus))
+}
+
+/// [`rollout`] with given step torques: P and the steps.
+fn objective(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>]) -> Result<(f64, Vec<Step>)> {
+    rollout(p, times, |i, _| tau[i].clone()).map(|(f, steps, _)| (f, steps))
 }
 
 /// Vectors per grid time or step.
@@ -196,7 +169,9 @@ fn gradient(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>], steps: &[Step
     let mut adj = vec![DVector::zeros(0); k + 1];
     let mut grad = vec![DVector::zeros(0); k];
     let h_last = times[k] - times[k - 1];
-    let mut ybar = terminal(p, &steps[k - 1].end).1 + state_cost(p, times[k], &steps[k - 1].end).1 * (0.5 * h_last);
+    // The gradients of the Gauss–Newton terms are exact (∇½‖r‖² = Jᵀr).
+    let mut ybar =
+        terminal_terms(p, &steps[k - 1].end).1 + state_terms(p, times[k], &steps[k - 1].end).1 * (0.5 * h_last);
     adj[k] = ybar.clone();
     for i in (0..k).rev() {
         let h = times[i + 1] - times[i];
@@ -218,7 +193,7 @@ fn gradient(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>], steps: &[Step
             }
         }
         let h_prev = if i > 0 { times[i] - times[i - 1] } else { 0.0 };
-        out += state_cost(p, times[i], &s.stages[0]).1 * (0.5 * (h + h_prev));
+        out += state_terms(p, times[i], &s.stages[0]).1 * (0.5 * (h + h_prev));
         ybar = out;
         adj[i] = ybar.clone();
         grad[i] = ubar;
@@ -298,10 +273,6 @@ fn terminal_terms(p: &RrodmProblem, y: &DVector<f64>) -> Quadratic {
         }
     }
     (0.5 * rv.norm_squared(), jr.transpose() * &rv, jr.transpose() * &jr)
-}
-
-fn seeded(x: &[f64], k: usize) -> Vec<Dual64> {
-    x.iter().enumerate().map(|(i, &v)| Dual64::new(v, if i == k { 1.0 } else { 0.0 })).collect()
 }
 
 /// ∂g/∂y and ∂g/∂τ of y' = g(y, τ): ∂q̈/∂(q, q̇) = −M⁻¹∂ID/∂(q, q̇) at q̈ = FD, ∂q̈/∂τ = M⁻¹.
@@ -417,24 +388,11 @@ pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &D
         // Forward rollout under the feedback, with a line search on the feedforward.
         let mut alpha = 1.0;
         let accepted = loop {
-            let mut y = xs[0].clone();
-            let mut trial = Vec::with_capacity(k);
-            let mut ok = true;
-            for i in 0..k {
-                let ui = &u[i] + &ks[i] * alpha + &gains[i] * (&y - &xs[i]);
-                match rk4_step(p, &y, &ui, times[i + 1] - times[i]) {
-                    Ok(s) if s.end.iter().all(|x| x.is_finite()) => y = s.end,
-                    _ => {
-                        ok = false;
-                        break;
-                    }
-                }
-                trial.push(ui);
-            }
-            if ok && let Ok((ft, st)) = objective(p, times, &trial) {
+            let trial = rollout(p, times, |i, y| &u[i] + &ks[i] * alpha + &gains[i] * (y - &xs[i]));
+            if let Ok((ft, st, taus)) = trial {
                 let predicted = -(alpha * expected).min(0.0);
                 if ft < f && (f - ft) >= 1e-4 * predicted.min(f - ft + 1.0) {
-                    break Some((trial, ft, st));
+                    break Some((taus, ft, st));
                 }
             }
             alpha *= 0.5;
