@@ -159,21 +159,30 @@ pub(crate) fn seeded(x: &[f64], k: usize) -> Vec<Dual64> {
     x.iter().enumerate().map(|(i, &v)| Dual64::new(v, if i == k { 1.0 } else { 0.0 })).collect()
 }
 
-/// Lifts a vector into dual numbers with zero derivative.
-pub(crate) fn constant(x: &[f64]) -> Vec<Dual64> {
-    x.iter().map(|&v| Dual64::from(v)).collect()
-}
-
 /// Exact partial derivatives of inverse dynamics: (∂ID/∂q, ∂ID/∂q̇) at (q, q̇, q̈), with gravity.
 pub fn inverse_dynamics_derivatives(robot: &Robot, q: &[f64], qd: &[f64], qdd: &[f64]) -> (DMatrix<f64>, DMatrix<f64>) {
+    let chain = forward(robot, q);
+    inverse_dynamics_derivatives_with(robot, &chain, &world_inertias(robot, &chain), qd, qdd)
+}
+
+/// [`inverse_dynamics_derivatives`] with the frames and world inertias known: row i of both is
+/// the [`power_gradient`] with ν = e_i, so n O(n) sweeps in f64 (no dual numbers).
+pub fn inverse_dynamics_derivatives_with(
+    robot: &Robot,
+    chain: &Chain<f64>,
+    bodies: &[WorldInertia<f64>],
+    qd: &[f64],
+    qdd: &[f64],
+) -> (DMatrix<f64>, DMatrix<f64>) {
     let n = robot.dof();
     let (mut dq, mut dqd) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
-    let (cq, cqd, cqdd) = (constant(q), constant(qd), constant(qdd));
-    for k in 0..n {
-        let t = inverse_dynamics(robot, &seeded(q, k), &cqd, &cqdd, true);
-        dq.set_column(k, &t.map(|x| x.eps));
-        let t = inverse_dynamics(robot, &cq, &seeded(qd, k), &cqdd, true);
-        dqd.set_column(k, &t.map(|x| x.eps));
+    let mut nu = vec![0.0; n];
+    for i in 0..n {
+        nu[i] = 1.0;
+        let p = power_gradient(robot, chain, bodies, qd, qdd, &nu);
+        dq.set_row(i, &p.dq.transpose());
+        dqd.set_row(i, &p.dqd.transpose());
+        nu[i] = 0.0;
     }
     (dq, dqd)
 }

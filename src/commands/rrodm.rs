@@ -100,10 +100,12 @@ fn finish(
         RrodmProblem { robot: &s.robot, path: &s.path, weights: options.weights.clone(), q0: q0.clone(), qd0 };
     let samples = problem.samples(&run.solution.trajectory)?;
     let metrics = problem.metrics(&samples);
-    // The final integrator: the refinement's steps when there was one.
-    let substeps = run.refinement.map_or(run.substeps, |r| r.0);
+    // The Jacobi test on the solve's own grid (every mode within |λ|h ≤ 0.6, see
+    // `adapted_grid`) at the refined nodes: a sign test that the refinement's finer integrator
+    // does not change (tests/rrodm.rs checks both on a minimum and on a saddle), at a quarter of
+    // its cost or less.
     let certificate =
-        crate::solver::conjugate_point_test(&problem, &problem, &run.times, &run.solution.nodes, substeps)?;
+        crate::solver::conjugate_point_test(&problem, &problem, &run.times, &run.solution.nodes, run.substeps)?;
     let seconds_total = start.elapsed().as_secs_f64();
     Ok(RrodmResult { options, run, samples, metrics, q0, seeding, certificate, seconds_total })
 }
@@ -300,8 +302,15 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_js
         "damping": rep.damping,
         "continuation": r.run.continuation.iter().map(|(c, it)| json!({"step": c, "iterations": it})).collect::<Vec<_>>(),
         "needed_continuation": !r.run.continuation.is_empty(),
-        "refinement": r.run.refinement.map(|(k, it, change)| json!({"substeps": k, "iterations": it, "largest_node_change": change})),
+        "refinement": r.run.refinement.map(|(k, it, change)| json!({
+            "substeps": k,
+            "iterations": it,
+            "newton_matrices": rep.matrices,
+            "method": "chord: the coarse grid's Newton matrix, factored once, with the fine integrator's residual (Newton with fine sensitivities where it does not contract)",
+            "largest_node_change": change,
+        })),
         "certificate": r.certificate.describe(),
+        "certificate_substeps": r.run.substeps,
         "certificate_detail": r.certificate,
         "seconds_total": r.seconds_total,
         "seconds_newton": rep.seconds,

@@ -49,7 +49,7 @@ pub struct Descent {
     pub torques: Vec<DVector<f64>>,
     /// P of the discretized problem.
     pub objective: f64,
-    /// L-BFGS iterations.
+    /// iLQR iterations.
     pub iterations: usize,
 }
 
@@ -278,10 +278,18 @@ fn terminal_terms(p: &RrodmProblem, y: &DVector<f64>) -> Quadratic {
 /// ∂g/∂y and ∂g/∂τ of y' = g(y, τ): ∂q̈/∂(q, q̇) = −M⁻¹∂ID/∂(q, q̇) at q̈ = FD, ∂q̈/∂τ = M⁻¹.
 fn dynamics_jacobian(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
     let n = p.robot.dof();
-    let (g, a) = dynamics(p, y, tau)?;
     let (q, v) = (&y.as_slice()[..n], &y.as_slice()[n..]);
-    let (did_dq, did_dv) = crate::dynamics::inverse_dynamics_derivatives(p.robot, q, v, a.as_slice());
-    let minv = Cholesky::new(&crate::dynamics::mass_matrix(p.robot, q), "mass matrix")?.inverse();
+    let chain = forward(p.robot, q);
+    let bodies = world_inertias(p.robot, &chain);
+    let chol = Cholesky::new(&mass_matrix_with(p.robot, &chain, &bodies), "mass matrix")?;
+    let b = inverse_dynamics_with(p.robot, &chain, &bodies, v, &vec![0.0; n], true);
+    let a = chol.solve(&(tau - b));
+    let (did_dq, did_dv) =
+        crate::dynamics::inverse_dynamics_derivatives_with(p.robot, &chain, &bodies, v, a.as_slice());
+    let minv = chol.inverse();
+    let mut g = DVector::zeros(2 * n);
+    g.rows_mut(0, n).copy_from_slice(v);
+    g.rows_mut(n, n).copy_from(&a);
     let mut jac = DMatrix::zeros(2 * n, 3 * n);
     jac.view_mut((0, n), (n, n)).copy_from(&DMatrix::identity(n, n));
     jac.view_mut((n, 0), (n, n)).copy_from(&-(&minv * did_dq));

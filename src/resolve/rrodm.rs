@@ -558,7 +558,8 @@ pub fn kinematic_guess(
 
 /// A guess from the direct method ([`super::direct::descend`]): the torques of the kinematic
 /// motion of `seed` (inverse dynamics at the midpoint of every RK4 step of the shooting grid)
-/// lowered by L-BFGS on the discretized P; the states and discrete costates at the nodes.
+/// lowered by iterative LQR on the discretized P ([`descend`](super::direct::descend)); the states and
+/// discrete costates at the nodes.
 #[allow(clippy::too_many_arguments)]
 pub fn descent_guess(
     robot: &Robot,
@@ -766,7 +767,8 @@ pub fn rrodm_with(
     Ok(run)
 }
 
-/// The refinement of a converged run: Newton again from its nodes with
+/// The refinement of a converged run: the chord method ([`refine_chord`](crate::solver::refine_chord),
+/// the run's Newton matrix with the finer integrator's residual) from its nodes with
 /// `opts.refine_substeps` RK4 steps per segment, or the grid's ([`Grid::refine_substeps`]) where
 /// more, when that exceeds the run's.
 pub fn refine(
@@ -783,7 +785,7 @@ pub fn refine(
     }
     let p = RrodmProblem { robot, path, weights: opts.weights.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
     let o = crate::solver::ShootingOptions { substeps: target, ..opts.shooting.clone() };
-    let fine = crate::solver::shoot(&p, &p, &run.times, run.solution.nodes.clone(), &o)?;
+    let fine = crate::solver::refine_chord(&p, &p, &run.times, run.solution.nodes.clone(), &o, run.substeps)?;
     let change = fine.nodes.iter().zip(&run.solution.nodes).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max);
     run.total_iterations += fine.report.iterations;
     run.refinement = Some((target, fine.report.iterations, change));

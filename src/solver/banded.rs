@@ -59,9 +59,15 @@ impl BandMatrix {
             .collect()
     }
 
-    /// Solves A·x = b: row and column equilibration (each row, then each column, scaled to a
-    /// largest entry of 1), then LU with partial pivoting within the band.
+    /// Solves A·x = b ([`BandMatrix::factor`], then [`BandLu::solve`]).
     pub fn solve(&self, b: &[f64]) -> Result<Vec<f64>> {
+        Ok(self.factor()?.solve(b))
+    }
+
+    /// The LU factors (`dgbtrf`): row and column equilibration (each row, then each column,
+    /// scaled to a largest entry of 1), then LU with partial pivoting within the band. Factor
+    /// once, solve for many right-hand sides ([`BandLu::solve`], `dgbtrs`).
+    pub fn factor(&self) -> Result<BandLu> {
         let (n, kl, ku) = (self.n, self.kl, self.ku);
         let mut a = self.clone();
         let mut rs = vec![0.0f64; n];
@@ -88,7 +94,7 @@ impl BandMatrix {
                 a.data[k] *= rs[i] * cs[j];
             }
         }
-        let mut x: Vec<f64> = b.iter().zip(&rs).map(|(v, r)| v * r).collect();
+        let mut pivots = vec![0usize; n];
         let kv = kl + ku; // upper bandwidth of U after pivoting
         for j in 0..n {
             // Pivot: largest |a(i, j)| for i in j..=j+kl.
@@ -105,27 +111,62 @@ impl BandMatrix {
             if !(best > 1e-300) {
                 return Err(Error::Singular { what: "the multiple-shooting Newton matrix".into(), sigma_min: best });
             }
+            pivots[j] = p;
             let jmax = (j + kv).min(n - 1);
             if p != j {
                 for c in j..=jmax {
                     let (ia, ib) = (a.idx_fill(j, c), a.idx_fill(p, c));
                     a.data.swap(ia, ib);
                 }
-                x.swap(j, p);
             }
             let piv = a.data[a.idx_fill(j, j)];
             for i in j + 1..=last {
                 let k = a.idx_fill(i, j);
                 let l = a.data[k] / piv;
+                a.data[k] = l;
                 if l == 0.0 {
                     continue;
                 }
-                a.data[k] = l;
                 for c in j + 1..=jmax {
                     let (src, dst) = (a.idx_fill(j, c), a.idx_fill(i, c));
                     a.data[dst] -= l * a.data[src];
                 }
-                x[i] -= l * x[j];
+            }
+        }
+        Ok(BandLu { lu: a, pivots, rs, cs })
+    }
+
+    /// Index of (i, j) allowing the fill-in rows above the declared upper band.
+    fn idx_fill(&self, i: usize, j: usize) -> usize {
+        debug_assert!(i <= j + self.kl && j <= i + self.kl + self.ku);
+        j * self.ld + (self.kl + self.ku + i - j)
+    }
+}
+
+/// The LU factors of an equilibrated [`BandMatrix`] ([`BandMatrix::factor`]).
+#[derive(Clone, Debug)]
+pub struct BandLu {
+    /// L below the diagonal (multipliers), U on and above it (bandwidth kl + ku).
+    lu: BandMatrix,
+    /// Row exchanged with row j at step j.
+    pivots: Vec<usize>,
+    /// Row scales.
+    rs: Vec<f64>,
+    /// Column scales.
+    cs: Vec<f64>,
+}
+
+impl BandLu {
+    /// Solves A·x = b with the factors (`dgbtrs`).
+    pub fn solve(&self, b: &[f64]) -> Vec<f64> {
+        let a = &self.lu;
+        let (n, kl, kv) = (a.n, a.kl, a.kl + a.ku);
+        let mut x: Vec<f64> = b.iter().zip(&self.rs).map(|(v, r)| v * r).collect();
+        for j in 0..n {
+            x.swap(j, self.pivots[j]);
+            let last = (j + kl).min(n - 1);
+            for i in j + 1..=last {
+                x[i] -= a.data[a.idx_fill(i, j)] * x[j];
             }
         }
         // Back substitution with U (bandwidth kv).
@@ -137,13 +178,7 @@ impl BandMatrix {
             }
             x[j] = s / a.data[a.idx_fill(j, j)];
         }
-        Ok(x.iter().zip(&cs).map(|(v, c)| v * c).collect())
-    }
-
-    /// Index of (i, j) allowing the fill-in rows above the declared upper band.
-    fn idx_fill(&self, i: usize, j: usize) -> usize {
-        debug_assert!(i <= j + self.kl && j <= i + self.kl + self.ku);
-        j * self.ld + (self.kl + self.ku + i - j)
+        x.iter().zip(&self.cs).map(|(v, c)| v * c).collect()
     }
 }
 

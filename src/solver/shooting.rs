@@ -64,6 +64,9 @@ pub struct ShootingReport {
     pub residuals: Vec<f64>,
     /// Damping factor of each step.
     pub damping: Vec<f64>,
+    /// Newton matrices built and factored (one per iteration for Newton, one in all for the
+    /// chord iteration of [`refine_chord`]).
+    pub matrices: usize,
     /// Wall-clock seconds.
     pub seconds: f64,
 }
@@ -155,7 +158,8 @@ pub fn shoot(
         tolerance: opts.tolerance,
         context: format!(" (the initial guess cannot be integrated: {e})"),
     })?;
-    let mut report = ShootingReport { iterations: 0, residuals: vec![ev.scaled], damping: Vec::new(), seconds: 0.0 };
+    let mut report =
+        ShootingReport { iterations: 0, residuals: vec![ev.scaled], damping: Vec::new(), matrices: 0, seconds: 0.0 };
     let fail = |report: &ShootingReport, why: &str| Error::NotConverged {
         solver: "multiple-shooting Newton".into(),
         iterations: report.iterations,
@@ -170,37 +174,14 @@ pub fn shoot(
     if !ev.scaled.is_finite() {
         return Err(fail(&report, "the initial guess blows up"));
     }
-    let total = n * (k + 1);
-    let m0 = ev.r0.0.len();
     while ev.scaled > opts.tolerance {
         if report.iterations >= opts.max_iterations {
             return Err(fail(&report, "iteration limit"));
         }
-        // Newton matrix: rows [r₀; continuity 0..k−1; r_f], columns [s₀ … s_k].
-        let (kl, ku) = (n + m0, 2 * n);
-        let mut a = BandMatrix::zeros(total, kl, ku);
-        for i in 0..m0 {
-            for j in 0..n {
-                a.set(i, j, ev.r0.1[(i, j)]);
-            }
-        }
-        for (seg_i, seg) in ev.segments.iter().enumerate() {
-            let g = seg.sensitivity.as_ref().expect("sensitivity");
-            for r in 0..n {
-                let row = m0 + n * seg_i + r;
-                for c in 0..n {
-                    a.set(row, n * seg_i + c, g[(r, c)]);
-                }
-                a.set(row, n * (seg_i + 1) + r, -1.0);
-            }
-        }
-        for i in 0..ev.rf.0.len() {
-            for j in 0..n {
-                a.set(m0 + n * k + i, n * k + j, ev.rf.1[(i, j)]);
-            }
-        }
+        let lu = newton_matrix(&ev, n, k).factor().map_err(|_| fail(&report, "singular Newton matrix"))?;
+        report.matrices += 1;
         let rhs_vec: Vec<f64> = ev.residual.iter().map(|x| -x).collect();
-        let delta = a.solve(&rhs_vec).map_err(|_| fail(&report, "singular Newton matrix"))?;
+        let delta = lu.solve(&rhs_vec);
         // Damped step, from twice the previous damping factor down, the first that passes:
         // - Residual: the Armijo test on ‖F‖₂;
         // - Natural: Deuflhard's affine-invariant ‖J⁻¹F(s + αΔ)‖ ≤ (1 − α/4)‖Δ‖.
@@ -221,9 +202,8 @@ pub fn shoot(
                         || match opts.damping {
                             Damping::Natural => {
                                 let neg: Vec<f64> = e.residual.iter().map(|x| -x).collect();
-                                a.solve(&neg).is_ok_and(|bar| {
-                                    bar.iter().map(|x| x * x).sum::<f64>().sqrt() <= (1.0 - alpha / 4.0) * dnorm
-                                })
+                                let bar = lu.solve(&neg);
+                                bar.iter().map(|x| x * x).sum::<f64>().sqrt() <= (1.0 - alpha / 4.0) * dnorm
                             }
                             Damping::Residual => merit(&e) <= (1.0 - 1e-4 * alpha) * f0,
                         });
@@ -246,12 +226,117 @@ pub fn shoot(
         report.residuals.push(ev.scaled);
         report.damping.push(alpha);
     }
-    let fine = evaluate(rhs, bc, times, &s, opts.substeps, false, true)?;
+    let trajectory = trajectory(rhs, bc, times, &s, opts.substeps)?;
+    report.seconds = start.elapsed().as_secs_f64();
+    Ok(ShootingSolution { nodes: s, trajectory, report })
+}
+
+/// The Newton matrix of the multiple-shooting equations at an evaluation with sensitivities:
+/// rows [r₀; continuity 0..k−1; r_f], columns [s₀ … s_k].
+fn newton_matrix(ev: &Eval, n: usize, k: usize) -> BandMatrix {
+    let m0 = ev.r0.0.len();
+    let (kl, ku) = (n + m0, 2 * n);
+    let mut a = BandMatrix::zeros(n * (k + 1), kl, ku);
+    for i in 0..m0 {
+        for j in 0..n {
+            a.set(i, j, ev.r0.1[(i, j)]);
+        }
+    }
+    for (seg_i, seg) in ev.segments.iter().enumerate() {
+        let g = seg.sensitivity.as_ref().expect("sensitivity");
+        for r in 0..n {
+            let row = m0 + n * seg_i + r;
+            for c in 0..n {
+                a.set(row, n * seg_i + c, g[(r, c)]);
+            }
+            a.set(row, n * (seg_i + 1) + r, -1.0);
+        }
+    }
+    for i in 0..ev.rf.0.len() {
+        for j in 0..n {
+            a.set(m0 + n * k + i, n * k + j, ev.rf.1[(i, j)]);
+        }
+    }
+    a
+}
+
+/// (t, z) at every RK4 step of every segment from the nodes `s`.
+fn trajectory(
+    rhs: &dyn Rhs,
+    bc: &dyn Boundary,
+    times: &[f64],
+    s: &[DVector<f64>],
+    substeps: usize,
+) -> Result<Vec<(f64, DVector<f64>)>> {
+    let fine = evaluate(rhs, bc, times, s, substeps, false, true)?;
     let mut trajectory = Vec::new();
     for (i, seg) in fine.segments.into_iter().enumerate() {
         let skip = if i == 0 { 0 } else { 1 };
         trajectory.extend(seg.samples.into_iter().skip(skip));
     }
+    Ok(trajectory)
+}
+
+/// The solution with a finer integrator (`opts.substeps` RK4 steps per segment) from nodes
+/// `s` that solve the equations of a coarser one (`coarse_substeps`), by the chord method
+/// (simplified Newton): the Newton matrix of the coarse integrator at `s`, factored once, with
+/// the residual of the fine one. Each iteration then costs one integration without
+/// sensitivities; the iteration contracts at the rate ‖A_c⁻¹(A_f − A_c)‖, the relative error
+/// of the coarse sensitivities, so a few iterations reach the same convergence test as
+/// [`shoot`]. Where an iteration fails to halve the correction, Newton with the fine
+/// sensitivities ([`shoot`]) continues from the nodes reached.
+pub fn refine_chord(
+    rhs: &dyn Rhs,
+    bc: &dyn Boundary,
+    times: &[f64],
+    s: Vec<DVector<f64>>,
+    opts: &ShootingOptions,
+    coarse_substeps: usize,
+) -> Result<ShootingSolution> {
+    let start = Instant::now();
+    let n = rhs.dim();
+    let k = times.len().saturating_sub(1);
+    if k == 0 || s.len() != k + 1 {
+        return Err(Error::invalid("shooting nodes", "need at least 2 nodes with a value at each"));
+    }
+    let coarse = evaluate(rhs, bc, times, &s, coarse_substeps, true, false)?;
+    let lu = newton_matrix(&coarse, n, k).factor()?;
+    let mut s = s;
+    let mut ev = evaluate(rhs, bc, times, &s, opts.substeps, false, false)?;
+    let mut report =
+        ShootingReport { iterations: 0, residuals: vec![ev.scaled], damping: Vec::new(), matrices: 1, seconds: 0.0 };
+    let mut last_step = f64::INFINITY;
+    while ev.scaled > opts.tolerance {
+        let delta = lu.solve(&ev.residual.iter().map(|x| -x).collect::<Vec<_>>());
+        let step = delta.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let trial: Vec<DVector<f64>> =
+            (0..=k).map(|i| &s[i] + DVector::from_column_slice(&delta[n * i..n * (i + 1)])).collect();
+        let next = evaluate(rhs, bc, times, &trial, opts.substeps, false, false).ok().filter(|e| e.scaled < ev.scaled);
+        let contracting = step.is_finite() && step <= 0.5 * last_step;
+        match next {
+            Some(e) if contracting && report.iterations < opts.max_iterations => {
+                s = trial;
+                ev = e;
+                last_step = step;
+                report.iterations += 1;
+                report.residuals.push(ev.scaled);
+                report.damping.push(1.0);
+            }
+            _ => {
+                let mut newton = shoot(rhs, bc, times, s, opts)?;
+                let r = &mut newton.report;
+                r.iterations += report.iterations;
+                r.matrices += report.matrices;
+                report.residuals.extend(r.residuals.drain(1..));
+                r.residuals = report.residuals;
+                report.damping.append(&mut r.damping);
+                r.damping = report.damping;
+                r.seconds = start.elapsed().as_secs_f64();
+                return Ok(newton);
+            }
+        }
+    }
+    let trajectory = trajectory(rhs, bc, times, &s, opts.substeps)?;
     report.seconds = start.elapsed().as_secs_f64();
     Ok(ShootingSolution { nodes: s, trajectory, report })
 }
