@@ -189,7 +189,83 @@ pub fn inverse_dynamics_derivatives_with(
 
 /// ∂M/∂q_k for every k, exact.
 pub fn mass_matrix_derivatives(robot: &Robot, q: &[f64]) -> Vec<DMatrix<f64>> {
-    (0..robot.dof()).map(|k| mass_matrix(robot, &seeded(q, k)).map(|x| x.eps)).collect()
+    let chain = forward(robot, q);
+    mass_matrix_derivatives_with(robot, &chain, &world_inertias(robot, &chain))
+}
+
+/// A composite rigid body in base coordinates: mass, first moment h = Σ m c and inertia about
+/// the base origin.
+#[derive(Clone, Copy, Debug)]
+struct Composite<T: Real> {
+    mass: T,
+    h: Vector3<T>,
+    io: Matrix3<T>,
+}
+
+impl<T: Real> Composite<T> {
+    fn add(&self, b: &WorldInertia<T>) -> Self {
+        let io = Matrix3::identity() * b.com.norm_squared() - b.com * b.com.transpose();
+        Self { mass: self.mass + b.mass, h: self.h + b.com * b.mass, io: self.io + b.inertia + io * b.mass }
+    }
+
+    /// The spatial momentum of a motion (ω; v_O): (I_O ω + h × v_O; m v_O + ω × h).
+    fn apply(&self, v: &Spatial<T>) -> Spatial<T> {
+        (self.io * v.0 + self.h.cross(&v.1), v.1 * self.mass + v.0.cross(&self.h))
+    }
+}
+
+/// The joint's motion axis in base coordinates: (z; o × z) revolute, (0; z) prismatic.
+fn joint_axis<T: Real>(robot: &Robot, chain: &Chain<T>, i: usize) -> Spatial<T> {
+    let f = &chain.joint[i];
+    let z = f.rot.column(2).into_owned();
+    match robot.joints[i].kind {
+        JointKind::Revolute => (z, f.pos.cross(&z)),
+        JointKind::Prismatic => (Vector3::zeros(), z),
+    }
+}
+
+/// ∂M/∂q_k for every k in closed form, from M_ij = ⟨S_i, I^c_j S_j⟩ (i ≤ j, I^c_j the composite
+/// of links j…n, S the joint axes): turning joint k moves links k…n rigidly, carrying S_j (j ≥ k)
+/// as S_k × S_j, the momenta as S_k ×* and I^c_k as S_k ×* I^c_k − I^c_k S_k ×, so
+/// ∂M_ij/∂q_k = 0 for k ≤ i, ⟨S_i, S_k ×* I^c_j S_j⟩ for i < k ≤ j, and
+/// ⟨S_i, S_k ×* I^c_k S_j − I^c_k (S_k × S_j)⟩ for j < k. O(n³) spatial products, no dual
+/// numbers; generic, so dual numbers through it give second derivatives.
+pub fn mass_matrix_derivatives_with<T: Real>(
+    robot: &Robot,
+    chain: &Chain<T>,
+    bodies: &[WorldInertia<T>],
+) -> Vec<DMatrix<T>> {
+    let n = robot.dof();
+    let axes: Vec<Spatial<T>> = (0..n).map(|i| joint_axis(robot, chain, i)).collect();
+    let mut composite = vec![Composite { mass: T::zero(), h: Vector3::zeros(), io: Matrix3::zeros() }; n + 1];
+    for j in (0..n).rev() {
+        composite[j] = composite[j + 1].add(&bodies[j]);
+    }
+    // F_j = I^c_j S_j, the momentum of links j…n when joint j alone moves at unit rate.
+    let momenta: Vec<Spatial<T>> = (0..n).map(|j| composite[j].apply(&axes[j])).collect();
+    let mut dm = vec![DMatrix::zeros(n, n); n];
+    for (k, d) in dm.iter_mut().enumerate() {
+        let sk = &axes[k];
+        for j in k..n {
+            let f = cross_force(sk, &momenta[j]);
+            for i in 0..k {
+                let v = pair(&axes[i], &f);
+                d[(i, j)] = v;
+                d[(j, i)] = v;
+            }
+        }
+        for j in 0..k {
+            let f = cross_force(sk, &composite[k].apply(&axes[j]));
+            let g = composite[k].apply(&cross_motion(sk, &axes[j]));
+            let f = (f.0 - g.0, f.1 - g.1);
+            for i in 0..=j {
+                let v = pair(&axes[i], &f);
+                d[(i, j)] = v;
+                d[(j, i)] = v;
+            }
+        }
+    }
+    dm
 }
 
 /// The Coriolis/centrifugal matrix from the Christoffel symbols of M,

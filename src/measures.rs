@@ -1,7 +1,7 @@
 //! Dexterity measures (§3.2.1, §4.2.1): M1–M4 of the Jacobian, the dynamic conditioning index,
 //! cond(M), dynamic manipulability, the generalized inertia ellipsoid, and exact gradients.
 
-use crate::dynamics::{mass_matrix, seeded};
+use crate::dynamics::seeded;
 use crate::error::{Error, Result};
 use crate::kinematics::{forward, measure_jacobian};
 use crate::linalg::{Cholesky, singular_values, symmetric_eigenvalues};
@@ -153,6 +153,29 @@ pub fn dci<T: Real>(m: &DMatrix<T>, q: &DciWeights) -> T {
     mu
 }
 
+/// ∇μ from M and ∂M/∂q_k (4.9–4.12): ∂μ/∂q_k = Σ_{i≤j} Q E_ij ∂E_ij/∂q_k with
+/// ∂E/∂q_k = ∂M/∂q_k − (tr ∂M/∂q_k / n) I. Generic, so dual numbers through it give ∇²μ.
+pub fn dci_gradient_from<T: Real>(m: &DMatrix<T>, dm: &[DMatrix<T>], q: &DciWeights) -> Vec<T> {
+    let n = m.nrows();
+    let scale = lift::<T>(n as f64);
+    let eps = m.trace() / scale;
+    dm.iter()
+        .map(|d| {
+            let deps = d.trace() / scale;
+            let mut g = T::zero();
+            let mut k = 0;
+            for i in 0..n {
+                for j in i..n {
+                    let (e, de) = if i == j { (m[(i, j)] - eps, d[(i, j)] - deps) } else { (m[(i, j)], d[(i, j)]) };
+                    g += e * de * lift(q.weight(k));
+                    k += 1;
+                }
+            }
+            g
+        })
+        .collect()
+}
+
 /// cond(M) = λmax/λmin of a symmetric positive definite matrix (+∞ if singular).
 pub fn condition_number_spd(m: &DMatrix<f64>) -> f64 {
     let ev = symmetric_eigenvalues(m);
@@ -220,5 +243,9 @@ pub fn measure_gradient_from(j: &DMatrix<f64>, dj: &[DMatrix<f64>], measure: Mea
 
 /// Exact gradient ∇μ(q) of the DCI, by dual numbers through the CRBA.
 pub fn dci_gradient(robot: &Robot, q: &[f64], weights: &DciWeights) -> DVector<f64> {
-    DVector::from_iterator(robot.dof(), (0..robot.dof()).map(|k| dci(&mass_matrix(robot, &seeded(q, k)), weights).eps))
+    let chain = crate::kinematics::forward(robot, q);
+    let bodies = crate::dynamics::world_inertias(robot, &chain);
+    let m = crate::dynamics::mass_matrix_with(robot, &chain, &bodies);
+    let dm = crate::dynamics::mass_matrix_derivatives_with(robot, &chain, &bodies);
+    DVector::from_vec(dci_gradient_from(&m, &dm, weights))
 }

@@ -207,3 +207,29 @@ fn power_gradient_matches_finite_differences_of_nu_dot_inverse_dynamics() {
         }
     }
 }
+
+/// The closed-form ∂M/∂q_k against central differences of the CRBA and against dual numbers
+/// through the CRBA (a second algorithm), on every test robot (prismatic joints included).
+#[test]
+fn mass_matrix_derivatives_match_finite_differences_and_dual_numbers() {
+    use dexplore::dynamics::mass_matrix_derivatives;
+    use num_dual::Dual64;
+    let mut rng = SplitMix64::new(26);
+    let h = 1e-6;
+    for robot in robots() {
+        let n = robot.dof();
+        for _ in 0..CONFIGS {
+            let (q, _, _) = random_state(&robot, &mut rng);
+            let dm = mass_matrix_derivatives(&robot, &q);
+            for k in 0..n {
+                let fd = (mass_matrix(&robot, &bump(&q, k, h)) - mass_matrix(&robot, &bump(&q, k, -h))) / (2.0 * h);
+                let qd: Vec<Dual64> =
+                    q.iter().enumerate().map(|(i, &v)| Dual64::new(v, if i == k { 1.0 } else { 0.0 })).collect();
+                let dual = mass_matrix(&robot, &qd).map(|x| x.eps);
+                let scale = 1.0 + fd.amax();
+                assert!((&dm[k] - &fd).amax() < 1e-6 * scale, "{}: ∂M/∂q_{k} vs differences", robot.name);
+                assert!((&dm[k] - &dual).amax() < 1e-11 * scale, "{}: ∂M/∂q_{k} vs dual numbers", robot.name);
+            }
+        }
+    }
+}

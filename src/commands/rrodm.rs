@@ -90,7 +90,7 @@ pub fn solve_rrodm_with(
 fn finish(
     s: &Scenario,
     options: RrodmOptions,
-    run: RrodmRun,
+    mut run: RrodmRun,
     q0: Vec<f64>,
     qd0: Vec<f64>,
     seeding: Option<crate::explore::seed::RrodmSeedReport>,
@@ -104,8 +104,16 @@ fn finish(
     // `adapted_grid`) at the refined nodes: a sign test that the refinement's finer integrator
     // does not change (tests/rrodm.rs checks both on a minimum and on a saddle), at a quarter of
     // its cost or less.
-    let certificate =
-        crate::solver::conjugate_point_test(&problem, &problem, &run.times, &run.solution.nodes, run.substeps)?;
+    let certificate = match run.certificate {
+        Some(c) => c,
+        None => {
+            let t = std::time::Instant::now();
+            let c =
+                crate::solver::conjugate_point_test(&problem, &problem, &run.times, &run.solution.nodes, run.substeps)?;
+            run.certificate_seconds = t.elapsed().as_secs_f64();
+            c
+        }
+    };
     let seconds_total = start.elapsed().as_secs_f64();
     Ok(RrodmResult { options, run, samples, metrics, q0, seeding, certificate, seconds_total })
 }
@@ -315,6 +323,7 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_js
         "seconds_total": r.seconds_total,
         "seconds_newton": rep.seconds,
         "seconds_seed": r.run.seed_seconds,
+        "seconds_certificate": r.run.certificate_seconds,
         "residual": rep.residuals.last(),
         "metrics": r.metrics,
         "q0": r.q0,

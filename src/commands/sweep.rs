@@ -375,13 +375,16 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                                 .iter()
                                 .map(|x| fmt_number(*x)),
                         );
-                        let certificate = crate::solver::conjugate_point_test(
-                            &problem,
-                            &problem,
-                            &r.times,
-                            &r.solution.nodes,
-                            r.substeps,
-                        )?;
+                        let certificate = match r.certificate {
+                            Some(c) => c,
+                            None => crate::solver::conjugate_point_test(
+                                &problem,
+                                &problem,
+                                &r.times,
+                                &r.solution.nodes,
+                                r.substeps,
+                            )?,
+                        };
                         fields.extend([
                             p.to_string(),
                             fmt_number(m.objective),

@@ -16,7 +16,9 @@
 
 use super::rrodm::RrodmProblem;
 use super::task::task_error;
-use crate::dynamics::{inverse_dynamics_with, mass_matrix_with, power_gradient, seeded, world_inertias};
+use crate::dynamics::{
+    inverse_dynamics_with, mass_matrix_derivatives_with, mass_matrix_with, power_gradient, seeded, world_inertias,
+};
 use crate::error::{Error, Result};
 use crate::kinematics::forward;
 use crate::linalg::Cholesky;
@@ -211,45 +213,44 @@ fn state_terms(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> Quadratic {
     let q = &y.as_slice()[..n];
     let target = p.path.at(t);
     let w = &p.weights;
+    let m = p.robot.task_dim();
     let with_dci = w.q.iter().any(|x| *x != 0.0);
-    let mut res: Vec<f64> = Vec::new();
-    let mut columns: Vec<Vec<f64>> = Vec::with_capacity(n);
+    let rows = m + if with_dci { n * (n + 1) / 2 } else { 0 };
+    let mut res = DVector::zeros(rows);
+    let mut jr = DMatrix::zeros(rows, n);
+    // √S e and its Jacobian, one dual chain per joint angle.
     for k in 0..n {
-        let c = forward(p.robot, &seeded(q, k));
-        let mut col = Vec::new();
-        let e = task_error(p.robot, &c, &target);
+        let e = task_error(p.robot, &forward(p.robot, &seeded(q, k)), &target);
         for (i, x) in e.iter().enumerate() {
-            if k == 0 {
-                res.push(x.re * w.s[i].sqrt());
-            }
-            col.push(x.eps * w.s[i].sqrt());
+            res[i] = x.re * w.s[i].sqrt();
+            jr[(i, k)] = x.eps * w.s[i].sqrt();
         }
-        if with_dci {
-            let m = mass_matrix_with(p.robot, &c, &world_inertias(p.robot, &c));
-            let mean = m.trace() / n as f64;
-            let mut idx = 0;
-            for i in 0..n {
-                for j in i..n {
-                    let x = if i == j { m[(i, j)] - mean } else { m[(i, j)] };
-                    let sq = w.q[idx].sqrt();
-                    if k == 0 {
-                        res.push(x.re * sq);
-                    }
-                    col.push(x.eps * sq);
-                    idx += 1;
-                }
-            }
-        }
-        columns.push(col);
     }
-    let r = res.len();
-    let jr = DMatrix::from_fn(r, n, |i, k| columns[k][i]);
-    let rv = DVector::from_vec(res);
+    // √Q η and its Jacobian from the closed-form ∂M/∂q_k.
+    if with_dci {
+        let chain = forward(p.robot, q);
+        let bodies = world_inertias(p.robot, &chain);
+        let mass = mass_matrix_with(p.robot, &chain, &bodies);
+        let dm = mass_matrix_derivatives_with(p.robot, &chain, &bodies);
+        let mean = mass.trace() / n as f64;
+        let dmean: Vec<f64> = dm.iter().map(|d| d.trace() / n as f64).collect();
+        let mut row = m;
+        for i in 0..n {
+            for j in i..n {
+                let sq = w.q[row - m].sqrt();
+                res[row] = sq * if i == j { mass[(i, j)] - mean } else { mass[(i, j)] };
+                for k in 0..n {
+                    jr[(row, k)] = sq * if i == j { dm[k][(i, j)] - dmean[k] } else { dm[k][(i, j)] };
+                }
+                row += 1;
+            }
+        }
+    }
     let mut grad = DVector::zeros(2 * n);
-    grad.rows_mut(0, n).copy_from(&(jr.transpose() * &rv));
+    grad.rows_mut(0, n).copy_from(&(jr.transpose() * &res));
     let mut hess = DMatrix::zeros(2 * n, 2 * n);
     hess.view_mut((0, 0), (n, n)).copy_from(&(jr.transpose() * &jr));
-    (0.5 * rv.norm_squared(), grad, hess)
+    (0.5 * res.norm_squared(), grad, hess)
 }
 
 /// φ's Gauss–Newton quadratization: residuals (√W₁ e_f, √W₂ ė_f) over y = (q, q̇).

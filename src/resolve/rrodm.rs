@@ -15,12 +15,13 @@
 
 use super::task::{task_error, task_rate};
 use crate::dynamics::{
-    inverse_dynamics_at, inverse_dynamics_with, mass_matrix_at, mass_matrix_with, power_gradient, world_inertias,
+    inverse_dynamics_at, inverse_dynamics_with, mass_matrix_at, mass_matrix_derivatives_with, mass_matrix_with,
+    power_gradient, world_inertias,
 };
 use crate::error::{Error, Result};
 use crate::kinematics::{Chain, forward};
 use crate::linalg::Cholesky;
-use crate::measures::{DciWeights, dci};
+use crate::measures::{DciWeights, dci, dci_gradient_from};
 use crate::robot::Robot;
 use crate::solver::{Boundary, Rhs};
 use crate::spatial::Real;
@@ -184,32 +185,38 @@ impl RrodmProblem<'_> {
         let with_tracking = w.s.iter().any(|x| *x != 0.0);
         // The dynamic costate terms [∂ID/∂q]ᵀν, [∂ID/∂q̇]ᵀν in one sweep.
         let power = power_gradient(robot, &chain, &bodies, v, a.as_slice(), nu.as_slice());
-        // One dual chain per joint angle: ∂e/∂q, ∇μ and, for the Jacobian, the q-columns of
-        // ∂ID/∂q, ∂(Mν)/∂q and of the Hessian of ψ = νᵀID (the power gradient differentiated).
+        // ∂M/∂q_k in closed form: ∇μ and, for the Jacobian, ∂(Mν)/∂q.
+        let dm = if with_dci || want_jac { mass_matrix_derivatives_with(robot, &chain, &bodies) } else { Vec::new() };
+        let grad_mu = if with_dci { DVector::from_vec(dci_gradient_from(&m, &dm, &qw)) } else { DVector::zeros(n) };
+        // One dual chain per joint angle: ∂e/∂q and, for the Jacobian, the q-columns of ∂ID/∂q,
+        // of the Hessian of ψ = νᵀID (the power gradient differentiated) and of ∇²μ (the
+        // closed-form ∇μ differentiated).
         let mut did_dq = DMatrix::zeros(n, n);
         let mut did_dv = DMatrix::zeros(n, n);
         let mut dm_nu = DMatrix::zeros(n, n);
         let mut t_psi = DMatrix::zeros(2 * n, 2 * n);
-        let mut grad_mu = DVector::zeros(n);
+        let mut hess_mu = DMatrix::zeros(n, n);
         let mut je = DMatrix::zeros(e.len(), n);
         let (vd, ad, nud): (Vec<Dual64>, Vec<Dual64>, Vec<Dual64>) = (lift(v), lift(a.as_slice()), lift(nu.as_slice()));
         for k in 0..n {
             let ck = forward(robot, &seeded_dual(q, Some(k)));
             je.set_column(k, &task_error(robot, &ck, &target).map(|x| x.eps));
-            if !(with_dci || want_jac) {
+            if !want_jac {
                 continue;
             }
+            dm_nu.set_column(k, &(&dm[k] * &nu));
             let bk = world_inertias(robot, &ck);
-            if with_dci {
-                grad_mu[k] = dci(&mass_matrix_with(robot, &ck, &bk), &qw).eps;
+            let p = power_gradient(robot, &ck, &bk, &vd, &ad, &nud);
+            for i in 0..n {
+                did_dq[(i, k)] = p.tau[i].eps;
+                t_psi[(i, k)] = p.dq[i].eps;
+                t_psi[(n + i, k)] = p.dqd[i].eps;
             }
-            if want_jac {
-                let p = power_gradient(robot, &ck, &bk, &vd, &ad, &nud);
-                for i in 0..n {
-                    did_dq[(i, k)] = p.tau[i].eps;
-                    dm_nu[(i, k)] = p.m_nu[i].eps;
-                    t_psi[(i, k)] = p.dq[i].eps;
-                    t_psi[(n + i, k)] = p.dqd[i].eps;
+            if with_dci {
+                let mk = mass_matrix_with(robot, &ck, &bk);
+                let g = dci_gradient_from(&mk, &mass_matrix_derivatives_with(robot, &ck, &bk), &qw);
+                for (i, gi) in g.iter().enumerate() {
+                    hess_mu[(i, k)] = gi.eps;
                 }
             }
         }
@@ -235,28 +242,21 @@ impl RrodmProblem<'_> {
             }
         }
 
-        // Second derivatives of μ and e over q by hyper-dual numbers.
-        let mut hess_mu = DMatrix::zeros(n, n);
+        // Second derivatives of e over q by hyper-dual numbers.
         let mut hess_e = DMatrix::zeros(n, n);
-        if with_dci || with_tracking {
+        if with_tracking {
             for i in 0..n {
                 for j in i..n {
                     let c = forward(robot, &hyper(q, Some(i), Some(j)));
-                    if with_dci {
-                        let bc = world_inertias(robot, &c);
-                        let h = dci(&mass_matrix_with(robot, &c, &bc), &qw).eps1eps2;
-                        hess_mu[(i, j)] = h;
-                        hess_mu[(j, i)] = h;
-                    }
-                    if with_tracking {
-                        let he: f64 =
-                            task_error(robot, &c, &target).iter().zip(se.iter()).map(|(x, s)| x.eps1eps2 * s).sum();
-                        hess_e[(i, j)] = he;
-                        hess_e[(j, i)] = he;
-                    }
+                    let he: f64 =
+                        task_error(robot, &c, &target).iter().zip(se.iter()).map(|(x, s)| x.eps1eps2 * s).sum();
+                    hess_e[(i, j)] = he;
+                    hess_e[(j, i)] = he;
                 }
             }
         }
+        // ∇²μ symmetric to rounding; symmetrize so the Jacobian keeps the Hamiltonian structure.
+        let hess_mu = (&hess_mu + hess_mu.transpose()) * 0.5;
         let hess_e = je.transpose() * DMatrix::from_diagonal(&DVector::from_column_slice(&w.s)) * &je + hess_e;
 
         let minv = chol.inverse();
@@ -410,6 +410,11 @@ pub struct RrodmRun {
     pub substeps: usize,
     /// The discretization chosen for the problem, when the direct method ran.
     pub grid: Option<Grid>,
+    /// The Jacobi test of the second variation at `solution.nodes` on `substeps` RK4 steps per
+    /// segment, where it was run (cleared by anything that moves the nodes).
+    pub certificate: Option<crate::solver::Certificate>,
+    /// Seconds spent on that test.
+    pub certificate_seconds: f64,
 }
 
 /// The multiple-shooting grid chosen by [`adapted_grid`].
@@ -710,6 +715,8 @@ pub fn rrodm_with(
                         descent_iterations: 0,
                         substeps: opts.shooting.substeps,
                         grid: None,
+                        certificate: None,
+                        certificate_seconds: 0.0,
                     };
                     best = Some((p, run));
                 }
@@ -738,6 +745,8 @@ pub fn rrodm_with(
                         descent_iterations: 0,
                         substeps: opts.shooting.substeps,
                         grid: None,
+                        certificate: None,
+                        certificate_seconds: 0.0,
                     },
                 ));
             }
@@ -780,15 +789,24 @@ pub fn refine(
     run: &mut RrodmRun,
 ) -> Result<()> {
     let target = run.grid.map_or(opts.refine_substeps, |g| g.refine_substeps.max(opts.refine_substeps));
-    if target <= run.substeps {
+    if target <= run.substeps || run.refinement.is_some() {
         return Ok(());
     }
     let p = RrodmProblem { robot, path, weights: opts.weights.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
     let o = crate::solver::ShootingOptions { substeps: target, ..opts.shooting.clone() };
-    let fine = crate::solver::refine_chord(&p, &p, &run.times, run.solution.nodes.clone(), &o, run.substeps)?;
+    let fine = crate::solver::refine_chord(
+        &p,
+        &p,
+        &run.times,
+        run.solution.nodes.clone(),
+        run.solution.newton.as_ref(),
+        &o,
+        run.substeps,
+    )?;
     let change = fine.nodes.iter().zip(&run.solution.nodes).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max);
     run.total_iterations += fine.report.iterations;
     run.refinement = Some((target, fine.report.iterations, change));
+    run.certificate = None;
     let mut report = fine.report.clone();
     report.seconds += run.solution.report.seconds;
     run.solution = crate::solver::ShootingSolution { report, ..fine };
@@ -826,6 +844,8 @@ pub fn continue_in_weights(
         descent_iterations: 0,
         substeps: shooting.substeps,
         grid: None,
+        certificate: None,
+        certificate_seconds: 0.0,
     })
 }
 
@@ -946,11 +966,15 @@ struct Candidate {
 }
 
 impl Candidate {
-    fn of(problem: &RrodmProblem, run: RrodmRun) -> Result<Self> {
-        let certified = matches!(
-            crate::solver::conjugate_point_test(problem, problem, &run.times, &run.solution.nodes, run.substeps)?,
-            crate::solver::Certificate::LocalMinimum { .. }
-        );
+    /// The run refined ([`refine`]), then certified at the nodes it returns.
+    fn of(problem: &RrodmProblem, opts: &RrodmOptions, mut run: RrodmRun) -> Result<Self> {
+        refine(problem.robot, problem.path, &problem.q0, &problem.qd0, opts, &mut run)?;
+        let t = std::time::Instant::now();
+        let certificate =
+            crate::solver::conjugate_point_test(problem, problem, &run.times, &run.solution.nodes, run.substeps)?;
+        run.certificate = Some(certificate);
+        run.certificate_seconds = t.elapsed().as_secs_f64();
+        let certified = matches!(certificate, crate::solver::Certificate::LocalMinimum { .. });
         let objective = problem.metrics(&problem.samples(&run.solution.trajectory)?).objective;
         Ok(Self { run, certified, objective })
     }
@@ -1039,9 +1063,11 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
                         descent_iterations: d.iterations,
                         substeps: grid.substeps,
                         grid: Some(grid),
+                        certificate: None,
+                        certificate_seconds: 0.0,
                     })
                 })
-                .and_then(|run| Candidate::of(&problem, run));
+                .and_then(|run| Candidate::of(&problem, opts, run));
         spent += t.elapsed().as_secs_f64();
         match outcome {
             Ok(c) => {
@@ -1078,7 +1104,7 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
             other => other,
         };
         spent += t.elapsed().as_secs_f64();
-        match chain.and_then(|run| Candidate::of(&problem, run)) {
+        match chain.and_then(|run| Candidate::of(&problem, opts, run)) {
             Ok(c) => {
                 tried.push((c.run.guess.clone(), format!("converged, P = {:.6}", c.objective)));
                 if best.as_ref().is_none_or(|b| c.better_than(b)) {
@@ -1095,7 +1121,7 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
         Some(c) => {
             let mut run = c.run;
             // The whole time of every attempt counts as the guess's.
-            run.seed_seconds = spent - run.coarse_report.seconds;
+            run.seed_seconds = spent - run.solution.report.seconds - run.certificate_seconds;
             run.tried = tried;
             Ok(run)
         }
@@ -1169,6 +1195,8 @@ fn solve_chain(
             descent_iterations: 0,
             substeps: opts.shooting.substeps,
             grid: None,
+            certificate: None,
+            certificate_seconds: 0.0,
         }
     };
     let shoot = |p: &RrodmProblem, g: Vec<DVector<f64>>| shoot_either(p, &times, g, &opts.shooting);

@@ -4,7 +4,7 @@
 //! diagonal Newton system is solved by banded LU with partial pivoting (no condensing, which
 //! is unstable for the exponentially dichotomous state–costate systems of optimal control).
 
-use super::banded::BandMatrix;
+use super::banded::{BandLu, BandMatrix};
 use super::ode::{Rhs, Segment, rk4};
 use crate::error::{Error, Result};
 use nalgebra::{DMatrix, DVector};
@@ -32,6 +32,11 @@ pub struct ShootingOptions {
     pub min_damping: f64,
     /// How a damped step is accepted.
     pub damping: Damping,
+    /// The Newton matrix is kept for the next iteration (a simplified-Newton step, without new
+    /// sensitivities) when the full step just taken contracted the correction at least this
+    /// much, θ = ‖J⁻¹F(s + Δ)‖/‖Δ‖ ≤ this; 0 builds it at every iteration (plain Newton, whose
+    /// quadratic rate tests the Jacobian).
+    pub reuse_contraction: f64,
 }
 
 /// The acceptance test of a damped Newton step.
@@ -51,6 +56,7 @@ impl Default for ShootingOptions {
             tolerance: 1e-10,
             min_damping: 1.0 / 4096.0,
             damping: Damping::Natural,
+            reuse_contraction: 0.2,
         }
     }
 }
@@ -80,6 +86,9 @@ pub struct ShootingSolution {
     pub trajectory: Vec<(f64, DVector<f64>)>,
     /// Report.
     pub report: ShootingReport,
+    /// The factored Newton matrix last used (built at the returned nodes or at an iterate just
+    /// before them), for a simplified-Newton refinement ([`refine_chord`]); none after one.
+    pub newton: Option<BandLu>,
 }
 
 struct Eval {
@@ -174,12 +183,23 @@ pub fn shoot(
     if !ev.scaled.is_finite() {
         return Err(fail(&report, "the initial guess blows up"));
     }
+    // The factored Newton matrix and whether it was built at the current nodes (else it is kept
+    // from an earlier iterate: a simplified-Newton step).
+    let mut matrix: Option<(BandLu, bool)> = None;
+    let mut last: Option<BandLu> = None;
     while ev.scaled > opts.tolerance {
         if report.iterations >= opts.max_iterations {
             return Err(fail(&report, "iteration limit"));
         }
-        let lu = newton_matrix(&ev, n, k).factor().map_err(|_| fail(&report, "singular Newton matrix"))?;
-        report.matrices += 1;
+        if matrix.is_none() {
+            if ev.segments.iter().any(|g| g.sensitivity.is_none()) {
+                ev = evaluate(rhs, bc, times, &s, opts.substeps, true, false)?;
+            }
+            let lu = newton_matrix(&ev, n, k).factor().map_err(|_| fail(&report, "singular Newton matrix"))?;
+            report.matrices += 1;
+            matrix = Some((lu, true));
+        }
+        let (lu, current) = matrix.as_ref().expect("a Newton matrix");
         let rhs_vec: Vec<f64> = ev.residual.iter().map(|x| -x).collect();
         let delta = lu.solve(&rhs_vec);
         // Damped step, from twice the previous damping factor down, the first that passes:
@@ -195,20 +215,18 @@ pub fn shoot(
         let mut alpha = (2.0 * previous).min(1.0);
         let accepted = loop {
             let trial = trial_at(alpha);
-            let full = alpha == 1.0 && previous == 1.0;
-            if let Ok(e) = evaluate(rhs, bc, times, &trial, opts.substeps, full, false) {
+            if let Ok(e) = evaluate(rhs, bc, times, &trial, opts.substeps, false, false) {
+                // The simplified-Newton correction at the trial, ‖J⁻¹F(s + αΔ)‖.
+                let bar = lu.solve(&e.residual.iter().map(|x| -x).collect::<Vec<_>>());
+                let bar = bar.iter().map(|x| x * x).sum::<f64>().sqrt();
                 let ok = e.scaled.is_finite()
                     && (e.scaled <= opts.tolerance
                         || match opts.damping {
-                            Damping::Natural => {
-                                let neg: Vec<f64> = e.residual.iter().map(|x| -x).collect();
-                                let bar = lu.solve(&neg);
-                                bar.iter().map(|x| x * x).sum::<f64>().sqrt() <= (1.0 - alpha / 4.0) * dnorm
-                            }
+                            Damping::Natural => bar <= (1.0 - alpha / 4.0) * dnorm,
                             Damping::Residual => merit(&e) <= (1.0 - 1e-4 * alpha) * f0,
                         });
                 if ok {
-                    break Some((trial, e, full, alpha));
+                    break Some((trial, e, alpha, bar / dnorm));
                 }
             }
             alpha *= 0.5;
@@ -216,19 +234,32 @@ pub fn shoot(
                 break None;
             }
         };
-        let Some((trial, e, has_jac, alpha)) = accepted else {
+        let Some((trial, e, alpha, theta)) = accepted else {
+            if !current {
+                // A kept matrix may be too far from the nodes: build a new one and try again.
+                matrix = None;
+                continue;
+            }
             report.seconds = start.elapsed().as_secs_f64();
             return Err(fail(&report, "stalled: no damped step reduces the residual"));
         };
         s = trial;
-        ev = if has_jac { e } else { evaluate(rhs, bc, times, &s, opts.substeps, true, false)? };
+        ev = e;
         report.iterations += 1;
         report.residuals.push(ev.scaled);
         report.damping.push(alpha);
+        // Keep the matrix for the next step only where a full step contracted fast.
+        matrix = match matrix.take() {
+            Some((lu, _)) if alpha == 1.0 && theta <= opts.reuse_contraction => Some((lu, false)),
+            m => {
+                last = m.map(|m| m.0);
+                None
+            }
+        };
     }
     let trajectory = trajectory(rhs, bc, times, &s, opts.substeps)?;
     report.seconds = start.elapsed().as_secs_f64();
-    Ok(ShootingSolution { nodes: s, trajectory, report })
+    Ok(ShootingSolution { nodes: s, trajectory, report, newton: matrix.map(|m| m.0).or(last) })
 }
 
 /// The Newton matrix of the multiple-shooting equations at an evaluation with sensitivities:
@@ -284,12 +315,14 @@ fn trajectory(
 /// sensitivities; the iteration contracts at the rate ‖A_c⁻¹(A_f − A_c)‖, the relative error
 /// of the coarse sensitivities, so a few iterations reach the same convergence test as
 /// [`shoot`]. Where an iteration fails to halve the correction, Newton with the fine
-/// sensitivities ([`shoot`]) continues from the nodes reached.
+/// sensitivities ([`shoot`]) continues from the nodes reached. `matrix`: the coarse solve's
+/// ([`ShootingSolution::newton`]), else built here.
 pub fn refine_chord(
     rhs: &dyn Rhs,
     bc: &dyn Boundary,
     times: &[f64],
     s: Vec<DVector<f64>>,
+    matrix: Option<&BandLu>,
     opts: &ShootingOptions,
     coarse_substeps: usize,
 ) -> Result<ShootingSolution> {
@@ -299,12 +332,19 @@ pub fn refine_chord(
     if k == 0 || s.len() != k + 1 {
         return Err(Error::invalid("shooting nodes", "need at least 2 nodes with a value at each"));
     }
-    let coarse = evaluate(rhs, bc, times, &s, coarse_substeps, true, false)?;
-    let lu = newton_matrix(&coarse, n, k).factor()?;
+    let built;
+    let lu = match matrix {
+        Some(lu) => lu,
+        None => {
+            built = newton_matrix(&evaluate(rhs, bc, times, &s, coarse_substeps, true, false)?, n, k).factor()?;
+            &built
+        }
+    };
     let mut s = s;
     let mut ev = evaluate(rhs, bc, times, &s, opts.substeps, false, false)?;
+    let matrices = usize::from(matrix.is_none());
     let mut report =
-        ShootingReport { iterations: 0, residuals: vec![ev.scaled], damping: Vec::new(), matrices: 1, seconds: 0.0 };
+        ShootingReport { iterations: 0, residuals: vec![ev.scaled], damping: Vec::new(), matrices, seconds: 0.0 };
     let mut last_step = f64::INFINITY;
     while ev.scaled > opts.tolerance {
         let delta = lu.solve(&ev.residual.iter().map(|x| -x).collect::<Vec<_>>());
@@ -338,7 +378,7 @@ pub fn refine_chord(
     }
     let trajectory = trajectory(rhs, bc, times, &s, opts.substeps)?;
     report.seconds = start.elapsed().as_secs_f64();
-    Ok(ShootingSolution { nodes: s, trajectory, report })
+    Ok(ShootingSolution { nodes: s, trajectory, report, newton: None })
 }
 
 /// The outcome of the Jacobi test of the second variation ([`conjugate_point_test`]).
