@@ -163,11 +163,29 @@ fn runs() -> &'static Vec<(String, f64, Scenario, RrodmResult)> {
 
 #[test]
 fn newton_converges_quadratically_on_all_four_builtin_runs() {
-    for (name, qs, _, r) in runs() {
+    let mut rng = SplitMix64::new(67);
+    for (name, qs, s, r) in runs() {
         let fin = *r.run.solution.report.residuals.last().unwrap();
         assert!(fin <= 1e-9, "{name} Q×{qs}: residual {fin}");
-        // The quadratic rate, in the main solve (a refinement, if any, starts next to the solution).
-        let res = &r.run.coarse_report.residuals;
+        // The default solve keeps a Newton matrix while steps contract fast, so its rate is not
+        // the test of the Jacobian: plain Newton (a new matrix every iteration) from the
+        // solution's nodes moved by 1e-4 relative, on the solve's grid, must fall quadratically,
+        // which only an exact Jacobian of the right-hand side and boundary conditions gives.
+        let o = rrodm_options(s, Some(*qs)).unwrap();
+        let n = s.robot.dof();
+        let problem =
+            RrodmProblem { robot: &s.robot, path: &s.path, weights: o.weights.clone(), q0: r.q0.clone(), qd0: vec![0.0; n] };
+        let start: Vec<DVector<f64>> = r
+            .run
+            .solution
+            .nodes
+            .iter()
+            .map(|z| z.map(|x| x + 1e-4 * (1.0 + x.abs()) * rng.normal()))
+            .collect();
+        let plain = dexplore::solver::ShootingOptions { substeps: r.run.substeps, reuse_contraction: 0.0, ..o.shooting };
+        let sol = dexplore::solver::shoot(&problem, &problem, &r.run.times, start, &plain).unwrap();
+        let res = &sol.report.residuals;
+        assert_eq!(sol.report.matrices, sol.report.iterations, "{name}: one matrix per iteration");
         let last = *res.last().unwrap();
         // The last steps: each residual at most about the square of the one before.
         let k = res.len();
@@ -179,6 +197,7 @@ fn newton_converges_quadratically_on_all_four_builtin_runs() {
             last <= 10.0 * b.powf(1.5) || last < 1e-12 || (b < 1e-7 && last < 1e-10),
             "{name} Q×{qs}: not quadratic at the end: {res:?}"
         );
+        eprintln!("{name} Q×{qs}: plain Newton from the perturbed solution: {res:?}");
     }
 }
 
@@ -376,6 +395,26 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
     let saddle = solve_rrodm_with(s, o, &CpuEvaluator::new(), None, &[("kinematic (rrokm)".into(), guess)]).unwrap();
     eprintln!("from the kinematic guess: P = {:.4}, {:?}", saddle.metrics.objective, saddle.certificate);
     assert!(matches!(saddle.certificate, Certificate::ConjugatePoint { .. }), "{:?}", saddle.certificate);
+    // The test runs on the solve's own grid; four times finer RK4 steps find the same
+    // conjugate point (within a segment) and the same minimum margins.
+    let finer = |r: &RrodmResult, o: &dexplore::resolve::rrodm::RrodmOptions| {
+        let n = s.robot.dof();
+        let p = RrodmProblem { robot: &s.robot, path: &s.path, weights: o.weights.clone(), q0: r.q0.clone(), qd0: vec![0.0; n] };
+        dexplore::solver::conjugate_point_test(&p, &p, &r.run.times, &r.run.solution.nodes, 4 * r.run.substeps).unwrap()
+    };
+    let segment = best.run.times[1] - best.run.times[0];
+    match (saddle.certificate, finer(&saddle, &saddle.options)) {
+        (Certificate::ConjugatePoint { t: a, .. }, Certificate::ConjugatePoint { t: b, .. }) => {
+            assert!((a - b).abs() <= segment, "conjugate point at {a} on the solve's grid, {b} on a finer one")
+        }
+        (c, f) => panic!("{c:?} on the solve's grid, {f:?} on a finer one"),
+    }
+    match (best.certificate, finer(best, &best.options)) {
+        (Certificate::LocalMinimum { margin: a }, Certificate::LocalMinimum { margin: b }) => {
+            assert!((a - b).abs() <= 1e-3 * a, "margins {a} and {b}")
+        }
+        (c, f) => panic!("{c:?} on the solve's grid, {f:?} on a finer one"),
+    }
     assert!(
         best.metrics.objective < saddle.metrics.objective - 1.0,
         "{} vs {}",

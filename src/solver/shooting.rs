@@ -518,6 +518,27 @@ mod tests {
         }
     }
 
+    #[test]
+    fn the_chord_refinement_reaches_the_fine_integrators_solution() {
+        // Coarse (4 RK4 steps per segment), then the chord method to 40 steps: the nodes of a
+        // direct Newton solve with 40 steps, and the closed form.
+        let times: Vec<f64> = (0..=20).map(|i| i as f64 / 20.0).collect();
+        let coarse = ShootingOptions { substeps: 4, ..Default::default() };
+        let fine = ShootingOptions { substeps: 40, ..Default::default() };
+        let c = shoot(&Hyper, &Bc, &times, vec![DVector::zeros(2); 21], &coarse).unwrap();
+        let r = refine_chord(&Hyper, &Bc, &times, c.nodes.clone(), c.newton.as_ref(), &fine, 4).unwrap();
+        let d = shoot(&Hyper, &Bc, &times, vec![DVector::zeros(2); 21], &fine).unwrap();
+        assert_eq!(r.report.matrices, 0, "the coarse matrix reused: {:?}", r.report);
+        assert!(r.report.iterations >= 1 && r.report.iterations <= 6, "{:?}", r.report);
+        let gap = r.nodes.iter().zip(&d.nodes).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max);
+        let moved = r.nodes.iter().zip(&c.nodes).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max);
+        assert!(gap < 1e-9 && moved > 1e-6, "chord vs Newton {gap:e}, moved {moved:e}");
+        for (t, z) in &r.trajectory {
+            let y = (20.0 * (1.0 - t)).cosh() / 20.0f64.cosh();
+            assert!((z[0] - y).abs() < 1e-5 * (1.0 + y), "t = {t}: {} vs {y}", z[0]);
+        }
+    }
+
     /// min ½∫₀ᵀ (u² − ω²x²) dt, x' = u, x(0) = 0: H = ½u² − ½ω²x² + λu, u* = −λ, so
     /// z = (x, λ), x' = −λ, λ' = ω²x, λ(T) = 0. The zero motion is stationary; the Jacobi field
     /// from T is δx = cos ω(T − t), so a conjugate point sits at t = T − π/(2ω) when ωT > π/2
