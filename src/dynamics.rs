@@ -165,8 +165,10 @@ pub fn inverse_dynamics_derivatives(robot: &Robot, q: &[f64], qd: &[f64], qdd: &
     inverse_dynamics_derivatives_with(robot, &chain, &world_inertias(robot, &chain), qd, qdd)
 }
 
-/// [`inverse_dynamics_derivatives`] with the frames and world inertias known: row i of both is
-/// the [`power_gradient`] with ν = e_i, so n O(n) sweeps in f64 (no dual numbers).
+/// [`inverse_dynamics_derivatives`] with the frames and world inertias known: row l of both is
+/// the [`power_gradient`] with ν = e_l, whose velocity field is U_i = S_l for i ≥ l and 0 below,
+/// so the ν-free parts of the sweep (V, A, the net wrenches) are shared by all n rows: O(n²)
+/// spatial products in f64, no dual numbers.
 pub fn inverse_dynamics_derivatives_with(
     robot: &Robot,
     chain: &Chain<f64>,
@@ -175,14 +177,56 @@ pub fn inverse_dynamics_derivatives_with(
     qdd: &[f64],
 ) -> (DMatrix<f64>, DMatrix<f64>) {
     let n = robot.dof();
-    let (mut dq, mut dqd) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
-    let mut nu = vec![0.0; n];
+    let zero: Spatial<f64> = (Vector3::zeros(), Vector3::zeros());
+    let g: Vector3<f64> = robot.gravity;
+    let axes: Vec<Spatial<f64>> = (0..n).map(|i| joint_axis(robot, chain, i)).collect();
+    // Forward sweep: V_i, A_i, I_iV_i and the net wrench F_i; c_V, c_A of each joint.
+    let (mut v, mut a) = (zero, (Vector3::zeros(), -g));
+    let mut vel = Vec::with_capacity(n);
+    let mut mom = Vec::with_capacity(n);
+    let mut c_v = Vec::with_capacity(n);
+    let mut c_a = Vec::with_capacity(n);
+    let mut c_vv = Vec::with_capacity(n);
+    let mut fc = vec![zero; n + 1];
     for i in 0..n {
-        nu[i] = 1.0;
-        let p = power_gradient(robot, chain, bodies, qd, qdd, &nu);
-        dq.set_row(i, &p.dq.transpose());
-        dqd.set_row(i, &p.dqd.transpose());
-        nu[i] = 0.0;
+        let s = &axes[i];
+        let cv = cross_motion(s, &v);
+        c_v.push(cv);
+        c_a.push(cross_motion(s, &a));
+        c_vv.push(cross_motion(&cv, &v));
+        let sv = (s.0 * qd[i], s.1 * qd[i]);
+        let cvel = cross_motion(&v, &sv);
+        v = add(&v, &sv);
+        a = (a.0 + s.0 * qdd[i] + cvel.0, a.1 + s.1 * qdd[i] + cvel.1);
+        let h = bodies[i].apply(&v);
+        fc[i] = add(&bodies[i].apply(&a), &cross_force(&v, &h));
+        vel.push(v);
+        mom.push(h);
+    }
+    // ΣF over links i ≥ k.
+    for k in (0..n).rev() {
+        fc[k] = add(&fc[k], &fc[k + 1]);
+    }
+    let (mut dq, mut dqd) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+    for l in 0..n {
+        let u = &axes[l];
+        // Backward sums over links i ≥ max(k, l) of I_iU and of the W-term.
+        let (mut pc, mut wc) = (zero, zero);
+        for k in (0..n).rev() {
+            if k >= l {
+                let b = &bodies[k];
+                let iu = b.apply(u);
+                let kk = cross_force(u, &mom[k]);
+                let nn = b.apply(&cross_motion(&vel[k], u));
+                let gg = cross_force(&vel[k], &iu);
+                pc = add(&pc, &iu);
+                wc = (wc.0 + kk.0 + nn.0 - gg.0, wc.1 + kk.1 + nn.1 - gg.1);
+            }
+            // c_U = S_k × U_{k−1}: U_{k−1} = S_l for k > l.
+            let c_u = if k > l { cross_motion(&axes[k], u) } else { zero };
+            dq[(l, k)] = pair(&c_v[k], &wc) + pair(&c_vv[k], &pc) - pair(&c_u, &fc[k]) - pair(&c_a[k], &pc);
+            dqd[(l, k)] = -pair(&axes[k], &wc) - 2.0 * pair(&c_v[k], &pc);
+        }
     }
     (dq, dqd)
 }

@@ -173,16 +173,17 @@ fn newton_converges_quadratically_on_all_four_builtin_runs() {
         // which only an exact Jacobian of the right-hand side and boundary conditions gives.
         let o = rrodm_options(s, Some(*qs)).unwrap();
         let n = s.robot.dof();
-        let problem =
-            RrodmProblem { robot: &s.robot, path: &s.path, weights: o.weights.clone(), q0: r.q0.clone(), qd0: vec![0.0; n] };
-        let start: Vec<DVector<f64>> = r
-            .run
-            .solution
-            .nodes
-            .iter()
-            .map(|z| z.map(|x| x + 1e-4 * (1.0 + x.abs()) * rng.normal()))
-            .collect();
-        let plain = dexplore::solver::ShootingOptions { substeps: r.run.substeps, reuse_contraction: 0.0, ..o.shooting };
+        let problem = RrodmProblem {
+            robot: &s.robot,
+            path: &s.path,
+            weights: o.weights.clone(),
+            q0: r.q0.clone(),
+            qd0: vec![0.0; n],
+        };
+        let start: Vec<DVector<f64>> =
+            r.run.solution.nodes.iter().map(|z| z.map(|x| x + 1e-4 * (1.0 + x.abs()) * rng.normal())).collect();
+        let plain =
+            dexplore::solver::ShootingOptions { substeps: r.run.substeps, reuse_contraction: 0.0, ..o.shooting };
         let sol = dexplore::solver::shoot(&problem, &problem, &r.run.times, start, &plain).unwrap();
         let res = &sol.report.residuals;
         assert_eq!(sol.report.matrices, sol.report.iterations, "{name}: one matrix per iteration");
@@ -399,7 +400,13 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
     // conjugate point (within a segment) and the same minimum margins.
     let finer = |r: &RrodmResult, o: &dexplore::resolve::rrodm::RrodmOptions| {
         let n = s.robot.dof();
-        let p = RrodmProblem { robot: &s.robot, path: &s.path, weights: o.weights.clone(), q0: r.q0.clone(), qd0: vec![0.0; n] };
+        let p = RrodmProblem {
+            robot: &s.robot,
+            path: &s.path,
+            weights: o.weights.clone(),
+            q0: r.q0.clone(),
+            qd0: vec![0.0; n],
+        };
         dexplore::solver::conjugate_point_test(&p, &p, &r.run.times, &r.run.solution.nodes, 4 * r.run.substeps).unwrap()
     };
     let segment = best.run.times[1] - best.run.times[0];
