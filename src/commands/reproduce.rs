@@ -552,6 +552,7 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
         }
     }
     let get = |name: &str, qs: f64| runs.iter().find(|r| r.0 == name && r.1 == qs).expect("run");
+    s += &solve_times()?;
     let t_of = |r: &super::RrodmResult| r.samples.iter().map(|x| x.t).collect::<Vec<f64>>();
     // Planar (Fig 4.2–4.12): copies of the run plots under the thesis's names, and the comparisons.
     for (qs, tag) in [(1.0, "with"), (0.0, "without")] {
@@ -624,7 +625,10 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
           term and (5.14) holds M constant between samples; neither erratum is used). The guess comes from a direct \
           method (iLQR on the discretized P from the kinematic motion's torques); multiple shooting runs on the \
           scenario's grid (30 segments, RK4 with 10 steps each) or the finer one the eigenvalues along the direct \
-          method's motion ask for (table), exact sensitivities, damped Newton, banded LU.\n\n";
+          method's motion ask for (table), exact sensitivities, damped Newton that keeps its matrix for the next step \
+          while full steps contract the correction fast (θ ≤ 0.2, a simplified-Newton step), banded LU factored once \
+          per matrix; the refinement to a finer integrator by the chord method (the coarse matrix, fine residuals); \
+          the Jacobi test on the solve's own grid.\n\n";
     s += "| thesis | dexplore |\n|---|---|\n";
     s += "| Fig 4.2 configurations, 4.3 tracking error, 4.4 DCI, 4.5 torques (Q = 0.01) | ![](rrodm/fig4_2_configurations.png) ![](rrodm/fig4_3_tracking_error.png) ![](rrodm/fig4_4_dci.png) ![](rrodm/fig4_5_torques.png) |\n";
     s += "| Fig 4.6–4.8 without DCI (Q = 0) | ![](rrodm/fig4_6_configurations_without_dci.png) ![](rrodm/fig4_7_tracking_error_without_dci.png) ![](rrodm/fig4_8_torques_without_dci.png) |\n";
@@ -640,14 +644,15 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
           | run | P from the default guess (certificate) | P by continuation from the other weighting (certificate) |\n|---|---|---|\n";
     s += &basins;
     s += "\n";
-    s += "| run | iLQR + Newton iterations | grid (segments × RK4 steps) | continuation | last residuals (scaled) | wall time, all attempts | P | track RMS | final error | mean / max cond(M) |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    s += "| run | iLQR + Newton iterations (all, simplified steps included) | grid (segments × RK4 steps) | continuation | last residuals (scaled) | wall time, all attempts | P | track RMS | final error | mean / max cond(M) |\n|---|---|---|---|---|---|---|---|---|---|\n";
     for (name, qs, _, r) in &runs {
         let rep = &r.run.solution.report;
         let mut tail: Vec<String> =
             r.run.coarse_report.residuals.iter().rev().take(4).rev().map(|x| format!("{x:.1e}")).collect();
         if let Some((k, it, _)) = r.run.refinement {
             tail.push(format!(
-                "(refined to {k} RK4 steps per segment: {it} more: {:.1e})",
+                "(refined to {k} RK4 steps per segment, chord method: {it} more with {} new Newton matrices: {:.1e})",
+                rep.matrices,
                 rep.residuals.last().copied().unwrap_or(f64::NAN)
             ));
         }
@@ -703,6 +708,98 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
           O(ε²) ((P(ε) − P(0))/ε² stays bounded and positive as ε goes from 3e-3 to 3e-4, each joint's δτ on the scale of its own torque); \
           the same checks, with ε from 3e-5 to 3e-6 and the motion within 1e-5 rad, pass for the Panda (line, pose and position task) and the KUKA iiwa 14 (line, pose task) from `tests/data`. The right-hand side, the boundary \
           conditions and their Jacobians are checked against central differences of H and φ.\n";
+    Ok(s)
+}
+
+/// The committed measurements the report compares with (read, named, never re-typed).
+fn bench_file(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("benches").join(name)
+}
+
+/// Rows of a committed CSV file, split at commas (no quoted fields).
+fn csv_rows(path: &Path) -> Option<Vec<Vec<String>>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    Some(text.lines().skip(1).map(|l| l.split(',').map(str::to_string).collect()).collect())
+}
+
+/// Issue 9's figure: the whole default solve of each built-in RRODM run (start configuration,
+/// seed, every attempt, refinement, certificate; no files), timed here on one thread (median
+/// of three), beside the previous figures (`benches/rrodm_baseline.csv`), and where the time
+/// of one REDIESTRO solve goes (`benches/profile_rrodm.csv`, from perf).
+fn solve_times() -> Result<String> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .map_err(|e| crate::error::Error::invalid("thread pool", e.to_string()))?;
+    let baseline = csv_rows(&bench_file("rrodm_baseline.csv")).unwrap_or_default();
+    let mut s = String::from(
+        "\n### Solve time\n\nOne thread, the whole default solve from the scenario to the certified, refined motion \
+         (every attempt and continuation step included, no files written), median of three in this run; the previous \
+         figures are criterion's (`cargo bench --bench rrodm`) as read from `benches/rrodm_baseline.csv`.\n\n\
+         | run | previous | this run | ratio | target (issue 9) |\n|---|---|---|---|---|\n",
+    );
+    for (name, qs, label, target) in [
+        ("planar-rrodm", 1.0, "planar-rrodm", 0.05),
+        ("planar-rrodm", 0.0, "planar-rrodm q0", 0.1),
+        ("rediestro-rrodm", 1.0, "rediestro-rrodm", 1.0),
+        ("rediestro-rrodm", 0.0, "rediestro-rrodm q0", 1.0),
+    ] {
+        let sc = crate::scenario::builtin_scenario(name).expect("built-in");
+        let o = super::rrodm_options(&sc, Some(qs))?;
+        let mut t = Vec::new();
+        for _ in 0..3 {
+            let start = Instant::now();
+            pool.install(|| super::solve_rrodm(&sc, o.clone(), &crate::batch::CpuEvaluator::new()))?;
+            t.push(start.elapsed().as_secs_f64());
+        }
+        t.sort_by(f64::total_cmp);
+        let now = t[1];
+        let before = baseline.iter().find(|r| r[0] == label).and_then(|r| r[1].parse::<f64>().ok());
+        writeln!(
+            s,
+            "| {label} | {} | {:.3} s | {} | ≤ {target} s: {} |",
+            before.map_or("—".into(), |b| format!("{b:.3} s")),
+            now,
+            before.map_or("—".into(), |b| format!("{:.1}× faster", b / now)),
+            if now <= target { "met" } else { "not met" }
+        )
+        .ok();
+    }
+    match csv_rows(&bench_file("profile_rrodm.csv")) {
+        Some(rows) => {
+            let value = |label: &str, table: &str, cat: &str| {
+                rows.iter()
+                    .find(|r| r.len() == 4 && r[0] == label && r[1] == table && r[2] == cat)
+                    .and_then(|r| r[3].parse::<f64>().ok())
+            };
+            let (b, a) = ("before_35438f1", "after");
+            let secs = |l: &str| value(l, "seconds", "total").map_or("?".into(), |x| format!("{x:.2} s"));
+            writeln!(
+                s,
+                "\nWhere the time of one `dexplore rrodm --scenario rediestro-rrodm` goes (one thread, perf samples \
+                 attributed by call stack with `benches/profile.py`, read from `benches/profile_rrodm.csv`): before \
+                 (commit 35438f1, {} wall) and after (this code, {} wall). Shares of each run's own time.\n",
+                secs(b),
+                secs(a)
+            )
+            .ok();
+            for table in ["phase", "kind"] {
+                let mut cats: Vec<&String> = Vec::new();
+                for r in rows.iter().filter(|r| r.len() == 4 && r[1] == table) {
+                    if !cats.contains(&&r[2]) {
+                        cats.push(&r[2]);
+                    }
+                }
+                writeln!(s, "| {table} | before | after |\n|---|---|---|").ok();
+                for c in cats {
+                    let f = |l: &str| value(l, table, c).map_or("—".into(), |x| format!("{:.1} %", 100.0 * x));
+                    writeln!(s, "| {c} | {} | {} |", f(b), f(a)).ok();
+                }
+                s.push('\n');
+            }
+        }
+        None => s += "\n(`benches/profile_rrodm.csv` is missing: no profile table.)\n",
+    }
     Ok(s)
 }
 
