@@ -1084,8 +1084,9 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
                     best = Some(c);
                 }
             }
-            // Weights too stiff for any grid within the limits: the user's to change.
-            Err(e) if too_stiff(&e) => return Err(e),
+            // A grid too fine for the limits along this attempt's motion fails the attempt only:
+            // the weights themselves were judged on the kinematic guess above, and a descent
+            // whose motion drifts far (an open-loop rollout of a poor seed) can ask for any grid.
             Err(e) => {
                 note(&e);
                 tried.push((label, format!("failed: {e}")));
