@@ -772,13 +772,14 @@ fn solve_times() -> Result<String> {
                     .find(|r| r.len() == 4 && r[0] == label && r[1] == table && r[2] == cat)
                     .and_then(|r| r[3].parse::<f64>().ok())
             };
-            let (b, a) = ("before_35438f1", "after");
+            let (b, a) = ("before_35438f1", "after_70f3492");
             let secs = |l: &str| value(l, "seconds", "total").map_or("?".into(), |x| format!("{x:.2} s"));
             writeln!(
                 s,
                 "\nWhere the time of one `dexplore rrodm --scenario rediestro-rrodm` goes (one thread, perf samples \
                  attributed by call stack with `benches/profile.py`, read from `benches/profile_rrodm.csv`): before \
-                 (commit 35438f1, {} wall) and after (this code, {} wall). Shares of each run's own time.\n",
+                 (commit 35438f1, {} wall) and after (commit 70f3492, {} wall; the same solver as this code). Shares of \
+                 each run's own time.\n",
                 secs(b),
                 secs(a)
             )
