@@ -808,8 +808,8 @@ fn solve_times() -> Result<String> {
 /// centre), and the smaller grids timed in every mode.
 const SWEEPS: [(&str, &str, &str, &str); 2] = [
     ("planar3", "planar-rrodm", "q=0.1:10:5;r=0.1:10:5;s=0.1:10:5", "r=0.1,1,10;s=0.1,1,10"),
-    // Q barely moves REDIESTRO (its DCI term is 0.9 of P = 63), so its grid spans R and S.
-    ("rediestro", "rediestro-rrodm", "r=0.1,1,10;s=0.1,1,10", "r=0.5,1,2"),
+    // Issue 9's 125-point grid (its target: ≤ 2 min on 2 threads).
+    ("rediestro", "rediestro-rrodm", "q=0.1:10:5;r=0.1:10:5;s=0.1:10:5", "r=0.5,1,2"),
 ];
 
 fn run_sweep(
@@ -944,11 +944,6 @@ fn sweep_section(ctx: &Context) -> Result<String> {
     let scorer = crate::batch::rollout_scorer(ctx.backend)?;
     for (tag, scenario, _, small) in SWEEPS {
         for (mode, cont, seeds) in [("neighbours", true, false), ("none", false, false), ("GPU seeds", false, true)] {
-            if tag == "rediestro" && mode == "none" {
-                // Measured on 2026-12-12: 3 points in 335 s, 1 converged; too long for this run
-                // (the seeding study compares the guesses on 50 REDIESTRO problems instead).
-                continue;
-            }
             let rel = format!("sweep/throughput/{tag}_{}", mode.replace(' ', "_").to_lowercase());
             let t = Instant::now();
             let sc = if seeds { Some(scorer.as_ref()) } else { None };
@@ -962,9 +957,8 @@ fn sweep_section(ctx: &Context) -> Result<String> {
          Guesses: `neighbours` (the default) solves each point by the default solve (the direct method's guess, \
          then Newton; the older chain where that fails) and, where that fails, from a solved neighbour by \
          continuation in the weights; `none` without the neighbours; `GPU seeds` from the best GPU rollouts \
-         (scorer: {}) first, continuing in S from the best, the default solve where they fail. REDIESTRO with `none` is left out of this run to keep it short; \
-         the seeding study below (run before the direct method existed) compares the guesses on 50 REDIESTRO \
-         problems.\n\n\
+         (scorer: {}) first, continuing in S from the best, the default solve where they fail. The seeding study \
+         below (run before the direct method existed) compares the guesses on 50 REDIESTRO problems.\n\n\
          | robot | grid | guesses | points | converged | seconds | points/s |\n|---|---|---|---|---|---|---|",
         rayon::current_num_threads(),
         scorer.describe()

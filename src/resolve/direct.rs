@@ -35,6 +35,9 @@ pub struct DescentOptions {
 }
 
 impl Default for DescentOptions {
+    /// 1e-10. Measured: 1e-8 saves 20 % on planar-rrodm and 5 % on REDIESTRO, but leaves the
+    /// Panda's position-task line (tests/data/panda/line_position.toml) with a motion from which
+    /// Newton stalls.
     fn default() -> Self {
         Self { max_iterations: 1000, relative_decrease: 1e-10 }
     }
@@ -305,14 +308,12 @@ fn step_jacobian(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>, h: f64)
     let cols = n2 + tau.len();
     let mut dy = DMatrix::zeros(n2, cols);
     dy.view_mut((0, 0), (n2, n2)).copy_from(&DMatrix::identity(n2, n2));
-    let du = {
-        let mut m = DMatrix::zeros(tau.len(), cols);
-        m.view_mut((0, n2), (tau.len(), tau.len())).copy_from(&DMatrix::identity(tau.len(), tau.len()));
-        m
-    };
     let stage = |point: &DVector<f64>, dpoint: &DMatrix<f64>| -> Result<(DVector<f64>, DMatrix<f64>)> {
         let (k, j) = dynamics_jacobian(p, point, tau)?;
-        let dk = j.columns(0, n2) * dpoint + j.columns(n2, tau.len()) * &du;
+        // ∂k/∂(y, τ) = ∂g/∂y · ∂point/∂(y, τ) + [0 ∂g/∂τ].
+        let mut dk = j.columns(0, n2) * dpoint;
+        let mut du = dk.columns_mut(n2, tau.len());
+        du += j.columns(n2, tau.len());
         Ok((k, dk))
     };
     let (k1, d1) = stage(y, &dy)?;
