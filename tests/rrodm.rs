@@ -430,14 +430,16 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
     );
 }
 
-/// Arms nobody tuned for (issue 10): the Panda (line, pose and position task) and the KUKA LBR
-/// iiwa 14 (line, pose task), vendored public URDFs, REDIESTRO's weights: a certified minimum,
+/// Arms nobody tuned for (issue 10): the Panda (line, pose and position task), the KUKA LBR
+/// iiwa 14 and the Kinova Gen3 (line, pose task), vendored public URDFs, REDIESTRO's weights: a certified minimum,
 /// the torques re-simulated by an independent integrator, and O(ε²) perturbations.
 #[test]
 fn rrodm_converges_on_arms_nobody_tuned_for() {
     use dexplore::solver::Certificate;
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
-    for file in ["panda/line_pose.toml", "iiwa14/line_pose.toml", "panda/line_position.toml"] {
+    for file in
+        ["panda/line_pose.toml", "iiwa14/line_pose.toml", "panda/line_position.toml", "kinova_gen3/line_pose.toml"]
+    {
         let s = dexplore::scenario::load_scenario(dir.join(file).to_str().unwrap()).unwrap();
         let o = rrodm_options(&s, None).unwrap();
         let r = solve_rrodm(&s, o, &CpuEvaluator::new()).unwrap_or_else(|e| panic!("{file}: {e}"));

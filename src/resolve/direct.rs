@@ -448,6 +448,37 @@ pub fn nodes(d: &Descent, every: usize) -> Vec<DVector<f64>> {
         .collect()
 }
 
+/// [`nodes`] with λ₂ = −M(q) R τ(t_i) (4.51): τ(t_i) the mean of the torques of the steps on
+/// either side of the node (extrapolated linearly at the ends), λ₁ the discrete adjoint's. These
+/// costates give back the descent's torques exactly through τ* = −R⁻¹M⁻¹λ₂, which the discrete
+/// adjoint does only at the discrete optimum: on a light wrist, whose costates act on the
+/// accelerations through M⁻¹R⁻¹M⁻¹, a descent stopped short of it gives adjoint costates that
+/// Newton cannot start from (measured on the Kinova Gen3: scaled continuity defects 2.6e4 from
+/// the adjoint, 1.3e2 from these).
+pub fn torque_nodes(p: &RrodmProblem, d: &Descent, every: usize) -> Vec<DVector<f64>> {
+    let n = p.robot.dof();
+    let steps = d.torques.len();
+    let at = |i: usize| -> DVector<f64> {
+        match i {
+            0 if steps > 1 => &d.torques[0] * 1.5 - &d.torques[1] * 0.5,
+            i if i >= steps && steps > 1 => &d.torques[steps - 1] * 1.5 - &d.torques[steps - 2] * 0.5,
+            i if i >= steps || i == 0 => d.torques[i.min(steps - 1)].clone(),
+            i => (&d.torques[i - 1] + &d.torques[i]) * 0.5,
+        }
+    };
+    nodes(d, every)
+        .into_iter()
+        .enumerate()
+        .map(|(j, mut z)| {
+            let tau = at(j * every);
+            let m = crate::dynamics::mass_matrix(p.robot, &z.as_slice()[..n]);
+            let r_tau = DVector::from_iterator(n, tau.iter().zip(&p.weights.r).map(|(x, r)| x * r));
+            z.rows_mut(3 * n, n).copy_from(&-(m * r_tau));
+            z
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1049,7 +1049,19 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
                     };
                     let seconds = t.elapsed().as_secs_f64();
                     let shooting = crate::solver::ShootingOptions { substeps: grid.substeps, ..opts.shooting.clone() };
-                    let solution = shoot_either(&problem, &times, nodes, &shooting)?;
+                    // Newton from the adjoint costates; where it fails, from costates consistent
+                    // with the descent's torques (see `torque_nodes`).
+                    let mut costates = "adjoint costates";
+                    let solution = match shoot_either(&problem, &times, nodes, &shooting) {
+                        Ok(s) => s,
+                        Err(e @ Error::NotConverged { .. }) => {
+                            costates = "costates from its torques";
+                            let alt = super::direct::torque_nodes(&problem, &d, grid.substeps);
+                            shoot_either(&problem, &times, alt, &shooting)
+                                .map_err(|e2| e2.with_context(format!("; and from the adjoint costates: {e}")))?
+                        }
+                        Err(e) => return Err(e),
+                    };
                     Ok(RrodmRun {
                         coarse_report: solution.report.clone(),
                         total_iterations: solution.report.iterations,
@@ -1058,7 +1070,7 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
                         continuation: Vec::new(),
                         seed_seconds: seconds,
                         refinement: None,
-                        guess: format!("{label}, {} iterations", d.iterations),
+                        guess: format!("{label}, {} iterations, {costates}", d.iterations),
                         tried: Vec::new(),
                         descent_iterations: d.iterations,
                         substeps: grid.substeps,
