@@ -129,7 +129,7 @@ enum Command {
         /// Solve only shard i of N (i/N, 0-based); join the shards with `dexplore merge`.
         #[arg(long, default_value = "0/1")]
         shard: String,
-        /// Seed Newton with GPU rollouts where no neighbour's solution converges.
+        /// Where a point's default solve fails, Newton from GPU rollouts (before continuation from a neighbour).
         #[arg(long)]
         gpu_seeds: bool,
         /// Solve every point from its seeds, without continuation from neighbours.

@@ -956,8 +956,8 @@ fn sweep_section(ctx: &Context) -> Result<String> {
         "### Sweep throughput on this machine ({} threads)\n\n\
          Guesses: `neighbours` (the default) solves each point by the default solve (the direct method's guess, \
          then Newton; the older chain where that fails) and, where that fails, from a solved neighbour by \
-         continuation in the weights; `none` without the neighbours; `GPU seeds` from the best GPU rollouts \
-         (scorer: {}) first, continuing in S from the best, the default solve where they fail. The seeding study \
+         continuation in the weights; `none` without the neighbours; `GPU seeds` also from the best GPU rollouts \
+         (scorer: {}) where the default solve fails, before the neighbours. The seeding study \
          below (run before the direct method existed) compares the guesses on 50 REDIESTRO problems.\n\n\
          | robot | grid | guesses | points | converged | seconds | points/s |\n|---|---|---|---|---|---|---|",
         rayon::current_num_threads(),

@@ -325,21 +325,28 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                 let t = Instant::now();
                 let mut opts = base.clone();
                 opts.weights = grid.weights(&base.weights, p)?;
-                // The default solve (GPU seeds first when asked; the direct method's guess on the
-                // adapted grid): measured on REDIESTRO, it reaches the same minima as continuation in
-                // the weights from a neighbour in 4–9 s where that takes 27–57 s (R × 0.1 and S × 10
-                // stiffen the problem beyond the scenario's grid) or fails. Where it fails, the
-                // nearest solved ancestor, reached by Newton in weight steps.
-                let mut seeds = Vec::new();
-                if let (true, Some(sc)) = (cfg.gpu_seeds, scorer) {
+                // The default solve (the direct method's guess on the adapted grid): on REDIESTRO it
+                // reaches the same minima as continuation in the weights from a neighbour, faster,
+                // and solves points continuation cannot (R × 0.1 and S × 10 stiffen the problem
+                // beyond the scenario's grid). Where it fails: GPU seeds when asked (first they
+                // cost 25× the default solve on REDIESTRO with lavapipe: 59.6 s for 3 points in
+                // the report of 2026-12-16, against 2.4 s), then the nearest solved ancestor,
+                // reached by Newton in weight steps.
+                let mut run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &[], 1, true);
+                if run.is_err()
+                    && let (true, Some(sc)) = (cfg.gpu_seeds, scorer)
+                {
                     let so = RrodmSeedOptions { reference: Some(opts.seed), ..Default::default() };
-                    if let Ok((g, _)) =
+                    if let Ok((seeds, _)) =
                         crate::explore::seed::rrodm_seeds(&s.robot, &s.path, q0, &opts.weights, opts.segments, sc, &so)
                     {
-                        seeds = g;
+                        let seeded =
+                            crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &seeds, 1, false);
+                        if seeded.is_ok() {
+                            run = seeded;
+                        }
                     }
                 }
-                let mut run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &seeds, 1, true);
                 if run.is_err() && cfg.continuation {
                     let mut a = grid.parent(p);
                     while let Some(x) = a {
