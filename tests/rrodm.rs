@@ -172,14 +172,7 @@ fn newton_converges_quadratically_on_all_four_builtin_runs() {
         // solution's nodes moved by 1e-4 relative, on the solve's grid, must fall quadratically,
         // which only an exact Jacobian of the right-hand side and boundary conditions gives.
         let o = rrodm_options(s, Some(*qs)).unwrap();
-        let n = s.robot.dof();
-        let problem = RrodmProblem {
-            robot: &s.robot,
-            path: &s.path,
-            weights: o.weights.clone(),
-            q0: r.q0.clone(),
-            qd0: vec![0.0; n],
-        };
+        let problem = problem_of(s, r);
         let start: Vec<DVector<f64>> =
             r.run.solution.nodes.iter().map(|z| z.map(|x| x + 1e-4 * (1.0 + x.abs()) * rng.normal())).collect();
         let plain =
@@ -219,6 +212,18 @@ fn spline(t: &[f64], y: &[f64]) -> impl Fn(f64) -> f64 + use<> {
     }
 }
 
+/// The TPBVP a result solved: its scenario's robot and path, the weights it used, its q₀, at rest.
+fn problem_of<'a>(s: &'a Scenario, r: &RrodmResult) -> RrodmProblem<'a> {
+    let n = s.robot.dof();
+    RrodmProblem {
+        robot: &s.robot,
+        path: &s.path,
+        weights: r.options.weights.clone(),
+        q0: r.q0.clone(),
+        qd0: vec![0.0; n],
+    }
+}
+
 /// Simulates M q̈ + b = τ(t) + ε δτ(t) with classical RK4 at 40 steps per output interval and
 /// accumulates P = φ + ∫L dt (an integrator independent of the solver's shooting segments).
 fn simulate(s: &Scenario, r: &RrodmResult, eps: f64, dtau: &dyn Fn(f64) -> Vec<f64>) -> (Vec<Vec<f64>>, f64) {
@@ -227,8 +232,7 @@ fn simulate(s: &Scenario, r: &RrodmResult, eps: f64, dtau: &dyn Fn(f64) -> Vec<f
     let t: Vec<f64> = r.samples.iter().map(|x| x.t).collect();
     let splines: Vec<_> = (0..n).map(|i| spline(&t, &r.samples.iter().map(|x| x.tau[i]).collect::<Vec<_>>())).collect();
     let tau = |time: f64| -> Vec<f64> { (0..n).map(|i| splines[i](time) + eps * dtau(time)[i]).collect() };
-    let p =
-        RrodmProblem { robot, path: &s.path, weights: r.options.weights.clone(), q0: r.q0.clone(), qd0: vec![0.0; n] };
+    let p = problem_of(s, r);
     let f = |time: f64, y: &[f64]| -> Vec<f64> {
         let qdd = forward_dynamics(robot, &y[..n], &y[n..2 * n], &tau(time)).unwrap();
         let mut d = y[n..2 * n].to_vec();
@@ -398,25 +402,18 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
     assert!(matches!(saddle.certificate, Certificate::ConjugatePoint { .. }), "{:?}", saddle.certificate);
     // The test runs on the solve's own grid; four times finer RK4 steps find the same
     // conjugate point (within a segment) and the same minimum margins.
-    let finer = |r: &RrodmResult, o: &dexplore::resolve::rrodm::RrodmOptions| {
-        let n = s.robot.dof();
-        let p = RrodmProblem {
-            robot: &s.robot,
-            path: &s.path,
-            weights: o.weights.clone(),
-            q0: r.q0.clone(),
-            qd0: vec![0.0; n],
-        };
+    let finer = |r: &RrodmResult| {
+        let p = problem_of(s, r);
         dexplore::solver::conjugate_point_test(&p, &p, &r.run.times, &r.run.solution.nodes, 4 * r.run.substeps).unwrap()
     };
     let segment = best.run.times[1] - best.run.times[0];
-    match (saddle.certificate, finer(&saddle, &saddle.options)) {
+    match (saddle.certificate, finer(&saddle)) {
         (Certificate::ConjugatePoint { t: a, .. }, Certificate::ConjugatePoint { t: b, .. }) => {
             assert!((a - b).abs() <= segment, "conjugate point at {a} on the solve's grid, {b} on a finer one")
         }
         (c, f) => panic!("{c:?} on the solve's grid, {f:?} on a finer one"),
     }
-    match (best.certificate, finer(best, &best.options)) {
+    match (best.certificate, finer(best)) {
         (Certificate::LocalMinimum { margin: a }, Certificate::LocalMinimum { margin: b }) => {
             assert!((a - b).abs() <= 1e-3 * a, "margins {a} and {b}")
         }

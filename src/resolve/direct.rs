@@ -458,12 +458,16 @@ pub fn nodes(d: &Descent, every: usize) -> Vec<DVector<f64>> {
 pub fn torque_nodes(p: &RrodmProblem, d: &Descent, every: usize) -> Vec<DVector<f64>> {
     let n = p.robot.dof();
     let steps = d.torques.len();
+    let u = &d.torques;
     let at = |i: usize| -> DVector<f64> {
-        match i {
-            0 if steps > 1 => &d.torques[0] * 1.5 - &d.torques[1] * 0.5,
-            i if i >= steps && steps > 1 => &d.torques[steps - 1] * 1.5 - &d.torques[steps - 2] * 0.5,
-            i if i >= steps || i == 0 => d.torques[i.min(steps - 1)].clone(),
-            i => (&d.torques[i - 1] + &d.torques[i]) * 0.5,
+        if steps == 1 {
+            u[0].clone()
+        } else if i == 0 {
+            &u[0] * 1.5 - &u[1] * 0.5
+        } else if i >= steps {
+            &u[steps - 1] * 1.5 - &u[steps - 2] * 0.5
+        } else {
+            (&u[i - 1] + &u[i]) * 0.5
         }
     };
     nodes(d, every)

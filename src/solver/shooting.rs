@@ -70,8 +70,8 @@ pub struct ShootingReport {
     pub residuals: Vec<f64>,
     /// Damping factor of each step.
     pub damping: Vec<f64>,
-    /// Newton matrices built and factored (one per iteration for Newton, one in all for the
-    /// chord iteration of [`refine_chord`]).
+    /// Newton matrices built and factored: one per iteration for plain Newton, fewer where
+    /// simplified steps keep one, none for [`refine_chord`] given the coarse solve's.
     pub matrices: usize,
     /// Wall-clock seconds.
     pub seconds: f64,
