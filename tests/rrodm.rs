@@ -425,6 +425,67 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
         best.metrics.objective,
         saddle.metrics.objective
     );
+    // A second algorithm: the least eigenvalue of the accessory problem's quadratic form is
+    // negative at the saddle and positive at the minimum, and along the saddle's direction of
+    // negative curvature the motion q + εδq, its torques by inverse dynamics, has a lower P for
+    // either sign of ε, with the predicted second difference.
+    let curvature = |r: &RrodmResult| {
+        let p = problem_of(s, r);
+        dexplore::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, r.run.substeps).unwrap()
+    };
+    let clock = std::time::Instant::now();
+    let at_saddle = curvature(&saddle);
+    eprintln!("second-variation eigenproblem in {:.2} s", clock.elapsed().as_secs_f64());
+    eprintln!("least second variation at the saddle: {:e}", at_saddle.second_variation);
+    for (name, qs, s, r) in runs() {
+        let p = problem_of(s, r);
+        let d =
+            dexplore::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, r.run.substeps).unwrap();
+        eprintln!("{name} Q×{qs}: least second variation {:e}", d.second_variation);
+        assert!(d.second_variation > 0.0, "{name} Q×{qs}: certified, yet δ²P = {}", d.second_variation);
+    }
+    assert!(at_saddle.second_variation < 0.0, "saddle: {}", at_saddle.second_variation);
+    assert_eq!(saddle.second_variation, Some(at_saddle.second_variation), "the result reports it");
+    assert_eq!(best.second_variation, None);
+    let n = s.robot.dof();
+    let size = at_saddle.dy.iter().map(|d| d.rows(0, n).amax()).fold(0.0, f64::max);
+    let p0 = cost_along(s, &saddle, &at_saddle, 0.0);
+    for rad in [3e-3, 1e-3, 3e-4] {
+        let eps = rad / size;
+        let (plus, minus) = (cost_along(s, &saddle, &at_saddle, eps), cost_along(s, &saddle, &at_saddle, -eps));
+        let second = (plus + minus - 2.0 * p0) / (eps * eps);
+        eprintln!(
+            "|εδq| ≤ {rad} rad: P(ε) − P(0) = {:e}, P(−ε) − P(0) = {:e}, second difference {second:e}",
+            plus - p0,
+            minus - p0
+        );
+        assert!(plus < p0 && minus < p0, "|εδq| = {rad}: P {plus}, {minus} vs {p0}");
+        assert!(
+            (second - at_saddle.second_variation).abs() <= 0.01 * at_saddle.second_variation.abs(),
+            "|εδq| = {rad}: second difference {second} vs δ²P {}",
+            at_saddle.second_variation
+        );
+    }
+}
+
+/// P = φ + ∫L dt of the motion q + εδq along a direction from `negative_curvature` (δq, δq̇, δq̈
+/// from δy and δy'), its torques by inverse dynamics, by Simpson's rule on the RK4 steps.
+fn cost_along(s: &Scenario, r: &RrodmResult, d: &dexplore::solver::CurvatureDirection, eps: f64) -> f64 {
+    let p = problem_of(s, r);
+    let n = s.robot.dof();
+    let mut running = Vec::new();
+    let mut end = (Vec::new(), Vec::new());
+    for ((t, z), (dy, rate)) in d.times.iter().zip(&d.states).zip(d.dy.iter().zip(&d.dy_rate)) {
+        let tau = p.torque(z.as_slice()).unwrap();
+        let qdd = forward_dynamics(&s.robot, &z.as_slice()[..n], &z.as_slice()[n..2 * n], &tau).unwrap();
+        let q: Vec<f64> = (0..n).map(|i| z[i] + eps * dy[i]).collect();
+        let qd: Vec<f64> = (0..n).map(|i| z[n + i] + eps * dy[n + i]).collect();
+        let a: Vec<f64> = (0..n).map(|i| qdd[i] + eps * rate[n + i]).collect();
+        let tau = inverse_dynamics(&s.robot, &q, &qd, &a, true);
+        running.push(p.running_cost(*t, &q, tau.as_slice()));
+        end = (q, qd);
+    }
+    dexplore::resolve::rrodm::integrate(&d.times, &running) + p.terminal_cost(&end.0, &end.1)
 }
 
 /// Arms nobody tuned for (issue 10): the Panda (line, pose and position task), the KUKA LBR
@@ -445,6 +506,12 @@ fn rrodm_converges_on_arms_nobody_tuned_for() {
             r.metrics.objective, r.seconds_total, r.run.guess, r.certificate, r.run.grid
         );
         assert!(matches!(r.certificate, Certificate::LocalMinimum { .. }), "{file}: {:?}", r.certificate);
+        // The second algorithm agrees: the accessory problem's form is positive definite.
+        let p = problem_of(&s, &r);
+        let d = dexplore::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, r.run.substeps)
+            .unwrap();
+        eprintln!("{file}: least second variation {:e}", d.second_variation);
+        assert!(d.second_variation > 0.0, "{file}: certified, yet δ²P = {}", d.second_variation);
         // Light wrists: P grows tenfold already at ε = 1e-3, so the quadratic regime is probed
         // lower. The motion within 1e-5 rad of the re-simulation: the Panda's position-task
         // optimum spins the flange joint at up to 5 rad/s, and its refined RK4 motion differs

@@ -18,8 +18,8 @@ pub use motion::{
 };
 pub use reproduce::{Experiment, reproduce};
 pub use rrodm::{
-    RrodmResult, acceleration_perturbation, continue_from, rrodm_command, rrodm_options, solve_rrodm, solve_rrodm_with,
-    write_rrodm,
+    RrodmResult, acceleration_perturbation, continue_from, describe_certificate, rrodm_command, rrodm_options,
+    solve_rrodm, solve_rrodm_with, write_rrodm,
 };
 pub use study::{StudyOutcome, StudyProblem, seeding_study, study_problems};
 pub use sweep::{FRONT, SweepConfig, SweepIdentity, merge, read_rows, sweep};

@@ -514,15 +514,15 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
                     "| {name}, Q = {} | {:.4} ({}) | {:.4} ({}) |",
                     if qs == 0.0 { "0" } else { "0.01 I" },
                     direct.metrics.objective,
-                    direct.certificate.describe(),
+                    super::describe_certificate(direct),
                     c.metrics.objective,
-                    c.certificate.describe()
+                    super::describe_certificate(c)
                 ),
                 Err(e) => format!(
                     "| {name}, Q = {} | {:.4} ({}) | continuation failed: {e} |",
                     if qs == 0.0 { "0" } else { "0.01 I" },
                     direct.metrics.objective,
-                    direct.certificate.describe()
+                    super::describe_certificate(direct)
                 ),
             };
             basins += &line;

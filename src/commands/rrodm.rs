@@ -30,6 +30,10 @@ pub struct RrodmResult {
     /// The Jacobi test of the second variation at the returned motion: a strict local minimum,
     /// or the conjugate point that makes it a saddle.
     pub certificate: crate::solver::Certificate,
+    /// Where the certificate finds a conjugate point: the second variation δ²P along the
+    /// perturbation that lowers P most ([`negative_curvature`](crate::solver::negative_curvature),
+    /// normalized to ∫ wᵀGw dt = 1; negative, a second algorithm's confirmation).
+    pub second_variation: Option<f64>,
     /// Wall-clock seconds a user waits for the whole solve: start configuration, seeds, every
     /// attempt and continuation step (failed ones too) and the refinement.
     pub seconds_total: f64,
@@ -114,8 +118,27 @@ fn finish(
             c
         }
     };
+    let second_variation = match certificate {
+        crate::solver::Certificate::ConjugatePoint { .. } => {
+            let t = std::time::Instant::now();
+            let d =
+                crate::solver::negative_curvature(&problem, &problem, &run.times, &run.solution.nodes, run.substeps)?;
+            run.certificate_seconds += t.elapsed().as_secs_f64();
+            Some(d.second_variation)
+        }
+        crate::solver::Certificate::LocalMinimum { .. } => None,
+    };
     let seconds_total = start.elapsed().as_secs_f64();
-    Ok(RrodmResult { options, run, samples, metrics, q0, seeding, certificate, seconds_total })
+    Ok(RrodmResult { options, run, samples, metrics, q0, seeding, certificate, second_variation, seconds_total })
+}
+
+/// The certificate in words, with the second variation along the perturbation that lowers P
+/// where there is a conjugate point.
+pub fn describe_certificate(r: &RrodmResult) -> String {
+    match r.second_variation {
+        Some(v) => format!("{}, a perturbation lowers P (δ²P = {v:.3})", r.certificate.describe()),
+        None => r.certificate.describe(),
+    }
 }
 
 /// The solution for `options` reached from another solved run of the same scenario by
@@ -202,7 +225,7 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_js
     } else {
         format!("Q = {}", r.options.weights.q[0])
     };
-    let cert = r.certificate.describe();
+    let cert = describe_certificate(r);
     let title = |what: &str| format!("{} ({q_label}; {cert}): {what}", s.name);
     let comp = ["x", "y", "z", "Lθx", "Lθy", "Lθz"];
     let errs: Vec<Series> = (0..dim)
@@ -320,6 +343,7 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_js
         "certificate": r.certificate.describe(),
         "certificate_substeps": r.run.substeps,
         "certificate_detail": r.certificate,
+        "second_variation": r.second_variation,
         "seconds_total": r.seconds_total,
         "seconds_newton": rep.seconds,
         "seconds_seed": r.run.seed_seconds,

@@ -4,10 +4,9 @@ pub mod banded;
 pub mod ode;
 pub mod shooting;
 pub mod sqp;
+pub mod variation;
 
 pub use ode::{Rhs, Segment, rk4};
-pub use shooting::{
-    Boundary, Certificate, Damping, ShootingOptions, ShootingReport, ShootingSolution, conjugate_point_test,
-    refine_chord, shoot,
-};
+pub use shooting::{Boundary, Damping, ShootingOptions, ShootingReport, ShootingSolution, refine_chord, shoot};
 pub use sqp::{Nlp, NlpPoint, SqpOptions, SqpReport, sqp};
+pub use variation::{Certificate, CurvatureDirection, conjugate_point_test, negative_curvature};
