@@ -431,7 +431,7 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
     // either sign of ε, with the predicted second difference.
     let curvature = |r: &RrodmResult| {
         let p = problem_of(s, r);
-        dexplore::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, r.run.substeps).unwrap()
+        dexplore::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, 2 * r.run.substeps).unwrap()
     };
     let clock = std::time::Instant::now();
     let at_saddle = curvature(&saddle);
@@ -439,8 +439,8 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
     eprintln!("least second variation at the saddle: {:e}", at_saddle.second_variation);
     for (name, qs, s, r) in runs() {
         let p = problem_of(s, r);
-        let d =
-            dexplore::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, r.run.substeps).unwrap();
+        let d = dexplore::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, 2 * r.run.substeps)
+            .unwrap();
         eprintln!("{name} Q×{qs}: least second variation {:e}", d.second_variation);
         assert!(d.second_variation > 0.0, "{name} Q×{qs}: certified, yet δ²P = {}", d.second_variation);
     }
@@ -508,9 +508,10 @@ fn rrodm_converges_on_arms_nobody_tuned_for() {
         assert!(matches!(r.certificate, Certificate::LocalMinimum { .. }), "{file}: {:?}", r.certificate);
         // The second algorithm agrees: the accessory problem's form is positive definite.
         let p = problem_of(&s, &r);
-        let d = dexplore::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, r.run.substeps)
+        let clock = std::time::Instant::now();
+        let d = dexplore::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, 2 * r.run.substeps)
             .unwrap();
-        eprintln!("{file}: least second variation {:e}", d.second_variation);
+        eprintln!("{file}: least second variation {:e} ({:.1} s)", d.second_variation, clock.elapsed().as_secs_f64());
         assert!(d.second_variation > 0.0, "{file}: certified, yet δ²P = {}", d.second_variation);
         // Light wrists: P grows tenfold already at ε = 1e-3, so the quadratic regime is probed
         // lower. The motion within 1e-5 rad of the re-simulation: the Panda's position-task

@@ -121,8 +121,13 @@ fn finish(
     let second_variation = match certificate {
         crate::solver::Certificate::ConjugatePoint { .. } => {
             let t = std::time::Instant::now();
-            let d =
-                crate::solver::negative_curvature(&problem, &problem, &run.times, &run.solution.nodes, run.substeps)?;
+            let d = crate::solver::negative_curvature(
+                &problem,
+                &problem,
+                &run.times,
+                &run.solution.nodes,
+                2 * run.substeps,
+            )?;
             run.certificate_seconds += t.elapsed().as_secs_f64();
             Some(d.second_variation)
         }

@@ -111,6 +111,11 @@ pub fn conjugate_point_test(
     Ok(Certificate::LocalMinimum { margin })
 }
 
+/// The most knots of the piecewise-linear w in [`negative_curvature`]: the cost grows with the
+/// square of their number, and 64 resolve the REDIESTRO saddle's direction (its δ²P agrees
+/// with P's second difference to 0.2 %).
+pub const MAX_CURVATURE_KNOTS: usize = 64;
+
 /// A direction of least second variation found by [`negative_curvature`]: the state
 /// perturbation δy(t) (δy(t₀) = 0) and its rate δy'(t) at every RK4 step of the solution, and
 /// the value of the second variation along it, normalized to ∫ wᵀ G w dt = 1.
@@ -140,6 +145,10 @@ pub struct CurvatureDirection {
 /// The linear system δy' = A δy − G w is integrated with the same RK4 steps as the solution,
 /// ∂f/∂z taken at the step points and at midpoints interpolated by cubic Hermite; the cost by
 /// Simpson's rule on each step. The terminal Hessian is φ_yy = −(∂r_f/∂λ_f)⁻¹ ∂r_f/∂y_f.
+/// The steps need |λ|h ≤ 0.3 for the eigenvalues λ of ∂f/∂z, twice as fine as the shooting
+/// grid's 0.6: there the quadrature of the fastest modes can turn the sign (measured on the
+/// KUKA iiwa 14 line: −1.07 on the shooting grid, then 9.49e-3, 9.53e-3, 9.53e-3 at 2, 3 and
+/// 4 times finer steps, the Jacobi test a minimum on all four).
 pub fn negative_curvature(
     rhs: &dyn Rhs,
     bc: &dyn Boundary,
@@ -191,8 +200,9 @@ pub fn negative_curvature(
     }
     let r = range.len();
     let u = DMatrix::from_fn(ny, r, |i, c| eig.eigenvectors[(i, range[c])]);
-    // Hat functions on the segment nodes and midpoints (step indices), r coefficients each.
-    let stride = (substeps / 2).max(1);
+    // Hat functions on the segment nodes and midpoints (step indices), at most
+    // [`MAX_CURVATURE_KNOTS`] of them, r coefficients each.
+    let stride = (substeps / 2).max(1).max(n_steps.div_ceil(MAX_CURVATURE_KNOTS - 1));
     let mut knots: Vec<usize> = (0..=n_steps).step_by(stride).collect();
     if *knots.last().expect("knots") != n_steps {
         knots.push(n_steps);
