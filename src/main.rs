@@ -58,6 +58,9 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Replace an earlier output of this command in --out (never anything else).
+        #[arg(long)]
+        force: bool,
     },
     /// RROKM along a scenario's path (§3.2.2): trajectory.csv, summary.json, plots.
     Rrokm {
@@ -75,6 +78,9 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Replace an earlier output of this command in --out (never anything else).
+        #[arg(long)]
+        force: bool,
     },
     /// RRODM (§4.2): the optimal-control TPBVP by multiple shooting; trajectory.csv, summary.json, plots.
     Rrodm {
@@ -95,6 +101,9 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Replace an earlier output of this command in --out (never anything else).
+        #[arg(long)]
+        force: bool,
     },
     /// A chapter-2 local method along a scenario's path.
     Local {
@@ -112,6 +121,9 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Replace an earlier output of this command in --out (never anything else).
+        #[arg(long)]
+        force: bool,
     },
     /// Weight-space exploration: RRODM over a grid of weight multipliers, the Pareto front of
     /// tracking, torque and conditioning.
@@ -146,6 +158,9 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Replace an earlier output of this command in --out (never anything else).
+        #[arg(long)]
+        force: bool,
         /// The shard folders.
         #[arg(required = true)]
         shards: Vec<PathBuf>,
@@ -163,6 +178,9 @@ enum Command {
         /// Output folder.
         #[arg(long, default_value = "studies/seeding")]
         out: PathBuf,
+        /// Replace an earlier output of this command in --out (never anything else).
+        #[arg(long)]
+        force: bool,
     },
     /// Configurations per second of the full measure set on every backend.
     Bench {
@@ -178,7 +196,7 @@ enum Command {
     },
     /// Run every built-in experiment and write results and REPORT.md.
     Reproduce {
-        /// Output folder.
+        /// Output folder (an earlier reproduce output there is replaced; anything else is refused).
         #[arg(long, default_value = "results")]
         out: PathBuf,
         /// Batch backend for the maps: auto, gpu or cpu.
@@ -201,6 +219,13 @@ struct RobotArgs {
     /// Override the task: planar, position or pose.
     #[arg(long)]
     task: Option<String>,
+}
+
+/// The output folder of a command: `--out`, `--force`, and the input files given on the command
+/// line (a built-in name is no file), which the output may not replace.
+fn output(out: &std::path::Path, force: bool, inputs: &[&str]) -> dexplore::report::Output {
+    let inputs = inputs.iter().map(PathBuf::from).filter(|p| p.exists()).collect();
+    dexplore::report::Output { path: out.to_path_buf(), replace: force, inputs }
 }
 
 impl RobotArgs {
@@ -298,7 +323,8 @@ fn run(cli: Cli) -> Result<()> {
             let report = dexplore::commands::measures(&robot, &qv, qd.as_deref())?;
             println!("{}", serde_json::to_string_pretty(&report)?);
         }
-        Command::Map { robot, measure, cell, samples, phi_samples, seed, polish, batch, out } => {
+        Command::Map { robot, measure, cell, samples, phi_samples, seed, polish, batch, out, force } => {
+            let output = output(&out, force, &[&robot.robot]);
             let robot = robot.load()?;
             let cfg = dexplore::commands::MapConfig {
                 measure: dexplore::explore::map::MapMeasure::parse(&measure)?,
@@ -310,7 +336,7 @@ fn run(cli: Cli) -> Result<()> {
             };
             cfg.check(&robot)?;
             let ev = batch.evaluator()?;
-            let s = dexplore::commands::map(&robot, ev.as_ref(), &cfg, &out)?;
+            let s = dexplore::commands::map(&robot, ev.as_ref(), &cfg, &output)?;
             eprintln!(
                 "{} map of {}: {} cells from {} configurations in {:.1} s → {}",
                 s.kind,
@@ -321,14 +347,15 @@ fn run(cli: Cli) -> Result<()> {
                 out.display()
             );
         }
-        Command::Rrokm { scenario, objective, samples, batch, out } => {
+        Command::Rrokm { scenario, objective, samples, batch, out, force } => {
+            let output = output(&out, force, &[&scenario]);
             let mut s = dexplore::scenario::load_scenario(&scenario)?;
             if let Some(k) = samples {
                 s = s.with_samples(k)?;
             }
             let objective = objective.as_deref().map(dexplore::measures::Measure::parse).transpose()?;
             let ev = batch.for_scenario(&s)?;
-            let summary = dexplore::commands::rrokm_command(&s, objective, ev.as_ref(), &out)?;
+            let summary = dexplore::commands::rrokm_command(&s, objective, ev.as_ref(), &output)?;
             eprintln!(
                 "rrokm {}: {} samples in {:.1} ms ({} SQP iterations), max constraint error {:.1e} m → {}",
                 s.name,
@@ -339,7 +366,8 @@ fn run(cli: Cli) -> Result<()> {
                 out.display()
             );
         }
-        Command::Rrodm { scenario, q_scale, samples, gpu_seeds, batch, out } => {
+        Command::Rrodm { scenario, q_scale, samples, gpu_seeds, batch, out, force } => {
+            let output = output(&out, force, &[&scenario]);
             let mut s = dexplore::scenario::load_scenario(&scenario)?;
             if let Some(k) = samples {
                 s = s.with_samples(k)?;
@@ -351,7 +379,7 @@ fn run(cli: Cli) -> Result<()> {
             } else {
                 None
             };
-            let summary = dexplore::commands::rrodm_command(&s, q_scale, ev.as_ref(), scorer.as_deref(), &out)?;
+            let summary = dexplore::commands::rrodm_command(&s, q_scale, ev.as_ref(), scorer.as_deref(), &output)?;
             eprintln!(
                 "rrodm {}: {} Newton iterations (continuation: {}), residual {:.1e}, P = {:.4} in {:.2} s wall (all attempts) → {}",
                 s.name,
@@ -363,7 +391,8 @@ fn run(cli: Cli) -> Result<()> {
                 out.display()
             );
         }
-        Command::Local { scenario, method, samples, batch, out } => {
+        Command::Local { scenario, method, samples, batch, out, force } => {
+            let output = output(&out, force, &[&scenario]);
             let mut s = dexplore::scenario::load_scenario(&scenario)?;
             if let Some(k) = samples {
                 s = s.with_samples(k)?;
@@ -377,7 +406,7 @@ fn run(cli: Cli) -> Result<()> {
                 _ => bail!("--method is required: the scenario is not a local-method scenario"),
             };
             let ev = batch.for_scenario(&s)?;
-            let summary = dexplore::commands::local_command(&s, &opts, ev.as_ref(), &out)?;
+            let summary = dexplore::commands::local_command(&s, &opts, ev.as_ref(), &output)?;
             eprintln!(
                 "local {} ({}): {} samples, max tracking error {:.1e} m → {}",
                 s.name,
@@ -418,8 +447,8 @@ fn run(cli: Cli) -> Result<()> {
                 out.display()
             );
         }
-        Command::Merge { out, shards } => {
-            let summary = dexplore::commands::merge(&out, &shards)?;
+        Command::Merge { out, force, shards } => {
+            let summary = dexplore::commands::merge(&output(&out, force, &[]), &shards)?;
             eprintln!(
                 "merged {} shards: {} points, {} on the front → {}",
                 shards.len(),
@@ -428,12 +457,12 @@ fn run(cli: Cli) -> Result<()> {
                 out.display()
             );
         }
-        Command::SeedingStudy { problems, seed, batch, out } => {
+        Command::SeedingStudy { problems, seed, batch, out, force } => {
             if problems == 0 {
                 bail!("--problems must be at least 1");
             }
             let scorer = dexplore::batch::rollout_scorer(dexplore::batch::Backend::parse(&batch.backend)?)?;
-            let s = dexplore::commands::seeding_study(problems, seed, scorer.as_ref(), &out)?;
+            let s = dexplore::commands::seeding_study(problems, seed, scorer.as_ref(), &output(&out, force, &[]))?;
             println!("{}", serde_json::to_string_pretty(&s)?);
         }
         Command::Bench { json, configs, seconds } => {
@@ -448,7 +477,11 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         Command::Reproduce { out, backend, only } => {
-            let dir = dexplore::commands::reproduce(&out, dexplore::batch::Backend::parse(&backend)?, only.as_deref())?;
+            // reproduce regenerates its folder: an earlier reproduce output there is replaced (anything
+            // else is refused).
+            let output = dexplore::report::Output { path: out, replace: true, inputs: Vec::new() };
+            let dir =
+                dexplore::commands::reproduce(&output, dexplore::batch::Backend::parse(&backend)?, only.as_deref())?;
             eprintln!("results in {}", dir.display());
         }
     }
@@ -470,6 +503,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    dexplore::report::remove_staging_on_signal();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -381,3 +381,133 @@ fn rrodm_writes_the_spec_outputs() {
     }
     std::fs::remove_dir_all(&out).ok();
 }
+
+/// A fast command that writes a results folder (RROKM, 21 samples).
+fn rrokm_into(out: &std::path::Path, extra: &[&str]) -> (i32, String, String) {
+    let mut args = vec!["rrokm", "--scenario", "planar-rrokm-line-b", "--samples", "21", "--backend", "cpu"];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+    dexplore(&args)
+}
+
+/// The names in a folder, sorted.
+fn names(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    v.sort();
+    v
+}
+
+/// Hidden staging folders left beside `out`.
+fn partials(out: &std::path::Path) -> Vec<String> {
+    let name = out.file_name().unwrap().to_string_lossy().into_owned();
+    names(out.parent().unwrap()).into_iter().filter(|n| n.starts_with(&format!(".{name}.partial-"))).collect()
+}
+
+#[test]
+fn a_folder_that_is_not_an_earlier_output_is_never_replaced() {
+    let root = temp_out("outsafety");
+    let _ = std::fs::remove_dir_all(&root);
+    // A user's folder with their own files: refused, untouched.
+    let photos = root.join("photos");
+    std::fs::create_dir_all(&photos).unwrap();
+    std::fs::write(photos.join("notes.txt"), "mine").unwrap();
+    for force in [false, true] {
+        let extra: &[&str] = if force { &["--force"] } else { &[] };
+        let (code, _, stderr) = rrokm_into(&photos, extra);
+        assert!(code == 1 && stderr.contains("is not empty and is not a dexplore output"), "{code} {stderr}");
+        assert_eq!(names(&photos), ["notes.txt"]);
+    }
+    // An earlier rrokm output: refused without --force, replaced (atomically) with it.
+    let out = root.join("run");
+    assert_eq!(rrokm_into(&out, &[]).0, 0);
+    let before = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    std::fs::write(out.join("extra.txt"), "x").unwrap();
+    let (code, _, stderr) = rrokm_into(&out, &[]);
+    assert!(code == 1 && stderr.contains("add --force"), "{code} {stderr}");
+    assert!(out.join("extra.txt").exists() && std::fs::read_to_string(out.join("summary.json")).unwrap() == before);
+    let (code, _, stderr) = rrokm_into(&out, &["--force"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(!out.join("extra.txt").exists() && out.join("trajectory.csv").exists());
+    // Another command's output is not replaced, even with --force.
+    let (code, _, stderr) = dexplore(&[
+        "local",
+        "--scenario",
+        "planar-rrokm-line-b",
+        "--method",
+        "pinv",
+        "--samples",
+        "21",
+        "--backend",
+        "cpu",
+        "--force",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(code == 1 && stderr.contains("holds a `rrokm` output"), "{code} {stderr}");
+    // An output that holds the scenario it reads is refused.
+    let scenario = out.join("scenario.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"short\"\nrobot = \"planar3\"\nsamples = 11\n[path]\nkind = \"line\"\nfrom = [1.0, 0.0]\nto = [1.5, 0.5]\n",
+    )
+    .unwrap();
+    let (code, _, stderr) = dexplore(&[
+        "rrokm",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--force",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(code == 1 && stderr.contains("holds the input"), "{code} {stderr}");
+    assert!(scenario.exists());
+    // A symbolic link is refused and stays a link.
+    let empty = root.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let link = root.join("link");
+    std::os::unix::fs::symlink(&empty, &link).unwrap();
+    let (code, _, stderr) = rrokm_into(&link, &["--force"]);
+    assert!(code == 1 && stderr.contains("symbolic link"), "{code} {stderr}");
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink() && names(&empty).is_empty());
+    // An empty folder is filled.
+    assert_eq!(rrokm_into(&empty, &[]).0, 0);
+    assert!(empty.join("trajectory.csv").exists());
+    // A staging folder of a process that is gone (killed by SIGKILL) is swept at the next start.
+    let stale = root.join(".fresh.partial-4194305");
+    std::fs::create_dir_all(&stale).unwrap();
+    assert_eq!(rrokm_into(&root.join("fresh"), &[]).0, 0);
+    assert!(!stale.exists() && partials(&root.join("fresh")).is_empty());
+    std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+fn sigterm_and_sigint_leave_no_half_written_folder() {
+    for signal in ["-TERM", "-INT"] {
+        let root = temp_out(&format!("signal{signal}"));
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(&root).unwrap();
+        let out = root.join("map");
+        // A map that takes several seconds on the CPU.
+        let mut child = Command::new(env!("CARGO_BIN_EXE_dexplore"))
+            .args(["map", "--robot", "rediestro", "--samples", "20000000", "--backend", "cpu", "--out"])
+            .arg(&out)
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let clock = std::time::Instant::now();
+        while partials(&out).is_empty() && clock.elapsed().as_secs() < 30 {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        assert!(!partials(&out).is_empty(), "no staging folder appeared");
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        let killed = Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
+        assert!(killed.success());
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(130), "{signal}: {status:?}");
+        assert!(partials(&out).is_empty() && !out.exists(), "{signal}: left {:?}", names(&root));
+        std::fs::remove_dir_all(&root).ok();
+    }
+}

@@ -98,6 +98,38 @@ fn shards_merged_equal_the_unsharded_run() {
     assert_eq!(&rows(&m), want);
     let bad = bin().args(["merge", "--out", tmp("m2").to_str().unwrap(), a.to_str().unwrap()]).output().unwrap();
     assert!(!bad.status.success(), "merging one of two shards must fail");
+    // A shard as the output (merge --out A A B) is refused and left whole, even with --force;
+    // so is a second merge into the first one's folder without --force.
+    let before = names(&a);
+    for force in [false, true] {
+        let mut args = vec!["merge", "--out", a.to_str().unwrap(), a.to_str().unwrap(), b.to_str().unwrap()];
+        if force {
+            args.insert(1, "--force");
+        }
+        let out = bin().args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains("is or holds the input"), "{err}");
+        assert_eq!(names(&a), before);
+    }
+    let again =
+        bin().args(["merge", "--out", m.to_str().unwrap(), a.to_str().unwrap(), b.to_str().unwrap()]).output().unwrap();
+    assert!(!again.status.success() && String::from_utf8_lossy(&again.stderr).contains("add --force"));
+    run(&["merge", "--force", "--out", m.to_str().unwrap(), a.to_str().unwrap(), b.to_str().unwrap()]);
+    assert_eq!(&rows(&m), want);
+}
+
+/// The names in a folder and its sub-folders, sorted.
+fn names(dir: &std::path::Path) -> Vec<String> {
+    let mut v = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let e = e.unwrap();
+        v.push(e.file_name().to_string_lossy().into_owned());
+        if e.path().is_dir() {
+            v.extend(names(&e.path()).into_iter().map(|n| format!("{}/{n}", e.file_name().to_string_lossy())));
+        }
+    }
+    v.sort();
+    v
 }
 
 #[test]

@@ -6,7 +6,7 @@ use crate::explore::map::{
     MapMeasure, PlanarMapOptions, VoxelMap, VoxelMapOptions, planar_map, planar3r_lengths, voxel_map,
 };
 use crate::report::plot::{Grid2, heatmap};
-use crate::report::{CsvWriter, StagedDir, fmt_number, write_json, write_text};
+use crate::report::{CsvWriter, Output, StagedDir, fmt_number, write_json, write_text};
 use crate::robot::Robot;
 use serde_json::json;
 use std::fmt::Write as _;
@@ -325,8 +325,8 @@ fn write_voxel_outputs(robot: &Robot, map: &VoxelMap, order: &[MapMeasure], dir:
 }
 
 /// `dexplore map`: computes and writes a map into `out`, atomically.
-pub fn map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, out: &Path) -> Result<MapSummary> {
-    let dir = StagedDir::new(out)?;
+pub fn map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, out: &Output) -> Result<MapSummary> {
+    let dir = StagedDir::new(out, "map")?;
     let s = write_map(robot, ev, cfg, dir.path())?;
     dir.commit()?;
     Ok(s)

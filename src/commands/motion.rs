@@ -6,7 +6,7 @@ use crate::explore::seed::{StartReport, best_start};
 use crate::kinematics::{forward, measure_jacobian};
 use crate::measures::{KinematicMeasures, Measure};
 use crate::report::plot::{Series, Stroke, line_plot, stick_figures};
-use crate::report::{CsvWriter, StagedDir, write_json};
+use crate::report::{CsvWriter, Output, StagedDir, write_json};
 use crate::resolve::local::{LocalOptions, local, target_velocity};
 use crate::resolve::rrokm::{RrokmOptions, kkt_residual, rrokm};
 use crate::resolve::task::{coordinates, desired_coordinates};
@@ -303,9 +303,9 @@ pub fn rrokm_command(
     s: &Scenario,
     objective: Option<Measure>,
     ev: &dyn Evaluator,
-    out: &Path,
+    out: &Output,
 ) -> Result<serde_json::Value> {
-    let dir = StagedDir::new(out)?;
+    let dir = StagedDir::new(out, "rrokm")?;
     let m = run_rrokm(s, objective, ev)?;
     let summary = write_motion(s, &m, dir.path())?;
     dir.commit()?;
@@ -313,8 +313,8 @@ pub fn rrokm_command(
 }
 
 /// `dexplore local`: runs and writes, atomically.
-pub fn local_command(s: &Scenario, opts: &LocalOptions, ev: &dyn Evaluator, out: &Path) -> Result<serde_json::Value> {
-    let dir = StagedDir::new(out)?;
+pub fn local_command(s: &Scenario, opts: &LocalOptions, ev: &dyn Evaluator, out: &Output) -> Result<serde_json::Value> {
+    let dir = StagedDir::new(out, "local")?;
     let m = run_local(s, opts, ev)?;
     let summary = write_motion(s, &m, dir.path())?;
     dir.commit()?;

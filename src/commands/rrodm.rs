@@ -5,7 +5,7 @@ use crate::error::{Error, Result};
 use crate::kinematics::{forward, measure_jacobian};
 use crate::measures::{KinematicMeasures, Measure};
 use crate::report::plot::{Series, Stroke, line_plot, stick_figures};
-use crate::report::{CsvWriter, StagedDir, write_json};
+use crate::report::{CsvWriter, Output, StagedDir, write_json};
 use crate::resolve::rrodm::{RrodmMetrics, RrodmOptions, RrodmProblem, RrodmRun, RrodmSample};
 use crate::resolve::task::{coordinates, desired_coordinates};
 use crate::robot::Task;
@@ -368,10 +368,10 @@ pub fn rrodm_command(
     q_scale: Option<f64>,
     ev: &dyn Evaluator,
     seeding: Option<&dyn crate::explore::rollout::RolloutScorer>,
-    out: &Path,
+    out: &Output,
 ) -> Result<serde_json::Value> {
     let options = rrodm_options(s, q_scale)?;
-    let dir = StagedDir::new(out)?;
+    let dir = StagedDir::new(out, "rrodm")?;
     let so = crate::explore::seed::RrodmSeedOptions { reference: Some(options.seed), ..Default::default() };
     let r = solve_rrodm_with(s, options, ev, seeding.map(|x| (x, &so)), &[])?;
     let summary = write_rrodm(s, &r, dir.path())?;

@@ -7,13 +7,12 @@ use crate::explore::rollout::RolloutScorer;
 use crate::explore::seed::RrodmSeedOptions;
 use crate::kinematics::forward;
 use crate::report::plot::scatter;
-use crate::report::{CsvWriter, StagedDir, write_json};
+use crate::report::{CsvWriter, Output, StagedDir, write_json};
 use crate::scenario::{Initial, Scenario, builtin_scenario};
 use crate::trajectory::TaskPath;
 use crate::util::SplitMix64;
 use nalgebra::Vector3;
 use serde_json::json;
-use std::path::Path;
 use std::time::Instant;
 
 /// One problem of the study.
@@ -77,8 +76,8 @@ pub struct StudyOutcome {
 }
 
 /// Runs the study into `out`: problems.csv, results.csv, summary.json, solve_times.png.
-pub fn seeding_study(count: usize, seed: u64, scorer: &dyn RolloutScorer, out: &Path) -> Result<serde_json::Value> {
-    let dir = StagedDir::new(out)?;
+pub fn seeding_study(count: usize, seed: u64, scorer: &dyn RolloutScorer, out: &Output) -> Result<serde_json::Value> {
+    let dir = StagedDir::new(out, "seeding-study")?;
     let problems = study_problems(count, seed)?;
     let mut pcsv = CsvWriter::create(&dir.path().join("problems.csv"), &["id", "x", "y", "z"].map(String::from))?;
     for p in &problems {

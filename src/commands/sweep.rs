@@ -270,6 +270,10 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
     // recognizes; the points.csv header and any cut-row repair are atomic too.
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     if !id_path.exists() {
+        write_json(
+            &out.join(crate::report::OUTPUT_MARKER),
+            &serde_json::json!({"command": "sweep", "version": env!("CARGO_PKG_VERSION")}),
+        )?;
         write_json(&id_path, &identity)?;
     }
     std::fs::create_dir_all(out.join("nodes")).map_err(|e| Error::io(out, e))?;
@@ -427,7 +431,7 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
 }
 
 /// `dexplore merge`: joins shard folders into one sweep equal to the unsharded run.
-pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<serde_json::Value> {
+pub fn merge(out: &crate::report::Output, shards: &[PathBuf]) -> Result<serde_json::Value> {
     if shards.is_empty() {
         return Err(Error::invalid("merge", "no shard folders given"));
     }
@@ -478,7 +482,8 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<serde_json::Value> {
     identity.shard = 0;
     identity.shards = 1;
     let head = head.expect("header");
-    let dir = crate::report::StagedDir::new(out)?;
+    let out = crate::report::Output { inputs: shards.to_vec(), ..out.clone() };
+    let dir = crate::report::StagedDir::new(&out, "merge")?;
     let mut text = head.join(",") + "\n";
     for r in rows.values() {
         text += &(head.iter().map(|k| r[k].clone()).collect::<Vec<_>>().join(",") + "\n");

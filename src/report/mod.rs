@@ -7,9 +7,79 @@ use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// Where a command writes its results folder.
+#[derive(Clone, Debug)]
+pub struct Output {
+    /// The folder.
+    pub path: PathBuf,
+    /// Whether an earlier output of the same command there may be replaced (`--force`).
+    pub replace: bool,
+    /// Files and folders the command reads: the output may be none of them, nor hold one.
+    pub inputs: Vec<PathBuf>,
+}
+
+impl Output {
+    /// `path`, replacing nothing, with no inputs to protect.
+    pub fn new(path: impl Into<PathBuf>) -> Self {
+        Self { path: path.into(), replace: false, inputs: Vec::new() }
+    }
+}
+
+/// The file that marks a folder as a dexplore command's output: `{"command": …, "version": …}`.
+pub const OUTPUT_MARKER: &str = ".dexplore-output.json";
+
+/// The command whose output `dir` is, from its [`OUTPUT_MARKER`].
+pub fn output_of(dir: &Path) -> Option<String> {
+    let text = fs::read_to_string(dir.join(OUTPUT_MARKER)).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v.get("command")?.as_str().map(str::to_string)
+}
+
+/// The staging folders of running commands, removed by the SIGINT/SIGTERM handler.
+static STAGING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// Installs the handler that removes every staging folder on SIGINT or SIGTERM, then exits
+/// with status 130, so that an interrupted run leaves no half-written folder behind.
+pub fn remove_staging_on_signal() {
+    let _ = ctrlc::set_handler(|| {
+        if let Ok(list) = STAGING.lock() {
+            for d in list.iter() {
+                let _ = fs::remove_dir_all(d);
+            }
+        }
+        eprintln!("error: interrupted; no results were written");
+        std::process::exit(130);
+    });
+}
+
+/// Removes the staging folders `.NAME.partial-PID` (and `….old`) beside `target` whose process
+/// is gone (a run killed by SIGKILL or a power cut).
+fn sweep_stale(parent: &Path, name: &str) {
+    let Ok(entries) = fs::read_dir(parent) else { return };
+    let prefix = format!(".{name}.partial-");
+    for e in entries.flatten() {
+        let file = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = file.strip_prefix(&prefix) else { continue };
+        let pid = rest.strip_suffix(".old").unwrap_or(rest);
+        if pid.parse::<u32>().is_ok_and(|p| p != std::process::id() && !Path::new(&format!("/proc/{p}")).exists()) {
+            let _ = fs::remove_dir_all(e.path());
+        }
+    }
+}
+
+/// `a` equals `b` or lies inside it (both made absolute and canonical where they exist).
+fn within(a: &Path, b: &Path) -> bool {
+    let full = |p: &Path| fs::canonicalize(p).unwrap_or_else(|_| std::path::absolute(p).unwrap_or(p.to_path_buf()));
+    full(a).starts_with(full(b))
+}
+
 /// An output folder that is filled in a hidden sibling staging folder and moved into place by
-/// [`StagedDir::commit`]; if the job fails (the value is dropped uncommitted) the staging folder
-/// is removed, so nothing half-written is left under the output folder.
+/// [`StagedDir::commit`]; if the job fails (the value is dropped uncommitted) or is interrupted
+/// (see [`remove_staging_on_signal`]) the staging folder is removed, so nothing half-written is
+/// left. An existing folder is replaced only when it is empty, or when it is an earlier output
+/// of the same command ([`OUTPUT_MARKER`]) and [`Output::replace`] is set; anything else there,
+/// a symbolic link, or an output that is (or holds) one of the inputs is refused before any
+/// work.
 #[derive(Debug)]
 pub struct StagedDir {
     target: PathBuf,
@@ -18,21 +88,71 @@ pub struct StagedDir {
 }
 
 impl StagedDir {
-    /// Starts an output folder at `target` (created or replaced on commit).
-    pub fn new(target: impl Into<PathBuf>) -> Result<Self> {
-        let target: PathBuf = target.into();
-        if target.exists() && !target.is_dir() {
-            return Err(Error::invalid("--out", format!("{} exists and is not a folder", target.display())));
+    /// Starts the output folder of `command` (checked as above; created or replaced on commit).
+    pub fn new(out: &Output, command: &str) -> Result<Self> {
+        let target = out.path.clone();
+        let shown = target.display();
+        let meta = fs::symlink_metadata(&target).ok();
+        if meta.as_ref().is_some_and(|m| m.file_type().is_symlink()) {
+            return Err(Error::invalid(
+                "--out",
+                format!("{shown} is a symbolic link; give the folder itself (nothing is replaced through a link)"),
+            ));
+        }
+        if meta.as_ref().is_some_and(|m| !m.is_dir()) {
+            return Err(Error::invalid("--out", format!("{shown} exists and is not a folder")));
+        }
+        if let Some(input) = out.inputs.iter().find(|i| i.exists() && within(i, &target)) {
+            return Err(Error::invalid(
+                "--out",
+                format!("{shown} is or holds the input {}; choose another output folder", input.display()),
+            ));
+        }
+        if meta.is_some() && fs::read_dir(&target).map_err(|e| Error::io(&target, e))?.next().is_some() {
+            match output_of(&target) {
+                Some(c) if c == command && out.replace => {}
+                Some(c) if c == command => {
+                    return Err(Error::invalid(
+                        "--out",
+                        format!(
+                            "{shown} holds an earlier `{command}` output: add --force to replace it, or choose another folder"
+                        ),
+                    ));
+                }
+                Some(c) => {
+                    return Err(Error::invalid(
+                        "--out",
+                        format!("{shown} holds a `{c}` output, not a `{command}` one: choose another folder"),
+                    ));
+                }
+                None => {
+                    return Err(Error::invalid(
+                        "--out",
+                        format!(
+                            "{shown} is not empty and is not a dexplore output: choose another folder (nothing was written)"
+                        ),
+                    ));
+                }
+            }
         }
         let name = target.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
         let parent = target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
         fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
+        sweep_stale(parent, &name);
         let staging = parent.join(format!(".{name}.partial-{}", std::process::id()));
         if staging.exists() {
             fs::remove_dir_all(&staging).map_err(|e| Error::io(&staging, e))?;
         }
         fs::create_dir_all(&staging).map_err(|e| Error::io(&staging, e))?;
-        Ok(Self { target, staging, committed: false })
+        if let Ok(mut list) = STAGING.lock() {
+            list.push(staging.clone());
+        }
+        let dir = Self { target, staging, committed: false };
+        write_json(
+            &dir.staging.join(OUTPUT_MARKER),
+            &serde_json::json!({"command": command, "version": env!("CARGO_PKG_VERSION")}),
+        )?;
+        Ok(dir)
     }
 
     /// The folder to write into now.
@@ -54,24 +174,33 @@ impl StagedDir {
         Ok(p)
     }
 
-    /// Moves the finished folder into place, replacing what was there.
+    /// Moves the finished folder into place, replacing what was there (two renames: the old
+    /// folder aside, the new one in, then the old one removed).
     pub fn commit(mut self) -> Result<PathBuf> {
         let old = self.staging.with_extension("old");
         if self.target.exists() {
             fs::rename(&self.target, &old).map_err(|e| Error::io(&self.target, e))?;
         }
         fs::rename(&self.staging, &self.target).map_err(|e| Error::io(&self.target, e))?;
+        self.unregister();
         if old.exists() {
             fs::remove_dir_all(&old).map_err(|e| Error::io(&old, e))?;
         }
         self.committed = true;
         Ok(self.target.clone())
     }
+
+    fn unregister(&self) {
+        if let Ok(mut list) = STAGING.lock() {
+            list.retain(|d| d != &self.staging);
+        }
+    }
 }
 
 impl Drop for StagedDir {
     fn drop(&mut self) {
         if !self.committed {
+            self.unregister();
             let _ = fs::remove_dir_all(&self.staging);
         }
     }
