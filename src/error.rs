@@ -62,9 +62,10 @@ pub enum Error {
     #[error("{what} would need {needed_bytes} bytes ({:.1} GiB), more than the limit of {limit_bytes} bytes", *needed_bytes as f64 / (1u64 << 30) as f64)]
     TooLarge { what: String, needed_bytes: u64, limit_bytes: u64 },
 
-    /// A file or folder that cannot be read or written.
-    #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    /// A file or folder that cannot be read or written (the OS error is part of the message,
+    /// not a separate source, so that a chain printer does not repeat it).
+    #[error("{}: {error}", path.display())]
+    Io { path: PathBuf, error: std::io::Error },
 }
 
 /// Result with the library's [`Error`].
@@ -89,8 +90,14 @@ impl Error {
 
     /// Shorthand for [`Error::Io`].
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Error::Io { path: path.into(), source }
+        Error::Io { path: path.into(), error: source }
     }
+}
+
+/// A number as a user typed it: plain, or in exponent form when very large or small (1e300,
+/// not three hundred digits).
+pub fn show(x: f64) -> String {
+    if x.is_finite() && x != 0.0 && !(1e-4..1e6).contains(&x.abs()) { format!("{x:e}") } else { format!("{x}") }
 }
 
 /// Checks that every value is finite; names the first offender.

@@ -5,6 +5,7 @@ pub mod commands;
 pub mod dynamics;
 pub mod error;
 pub mod explore;
+pub mod input;
 pub mod kinematics;
 pub mod linalg;
 pub mod measures;

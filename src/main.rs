@@ -488,7 +488,26 @@ fn run(cli: Cli) -> Result<()> {
     Ok(())
 }
 
+/// Vulkan's loader (lavapipe included) prints "error: XDG_RUNTIME_DIR is invalid or not set" on
+/// every run where that variable names no folder, which reads like a failure of a run that
+/// succeeded: give it a private folder (0700, per user) before any thread starts.
+fn quiet_vulkan_loader() {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir()) {
+        return;
+    }
+    let uid = std::fs::metadata("/proc/self").map(|m| m.uid()).unwrap_or(0);
+    let dir = std::env::temp_dir().join(format!("dexplore-runtime-{uid}"));
+    if std::fs::create_dir_all(&dir).is_ok()
+        && std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).is_ok()
+    {
+        // SAFETY: called first thing in main, before any other thread exists.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+    }
+}
+
 fn main() -> ExitCode {
+    quiet_vulkan_loader();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) if !e.use_stderr() => {

@@ -68,12 +68,15 @@ impl Scenario {
 
     /// Replaces the sample count (`--samples`).
     pub fn with_samples(mut self, samples: usize) -> Result<Self> {
-        let (what, least) =
-            if matches!(self.method, Method::Rrodm(_)) { ("a node count", 3) } else { ("a sample count", 2) };
-        if samples < least {
+        let (what, least, most) = if matches!(self.method, Method::Rrodm(_)) {
+            ("a node count", 3, MAX_NODES)
+        } else {
+            ("a sample count", 2, MAX_SAMPLES)
+        };
+        if samples < least || samples > most {
             return Err(Error::Scenario {
                 name: self.name,
-                reason: format!("{what} of {samples}: need at least {least}"),
+                reason: format!("{what} of {samples}: need {least} to {most}"),
             });
         }
         self.samples = samples;
@@ -82,6 +85,18 @@ impl Scenario {
         }
         Ok(self)
     }
+}
+
+/// The most samples of a kinematic scenario (RROKM, local methods): about 1 GB of motion
+/// rows for a 16-joint arm, the size where a run stops being interactive.
+pub const MAX_SAMPLES: usize = 1_000_000;
+/// The most shooting nodes of an RRODM scenario (the adapted grid's own limit, plus one).
+pub const MAX_NODES: usize = crate::resolve::rrodm::MAX_SEGMENTS + 1;
+/// The most RK4 steps per interval ([rrodm] substeps and refine_substeps, [local] substeps).
+pub const MAX_SUBSTEPS: usize = 10_000;
+/// `x` if it is finite, else an error naming the field and the value.
+fn finite(what: &str, x: f64) -> Result<f64> {
+    if x.is_finite() { Ok(x) } else { Err(Error::invalid(what, format!("{x} is not a finite number"))) }
 }
 
 /// Names of the built-in scenarios.
@@ -305,8 +320,12 @@ struct LocalEntry {
 }
 
 fn vec3(v: &[f64], what: &str, task: Task) -> Result<Vector3<f64>> {
+    for x in v {
+        finite(what, *x)?;
+    }
     match (v.len(), task) {
         (2, Task::Planar) => Ok(Vector3::new(v[0], v[1], 0.0)),
+        (3, Task::Planar) => Err(Error::invalid(what, "a planar task takes 2 coordinates (x, y), got 3")),
         (3, _) => Ok(Vector3::new(v[0], v[1], v[2])),
         (k, _) => Err(Error::invalid(
             what,
@@ -327,7 +346,7 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
             reason: format!("not a built-in ({}) and no such file", builtin_scenario_names().join(", ")),
         });
     }
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::input::read_input(path, "scenario")?;
     let bad = |reason: String| Error::Scenario { name: path.display().to_string(), reason };
     let file: ScenarioFile = toml::from_str(&text).map_err(|e| bad(crate::robot::one_line(&e.to_string())))?;
     let dir = path.parent().unwrap_or(Path::new("."));
@@ -358,6 +377,9 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
                     .collect(),
             ),
             (None, None, None, Some(q)) => Initial::Given(q.clone()),
+            _ if [&i.q_deg, &i.q_rad].into_iter().flatten().flatten().any(|x| !x.is_finite()) => {
+                return Err(bad("[initial] q_deg/q_rad hold a value that is not a finite number".into()));
+            }
             _ => return Err(bad("[initial] takes exactly one of optimal = true, home = true, q_deg, q_rad".into())),
         },
     };
@@ -378,6 +400,24 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
     if !(duration.is_finite() && duration > 0.0) {
         return Err(bad(format!("path duration must be positive, got {duration}")));
     }
+    for (what, x) in [
+        ("path.radius", p.radius),
+        ("path.phase_deg", p.phase_deg),
+        ("path.rate_deg_per_s", p.rate_deg_per_s),
+        ("path.turn_deg", p.turn_deg),
+    ] {
+        if let Some(x) = x {
+            finite(what, x)?;
+        }
+    }
+    for (what, v) in [("path.orientation_rpy_deg", p.orientation_rpy_deg), ("path.turn_axis", p.turn_axis)] {
+        for x in v.iter().flatten() {
+            finite(what, *x)?;
+        }
+    }
+    if p.turn_axis.is_some_and(|a| Vector3::from(a).norm() == 0.0) {
+        return Err(bad("path.turn_axis is the zero vector: give the axis of the turn".into()));
+    }
     let orientation = match (p.orientation_rpy_deg, &start_pose) {
         (Some(rpy), _) => crate::spatial::Frame::from_xyz_rpy([0.0; 3], rpy.map(|a| a * deg)).rot,
         (None, Some(f)) => f.rot,
@@ -393,7 +433,7 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
     };
     let need = |v: &Option<Vec<f64>>, what: &str| -> Result<Vector3<f64>> {
         match v {
-            Some(v) => vec3(v, what, robot.task),
+            Some(v) => vec3(v, &format!("path.{what}"), robot.task),
             None => Err(bad(format!("path.{what} is missing"))),
         }
     };
@@ -413,6 +453,9 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
         "circle" => {
             let center = need(&p.center, "center")?;
             let radius = p.radius.ok_or_else(|| bad("path.radius is missing".into()))?;
+            if radius <= 0.0 {
+                return Err(bad(format!("path.radius must be positive, got {radius}")));
+            }
             TaskPath {
                 position: crate::trajectory::PositionPath::Circle {
                     center,
@@ -426,7 +469,7 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
         }
         "waypoints" => {
             let f = rel(p.file.as_deref().ok_or_else(|| bad("path.file is missing".into()))?);
-            let text = std::fs::read_to_string(&f).map_err(|e| Error::io(&f, e))?;
+            let text = crate::input::read_input(&f, "path.file")?;
             let (mut times, mut points) = (Vec::new(), Vec::new());
             for (i, line) in text.lines().enumerate() {
                 let fields: Vec<&str> = line.split(',').map(str::trim).collect();
@@ -434,7 +477,13 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
                     continue;
                 }
                 let v: std::result::Result<Vec<f64>, _> = fields.iter().map(|s| s.parse::<f64>()).collect();
-                let v = v.map_err(|_| bad(format!("{} line {}: not numbers", f.display(), i + 1)))?;
+                let v = v
+                    .ok()
+                    .filter(|v| v.iter().all(|x| x.is_finite()))
+                    .ok_or_else(|| bad(format!("{} line {}: not finite numbers", f.display(), i + 1)))?;
+                if robot.task == Task::Planar && v.len() > 3 {
+                    return Err(bad(format!("{} line {}: a planar task takes t, x, y", f.display(), i + 1)));
+                }
                 if v.len() < 3 {
                     return Err(bad(format!("{} line {}: expected t, x, y[, z]", f.display(), i + 1)));
                 }
@@ -463,7 +512,7 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
         }),
         "local" => {
             let l = file.local.as_ref().ok_or_else(|| bad("method = \"local\" needs a [local] table".into()))?;
-            Method::Local(local_options(l)?)
+            Method::Local(local_options(l, robot.dof())?)
         }
         "rrodm" => {
             let r = file.rrodm.as_ref().ok_or_else(|| bad("method = \"rrodm\" needs an [rrodm] table".into()))?;
@@ -498,8 +547,31 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
                 }
             }
             let substeps = r.substeps.unwrap_or(10);
-            if substeps == 0 {
-                return Err(bad("[rrodm] substeps = 0: need at least 1 RK4 step per segment".into()));
+            for (what, v, least) in [("substeps", Some(substeps), 1), ("refine_substeps", r.refine_substeps, 0)] {
+                if let Some(v) = v
+                    && !(least..=MAX_SUBSTEPS).contains(&v)
+                {
+                    return Err(bad(format!(
+                        "[rrodm] {what} = {v}: need {least} to {MAX_SUBSTEPS} RK4 steps per segment"
+                    )));
+                }
+            }
+            for (what, v, most) in
+                [("max_iterations", r.max_iterations, 10_000), ("direct_iterations", r.direct_iterations, 1_000_000)]
+            {
+                if let Some(v) = v
+                    && v > most
+                {
+                    return Err(bad(format!("[rrodm] {what} = {v}: at most {most}")));
+                }
+            }
+            if let Some(v) = &r.qdot_rad {
+                if v.len() != n {
+                    return Err(bad(format!("[rrodm] qdot_rad has {} values for {n} joints", v.len())));
+                }
+                for x in v {
+                    finite("[rrodm] qdot_rad", *x)?;
+                }
             }
             Method::Rrodm(RrodmOptions {
                 weights,
@@ -536,7 +608,36 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
     .with_samples(samples)
 }
 
-fn local_options(l: &LocalEntry) -> Result<LocalOptions> {
+/// The [local] table, every number checked where it is read.
+fn local_options(l: &LocalEntry, n: usize) -> Result<LocalOptions> {
+    let check = |what: &str, v: Option<f64>, ok: &dyn Fn(f64) -> bool, allowed: &str| -> Result<()> {
+        match v {
+            Some(x) if !ok(x) => {
+                Err(Error::invalid(format!("[local] {what}"), format!("{}: {allowed}", crate::error::show(x))))
+            }
+            _ => Ok(()),
+        }
+    };
+    let bounded = |x: f64| x.is_finite() && x.abs() <= 1e6;
+    check("gain", l.gain, &bounded, "need a finite gain, |k| ≤ 1e6")?;
+    check("damping", l.damping, &|x| bounded(x) && x >= 0.0, "need 0 ≤ λ ≤ 1e6")?;
+    check("omega0", l.omega0, &|x| bounded(x) && x > 0.0, "need 0 < ω₀ ≤ 1e6")?;
+    check("w0", l.w0, &|x| bounded(x) && x > 0.0, "need 0 < w₀ ≤ 1e6")?;
+    check("zeta", l.zeta, &|x| bounded(x) && x >= 0.0, "need 0 ≤ ζ ≤ 1e6")?;
+    check("feedback", l.feedback, &|x| bounded(x) && x >= 0.0, "need a feedback gain 0 ≤ K ≤ 1e6 (1/s)")?;
+    if let Some(k) = l.substeps
+        && !(1..=MAX_SUBSTEPS).contains(&k)
+    {
+        return Err(Error::invalid("[local] substeps", format!("{k}: need 1 to {MAX_SUBSTEPS} steps per sample")));
+    }
+    if let Some(w) = &l.weights {
+        if w.len() != n {
+            return Err(Error::invalid("[local] weights", format!("{} values for {n} joints", w.len())));
+        }
+        if let Some(x) = w.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+            return Err(Error::invalid("[local] weights", format!("{x}: every weight must be positive and finite")));
+        }
+    }
     let name = l.method.as_deref().unwrap_or("pinv");
     let mut m = LocalMethod::by_name(name)?;
     let measure = l.measure.as_deref().map(Measure::parse).transpose()?;
@@ -583,5 +684,5 @@ fn local_options(l: &LocalEntry) -> Result<LocalOptions> {
         }
         LocalMethod::Pinv => {}
     }
-    Ok(LocalOptions { method: m, feedback: l.feedback.unwrap_or(50.0), substeps: l.substeps.unwrap_or(10).max(1) })
+    Ok(LocalOptions { method: m, feedback: l.feedback.unwrap_or(50.0), substeps: l.substeps.unwrap_or(10) })
 }

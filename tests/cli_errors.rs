@@ -311,12 +311,12 @@ fn rrodm_node_count_of_two_and_zero_substeps() {
     let out = temp_out("nodes2");
     fails_with(
         &["rrodm", "--scenario", "planar-rrodm", "--samples", "2", "--out", out.to_str().unwrap()],
-        "a node count of 2: need at least 3",
+        "a node count of 2: need 3 to",
     );
     let base = std::fs::read_to_string(data("rrodm_indefinite.toml")).unwrap().replace("-0.002", "0.002");
     for (edit, needle) in [
         (base.replace("[rrodm]", "[rrodm]\nsubsteps = 0"), "substeps = 0"),
-        (base.replace("samples = 11", "samples = 2"), "a node count of 2: need at least 3"),
+        (base.replace("samples = 11", "samples = 2"), "a node count of 2: need 3 to"),
     ] {
         let file = std::env::temp_dir().join(format!("dexplore-bad-rrodm-{}.toml", std::process::id()));
         std::fs::write(&file, edit).unwrap();
@@ -510,4 +510,116 @@ fn sigterm_and_sigint_leave_no_half_written_folder() {
         assert!(partials(&out).is_empty() && !out.exists(), "{signal}: left {:?}", names(&root));
         std::fs::remove_dir_all(&root).ok();
     }
+}
+
+/// Bad numbers in scenario files and on the command line (issue 11): each a one-line error that
+/// names the field and the value, exit 1, nothing written; none panics, hangs or allocates
+/// without bound.
+#[test]
+fn bad_numbers_are_refused_where_they_are_read() {
+    let out = temp_out("badnumbers");
+    let planar = |method: &str, path: &str, extra: &str| {
+        format!("name = \"b\"\nrobot = \"planar3\"\nsamples = 11\n{method}[path]\n{path}\n{extra}")
+    };
+    let line = "kind = \"line\"\nfrom = [1.0, 0.0]\nto = [1.5, 0.5]";
+    let local = |table: &str| planar("method = \"local\"\n", line, &format!("[local]\n{table}\n"));
+    let spatial = |path: &str| {
+        format!(
+            "name = \"b\"\nrobot = \"rediestro\"\nsamples = 11\n[initial]\nhome = true\n[path]\nkind = \"line\"\nto = [0.3, 0.1, 0.3]\n{path}\n"
+        )
+    };
+    let cases: Vec<(String, &str)> = vec![
+        (local("method = \"wpinv\"\nweights = [1.0, 2.0]"), "[local] weights: 2 values for 3 joints"),
+        (local("method = \"wpinv\"\nweights = [1.0, -2.0, 1.0]"), "every weight must be positive"),
+        (local("method = \"kelmar\"\nzeta = nan"), "[local] zeta: NaN"),
+        (local("substeps = 0"), "[local] substeps: 0"),
+        (local("substeps = 100000000000"), "[local] substeps: 100000000000"),
+        (local("feedback = -1000"), "[local] feedback: -1000"),
+        (local("method = \"gp\"\ngain = 1e300"), "[local] gain: 1e300"),
+        (planar("", "kind = \"line\"\nfrom = [1.0, 0.0]\nto = [nan, 0.5]", ""), "path.to: NaN is not a finite number"),
+        (
+            planar("", "kind = \"line\"\nfrom = [1.0, 0.0]\nto = [1.5, 0.5, 0.3]", ""),
+            "a planar task takes 2 coordinates",
+        ),
+        (
+            planar("", "kind = \"circle\"\ncenter = [1.0, 0.0]\nradius = 0.2\nrate_deg_per_s = nan", ""),
+            "path.rate_deg_per_s: NaN",
+        ),
+        (planar("", "kind = \"circle\"\ncenter = [1.0, 0.0]\nradius = nan", ""), "path.radius: NaN"),
+        (planar("", "kind = \"circle\"\ncenter = [1.0, 0.0]\nradius = -0.2", ""), "path.radius must be positive"),
+        (
+            planar("", line, "").replace("samples = 11", "samples = 10000000000000"),
+            "a sample count of 10000000000000: need 2 to 1000000",
+        ),
+        (spatial("orientation_rpy_deg = [nan, 0.0, 0.0]"), "path.orientation_rpy_deg: NaN"),
+        (spatial("turn_axis = [0.0, 0.0, 0.0]\nturn_deg = 10"), "path.turn_axis is the zero vector"),
+        (spatial("turn_axis = [0.0, 0.0, 1.0]\nturn_deg = nan"), "path.turn_deg: NaN"),
+    ];
+    let file = std::env::temp_dir().join(format!("dexplore-bad-numbers-{}.toml", std::process::id()));
+    for (text, needle) in &cases {
+        std::fs::write(&file, text).unwrap();
+        let command = if text.contains("[local]") { "local" } else { "rrokm" };
+        fails_with(
+            &[command, "--scenario", file.to_str().unwrap(), "--backend", "cpu", "--out", out.to_str().unwrap()],
+            needle,
+        );
+    }
+    std::fs::remove_file(&file).ok();
+    let o = out.to_str().unwrap();
+    fails_with(
+        &["rrokm", "--scenario", "planar-rrokm-line-b", "--samples", "1000000000000", "--out", o],
+        "need 2 to 1000000",
+    );
+    fails_with(&["map", "--robot", "rediestro", "--samples", "18446744073709551615", "--out", o], "at most 1e10");
+    fails_with(
+        &["map", "--robot", "planar3", "--phi-samples", "1000000000", "--out", o],
+        "at most 100000 orientations",
+    );
+    fails_with(
+        &["sweep", "--scenario", "planar-rrodm", "--grid", "q=0.1:10:1000;r=0.1:10:1000;s=0.1:10:1000", "--out", o],
+        "1.000e9 points; a grid has at most 1000000",
+    );
+    fails_with(
+        &["measures", "--robot", "planar3", "--q-rad", "0.1,0.2,0.3", "--qdot-rad", "1e155,0,0"],
+        "--qdot-rad: 1e155",
+    );
+    // Robot files: a device, a folder, overflowing parameters (SI units).
+    fails_with(&["measures", "--robot", "/dev/zero", "--q-rad", "0"], "/dev/zero is not a regular file");
+    let dh = std::env::temp_dir().join(format!("dexplore-big-{}.toml", std::process::id()));
+    for (joints, needle) in [
+        ("[[joint]]\na = 1e300\nmass = 1.0\n[[joint]]\na = 1.0\nmass = 1.0\n", "reaches 1e300 m"),
+        ("[[joint]]\na = 1.0\nmass = 1e300\n[[joint]]\na = 1.0\nmass = 1.0\n", "has mass 1e300 kg"),
+    ] {
+        std::fs::write(&dh, format!("name = \"big\"\nconvention = \"standard\"\ntask = \"planar\"\n{joints}")).unwrap();
+        fails_with(&["measures", "--robot", dh.to_str().unwrap(), "--q-rad", "0,0"], needle);
+    }
+    std::fs::remove_file(&dh).ok();
+    assert!(!out.exists(), "nothing written");
+}
+
+/// The URDF loader is as strict as the TOML one: negative masses, reversed limits and mimic
+/// joints are refused, not silently changed.
+#[test]
+fn urdf_features_that_would_be_silently_wrong_are_refused() {
+    let base = std::fs::read_to_string(data("planar3.urdf")).unwrap();
+    let file = std::env::temp_dir().join(format!("dexplore-bad-{}.urdf", std::process::id()));
+    let first_mass = base.find("<mass value=\"").map(|i| i + "<mass value=\"".len()).unwrap();
+    let negative = format!("{}-{}", &base[..first_mass], &base[first_mass..]);
+    let first_joint_end = base.find("</joint>").unwrap();
+    let mimic = format!("{}<mimic joint=\"other\"/>{}", &base[..first_joint_end], &base[first_joint_end..]);
+    let reversed = format!(
+        "{}<limit lower=\"1\" upper=\"-1\" effort=\"1\" velocity=\"1\"/>{}",
+        &base[..first_joint_end],
+        &base[first_joint_end..]
+    )
+    .replacen("type=\"continuous\"", "type=\"revolute\"", 1);
+    for (text, needle) in [
+        (negative, "a mass is finite and ≥ 0"),
+        (mimic, "mimics joint `other`"),
+        (reversed, "reversed or empty limits (lower 1 ≥ upper -1)"),
+    ] {
+        std::fs::write(&file, text).unwrap();
+        fails_with(&["measures", "--robot", file.to_str().unwrap(), "--q-rad", "0,0,0"], needle);
+    }
+    std::fs::remove_file(&file).ok();
 }

@@ -130,7 +130,7 @@ pub fn evaluator(backend: Backend, precision: Precision) -> Result<Box<dyn Evalu
             }
             Err(err) => {
                 let e = CpuEvaluator::new();
-                eprintln!("batch backend: {} (no GPU adapter: {err})", e.describe());
+                eprintln!("batch backend: {} ({err})", e.describe());
                 Ok(Box::new(e))
             }
         },

@@ -66,6 +66,18 @@ impl MapConfig {
         if self.samples == 0 || self.phi_samples == 0 {
             return Err(crate::Error::invalid("--samples/--phi-samples", "must be at least 1"));
         }
+        if self.samples > MAX_MAP_SAMPLES {
+            return Err(crate::Error::invalid(
+                "--samples",
+                format!("{}: at most {MAX_MAP_SAMPLES:.0e} configurations per map", self.samples as f64),
+            ));
+        }
+        if self.phi_samples > MAX_PHI_SAMPLES {
+            return Err(crate::Error::invalid(
+                "--phi-samples",
+                format!("{}: at most {MAX_PHI_SAMPLES} orientations per elbow branch", self.phi_samples),
+            ));
+        }
         if self.polish && planar3r_lengths(robot).is_ok() {
             return Err(crate::Error::invalid(
                 "--polish",
@@ -75,6 +87,12 @@ impl MapConfig {
         crate::explore::map::check_request(robot, self.cell_for(robot))
     }
 }
+
+/// The most configurations of a voxel map (`--samples`): hours on one CPU thread, minutes on a
+/// GPU; memory does not grow with it (the samples stream in chunks).
+pub const MAX_MAP_SAMPLES: u64 = 10_000_000_000;
+/// The most orientations per elbow branch of a planar map (`--phi-samples`).
+pub const MAX_PHI_SAMPLES: usize = 100_000;
 
 /// Computes a map (planar for planar 3R arms, voxels otherwise) and writes it into `dir`.
 pub fn write_map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, dir: &Path) -> Result<MapSummary> {

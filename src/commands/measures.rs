@@ -56,11 +56,21 @@ fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     m.row_iter().map(|r| r.iter().copied().collect()).collect()
 }
 
-/// Evaluates everything at `q` (and `qd` for the bias).
+/// The largest joint rate `measures` takes (rad/s, m/s): far above any arm's, and far below
+/// where the bias terms (quadratic in q̇) overflow.
+pub const MAX_JOINT_RATE: f64 = 1e4;
+
+/// Every measure of SPEC §2 at one configuration (and the bias terms at a joint velocity).
 pub fn measures(robot: &Robot, q: &[f64], qd: Option<&[f64]>) -> Result<MeasuresReport> {
     robot.check_q("joint values", q)?;
     if let Some(qd) = qd {
         robot.check_q("joint velocities", qd)?;
+        if let Some(v) = qd.iter().find(|v| v.abs() > MAX_JOINT_RATE) {
+            return Err(crate::Error::invalid(
+                "--qdot-rad",
+                format!("{}: joint rates are at most {MAX_JOINT_RATE:e} rad/s (m/s)", crate::error::show(*v)),
+            ));
+        }
     }
     let chain = forward(robot, q);
     let j = measure_jacobian(robot, &chain);

@@ -243,7 +243,19 @@ pub fn rrodm_seeds(
                 .map(|(s, c)| (s.objective, c.to_vec())),
         );
         pool.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let elite = &pool[..opts.elite.min(pool.len()).max(1)];
+        if pool.is_empty() {
+            return Err(Error::NotConverged {
+                solver: "GPU seeding (cross-entropy over rollouts)".into(),
+                context: format!(
+                    "every one of the {} rollouts diverged (non-finite P); solve without --gpu-seeds",
+                    batch.len() / k.max(1)
+                ),
+                iterations: 1,
+                residual: f64::NAN,
+                tolerance: f64::NAN,
+            });
+        }
+        let elite = &pool[..opts.elite.min(pool.len())];
         for i in 0..k {
             let mu = elite.iter().map(|e| e.1[i]).sum::<f64>() / elite.len() as f64;
             let var = elite.iter().map(|e| (e.1[i] - mu).powi(2)).sum::<f64>() / elite.len() as f64;

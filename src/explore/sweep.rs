@@ -67,6 +67,10 @@ impl Dimension {
     }
 }
 
+/// The most points of a weight grid: a million RRODM solves, days on a cluster, and a
+/// points.csv of a few hundred MB.
+pub const MAX_POINTS: usize = 1_000_000;
+
 /// A weight grid: the cartesian product of its dimensions.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Grid {
@@ -117,6 +121,9 @@ impl Grid {
                 if count == 0 {
                     return Err(bad(format!("`{part}`: an empty range (count 0)")));
                 }
+                if count > MAX_POINTS {
+                    return Err(bad(format!("`{part}`: {count} values; a grid has at most {MAX_POINTS} points")));
+                }
                 if !(lo > 0.0 && hi > 0.0) {
                     return Err(bad(format!(
                         "`{part}`: a log range needs lo, hi > 0 (use a list such as q=0,0.01 for zero)"
@@ -142,10 +149,17 @@ impl Grid {
         if dims.is_empty() {
             return Err(bad("no dimensions".into()));
         }
+        let points = dims.iter().try_fold(1usize, |n, d| n.checked_mul(d.values.len()).filter(|n| *n <= MAX_POINTS));
+        if points.is_none() {
+            let total: f64 = dims.iter().map(|d| d.values.len() as f64).product();
+            return Err(bad(format!(
+                "{total:.3e} points; a grid has at most {MAX_POINTS} (shard a larger study into several sweeps)"
+            )));
+        }
         Ok(Grid { dims })
     }
 
-    /// Number of points.
+    /// Number of points (at most [`MAX_POINTS`]).
     pub fn len(&self) -> usize {
         self.dims.iter().map(|d| d.values.len()).product()
     }

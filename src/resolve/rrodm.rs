@@ -500,6 +500,11 @@ pub fn adapted_grid(
 /// used only to build the initial guess.
 fn derivative(x: &[DVector<f64>], h: f64) -> Vec<DVector<f64>> {
     let k = x.len();
+    if k < 3 {
+        // One interval: the one-sided difference at both ends (none: at rest).
+        let d = if k == 2 { (&x[1] - &x[0]) / h } else { x[0].map(|_| 0.0) };
+        return vec![d; k];
+    }
     (0..k)
         .map(|i| {
             if i == 0 {

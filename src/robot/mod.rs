@@ -25,6 +25,11 @@ use std::path::Path;
 
 /// Largest number of joints a robot may have (the batch kernels size their arrays by it).
 pub const MAX_DOF: usize = 16;
+/// Largest link offset or centre-of-mass distance (m): a larger one is a unit error (mm for m)
+/// or an overflow waiting to happen in the dynamics.
+pub const MAX_LENGTH: f64 = 1e3;
+/// Largest link mass (kg); inertias up to MAX_MASS · MAX_LENGTH² (kg m²).
+pub const MAX_MASS: f64 = 1e6;
 
 /// How a joint moves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -230,6 +235,22 @@ impl Robot {
             if !j.next.is_finite() {
                 return Err(bad(format!("joint {} ({}) has a non-finite transform", i + 1, j.name)));
             }
+            let offset = j.next.pos.amax().max(j.inertial.com.amax());
+            if offset > MAX_LENGTH {
+                return Err(bad(format!(
+                    "link {} ({}) reaches {offset:e} m; dexplore takes links of at most {MAX_LENGTH:e} m (SI units: m, not mm)",
+                    i + 1,
+                    j.name
+                )));
+            }
+            if j.inertial.mass > MAX_MASS || j.inertial.inertia.amax() > MAX_MASS * MAX_LENGTH * MAX_LENGTH {
+                return Err(bad(format!(
+                    "link {} ({}) has mass {:e} kg; dexplore takes at most {MAX_MASS:e} kg per link (SI units)",
+                    i + 1,
+                    j.name,
+                    j.inertial.mass
+                )));
+            }
             j.inertial.check().map_err(|e| bad(format!("link {} ({}): {e}", i + 1, j.name)))?;
             if let Some([lo, hi]) = j.limits {
                 if !(lo.is_finite() && hi.is_finite() && lo < hi) {
@@ -303,7 +324,7 @@ pub fn load(spec: &str, opts: &LoadOptions) -> Result<Robot> {
         if !path.exists() {
             return Err(Error::UnknownRobot { name: spec.into(), builtins: builtin_names().join(", ") });
         }
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::input::read_input(path, "--robot")?;
         match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
             Some("toml") => {
                 if opts.tip.is_some() {

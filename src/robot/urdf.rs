@@ -63,6 +63,15 @@ pub(crate) fn parse_urdf(text: &str, path: &Path, tip: Option<&str>) -> Result<R
         return Err(bad(format!("expected one root link, found {} ({})", roots.len(), roots.join(", "))));
     }
 
+    for l in &urdf.links {
+        let (m, t) = (l.inertial.mass.value, &l.inertial.inertia);
+        if !(m.is_finite() && m >= 0.0) {
+            return Err(bad(format!("link `{}` has mass {m}; a mass is finite and ≥ 0", l.name)));
+        }
+        if [t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz].iter().any(|x| !x.is_finite()) {
+            return Err(bad(format!("link `{}` has a non-finite inertia", l.name)));
+        }
+    }
     // Inertial of a link in its own link frame.
     let link_inertial = |name: &str| -> Inertial {
         let l = &urdf.links[link_index[name]];
@@ -94,6 +103,13 @@ pub(crate) fn parse_urdf(text: &str, path: &Path, tip: Option<&str>) -> Result<R
         let origin = Frame::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
         if !origin.is_finite() {
             return Err(bad(format!("joint `{}` has a non-finite origin", j.name)));
+        }
+        if j.mimic.is_some() && j.joint_type != urdf_rs::JointType::Fixed {
+            return Err(bad(format!(
+                "joint `{}` mimics joint `{}`; coupled joints are not supported (each joint moves independently here)",
+                j.name,
+                j.mimic.as_ref().map(|m| m.joint.as_str()).unwrap_or("?")
+            )));
         }
         let kind = match j.joint_type {
             urdf_rs::JointType::Fixed => None,
@@ -131,10 +147,21 @@ pub(crate) fn parse_urdf(text: &str, path: &Path, tip: Option<&str>) -> Result<R
                     None => base = pre,
                 }
                 pending = Frame::rotation(align.transpose());
+                let (lo, hi) = (j.limit.lower, j.limit.upper);
                 let limits = match j.joint_type {
                     urdf_rs::JointType::Continuous => None,
-                    _ if j.limit.lower < j.limit.upper => Some([j.limit.lower, j.limit.upper]),
-                    _ => None,
+                    _ if !(lo.is_finite() && hi.is_finite()) => {
+                        return Err(bad(format!("joint `{}` has non-finite limits [{lo}, {hi}]", j.name)));
+                    }
+                    _ if lo < hi => Some([lo, hi]),
+                    // <limit> absent (urdf-rs reads lower = upper = 0): no limits.
+                    _ if lo == 0.0 && hi == 0.0 => None,
+                    _ => {
+                        return Err(bad(format!(
+                            "joint `{}` has reversed or empty limits (lower {lo} ≥ upper {hi})",
+                            j.name
+                        )));
+                    }
                 };
                 joints.push(Joint {
                     name: j.name.clone(),
