@@ -85,6 +85,17 @@ fn a_sweep_killed_and_resumed_gives_the_same_points() {
         run(&args);
     }
     assert_eq!(&rows(&d), want, "resumed after kills at {cut:?}");
+    // Resuming the finished sweep solves nothing and keeps its time honest: the points' summed
+    // solve time, not the 1 ms the resume took.
+    run(&[&args[..], &["--resume"]].concat());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    let text = std::fs::read_to_string(d.join("points.csv")).unwrap();
+    let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = head.iter().position(|h| *h == "seconds").unwrap();
+    let summed: f64 = text.lines().skip(1).map(|l| l.split(',').nth(col).unwrap().parse::<f64>().unwrap()).sum();
+    let reported = summary["seconds"].as_f64().unwrap();
+    assert!((reported - summed).abs() <= 1e-9 * summed.max(1.0), "{reported} vs {summed}");
 }
 
 #[test]

@@ -150,7 +150,8 @@ fn finish(dir: &Path, grid: &Grid, identity: &SweepIdentity, elapsed: f64) -> Re
     }
     let converged = rows.iter().filter(|r| r.get("converged").map(String::as_str) == Some("true")).count();
     let certified = objs.iter().filter(|o| o[0].is_finite()).count();
-    // A merged sweep has no wall clock of its own: report the points' summed solve time.
+    // A merged (or resumed) sweep has no wall clock of its own: report the points' summed solve
+    // time.
     let elapsed = if elapsed > 0.0 {
         elapsed
     } else {
@@ -298,6 +299,7 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
     } else {
         write_text(&points, &(head.join(",") + "\n"))?;
     }
+    let resumed = !done.is_empty();
     let file = std::fs::OpenOptions::new().append(true).open(&points).map_err(|e| Error::io(&points, e))?;
     let (owned, levels) = shard_plan(grid, shard, shards);
     let Initial::Given(q0) = &s.initial else {
@@ -427,7 +429,9 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
         }
     }
     bar.finish_and_clear();
-    finish(out, grid, &identity, start.elapsed().as_secs_f64())
+    // A resumed sweep's wall clock covers only what this run solved: report the points' summed
+    // solve time, as a merge does (a finished sweep resumed solves nothing in 0.4 ms).
+    finish(out, grid, &identity, if resumed { 0.0 } else { start.elapsed().as_secs_f64() })
 }
 
 /// `dexplore merge`: joins shard folders into one sweep equal to the unsharded run.
