@@ -78,7 +78,7 @@ fn gpu_rollouts_agree_with_the_cpu_twin() {
         eprintln!(
             "{name}: {finite} finite candidates, worst relative difference of P̃ between GPU f32 and CPU f64: {worst:.2e}"
         );
-        assert!(finite > 200 && worst < 1e-3, "{name}: worst {worst}");
+        assert!(finite > 200 && worst < 3e-4, "{name}: worst {worst}");
         // The ranking the seeding uses: the CPU's best is among the GPU's best few.
         let best = |s: &[dexplore::explore::rollout::RolloutScore]| {
             (0..s.len()).min_by(|&i, &j| s[i].objective.total_cmp(&s[j].objective)).unwrap()

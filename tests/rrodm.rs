@@ -165,8 +165,20 @@ fn runs() -> &'static Vec<(String, f64, Scenario, RrodmResult)> {
 fn newton_converges_quadratically_on_all_four_builtin_runs() {
     let mut rng = SplitMix64::new(67);
     for (name, qs, s, r) in runs() {
-        let fin = *r.run.solution.report.residuals.last().unwrap();
-        assert!(fin <= 1e-9, "{name} Q×{qs}: residual {fin}");
+        // The returned nodes solve the shooting equations: defects and boundary residuals from a
+        // fresh integration (not the solver's own last residual).
+        let problem = problem_of(s, r);
+        let (times, nodes) = (&r.run.times, &r.run.solution.nodes);
+        let substeps = r.run.refinement.map_or(r.run.substeps, |(k, _, _)| k);
+        let mut fresh =
+            problem.initial(&nodes[0]).unwrap().0.amax().max(problem.terminal(nodes.last().unwrap()).unwrap().0.amax());
+        for i in 0..nodes.len() - 1 {
+            let end =
+                dexplore::solver::rk4(&problem, times[i], times[i + 1], &nodes[i], substeps, false, false).unwrap().end;
+            let scaled = (&end - &nodes[i + 1]).zip_map(&nodes[i + 1], |d, z| d.abs() / (1.0 + z.abs())).max();
+            fresh = fresh.max(scaled);
+        }
+        assert!(fresh <= 1e-9, "{name} Q×{qs}: fresh residual {fresh:e}");
         // The default solve keeps a Newton matrix while steps contract fast, so its rate is not
         // the test of the Jacobian: plain Newton (a new matrix every iteration) from the
         // solution's nodes moved by 1e-4 relative, on the solve's grid, must fall quadratically,

@@ -51,7 +51,8 @@ fn the_path_constraint_holds_at_every_sample_of_every_builtin_scenario() {
     for (name, m, s, motion) in runs() {
         let rows = motion_rows(&s.robot, s, motion);
         let worst = rows.error.iter().copied().fold(0.0, f64::max);
-        assert!(worst <= 1e-9, "{name} ({}): constraint error {worst:e}", m.name());
+        eprintln!("{name} ({}): worst constraint error {worst:e} m", m.name());
+        assert!(worst <= 1e-12, "{name} ({}): constraint error {worst:e}", m.name());
         assert_eq!(motion.q.len(), s.samples);
     }
 }
@@ -86,7 +87,13 @@ fn fd_kkt(robot: &dexplore::Robot, q: &[f64], m: Measure) -> f64 {
         (0..q.len()).map(|k| (measure(robot, &bump(q, k, h), m) - measure(robot, &bump(q, k, -h), m)) / (2.0 * h)),
     );
     let j = forward(robot, q).geometric_jacobian(robot);
-    let a: DMatrix<f64> = j.rows(0, 2).into_owned();
+    // The constraint's rows: the task's (x, y; x, y, z; or all six, whose range is the pose
+    // error's).
+    let a: DMatrix<f64> = match robot.task {
+        dexplore::robot::Task::Planar => j.rows(0, 2).into_owned(),
+        dexplore::robot::Task::Position => j.rows(0, 3).into_owned(),
+        dexplore::robot::Task::Pose => j,
+    };
     let lambda = (&a * a.transpose()).lu().solve(&(&a * &g)).unwrap();
     (g - a.transpose() * lambda).amax()
 }
@@ -97,8 +104,8 @@ fn every_later_sample_is_a_local_optimum() {
         for name in ["planar-rrokm-line-a", "planar-rrokm-line-b"] {
             let (_, _, s, motion) = get(name, m);
             for (k, (t, q)) in motion.t.iter().zip(&motion.q).enumerate().skip(1) {
-                assert!(motion.kkt[k] <= 1e-8, "{name} {}: KKT {} at t = {t}", m.name(), motion.kkt[k]);
-                // Independent check: finite-difference gradient projected on the constraint's tangent.
+                // Finite-difference gradient projected on the constraint's tangent (not the SQP's
+                // own KKT measure, which it stops on).
                 let r = fd_kkt(&s.robot, q, m);
                 assert!(r <= 1e-7, "{name} {}: FD KKT residual {r} at t = {t}", m.name());
                 // Dense sampling of the self-motion set within 0.05 rad finds nothing better.
@@ -131,10 +138,13 @@ fn every_later_sample_is_a_local_optimum() {
 
 #[test]
 fn kkt_residuals_are_tiny_on_rediestro_after_the_start() {
+    // Recomputed independently of the SQP (central differences of M3, the geometric Jacobian's
+    // task rows), at every sample after the start.
     for name in ["rediestro-rrokm-line", "rediestro-rrokm-circle"] {
-        let (_, _, _, motion) = get(name, Measure::M3);
-        let worst = motion.kkt.iter().skip(1).copied().fold(0.0, f64::max);
-        assert!(worst <= 1e-8, "{name}: KKT {worst}");
+        let (_, _, s, motion) = get(name, Measure::M3);
+        let worst = motion.q.iter().skip(1).map(|q| fd_kkt(&s.robot, q, Measure::M3)).fold(0.0, f64::max);
+        eprintln!("{name}: worst FD KKT residual {worst:e}");
+        assert!(worst <= 1e-7, "{name}: FD KKT residual {worst}");
     }
 }
 

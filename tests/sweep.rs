@@ -53,10 +53,13 @@ fn a_sweep_killed_and_resumed_gives_the_same_points() {
     let full = *REFERENCE_SECONDS.get().expect("timed");
     let d = tmp("kill");
     let args = ["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--out", d.to_str().unwrap()];
-    // Three SIGKILLs at random moments of a run (seeded by the clock, printed), each
-    // followed by --resume; a cut row, a half-written node file or a kill before any row at all
-    // must all leave a folder that resumes to the same rows.
-    let mut state = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64 | 1;
+    // Three SIGKILLs at random moments of a run, each followed by --resume; a cut row, a
+    // half-written node file or a kill before any row at all must all leave a folder that
+    // resumes to the same rows. The moments come from a fixed seed (DEXPLORE_TEST_SEED to
+    // choose another), printed so that a failure can be replayed.
+    let seed: u64 = std::env::var("DEXPLORE_TEST_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(20261216);
+    eprintln!("kill moments from seed {seed} (DEXPLORE_TEST_SEED)");
+    let mut state = seed | 1;
     let mut cut = Vec::new();
     for k in 0..3 {
         state ^= state << 13;
