@@ -46,7 +46,7 @@ pub enum Error {
 
     /// An iterative solver that stopped before reaching its tolerance.
     #[error(
-        "{solver} did not converge after {iterations} iterations: residual {residual:e} > tolerance {tolerance:e}{context}"
+        "{solver} did not converge after {iterations} iterations: residual {residual:.3e} > tolerance {tolerance:e}{context}"
     )]
     NotConverged { solver: String, iterations: usize, residual: f64, tolerance: f64, context: String },
 

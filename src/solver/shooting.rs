@@ -176,8 +176,8 @@ pub fn shoot(
         tolerance: opts.tolerance,
         context: format!(
             " ({why}; residuals {}; damping {})",
-            report.residuals.iter().map(|r| format!("{r:.1e}")).collect::<Vec<_>>().join(" "),
-            report.damping.iter().map(|a| format!("{a}")).collect::<Vec<_>>().join(" ")
+            history(&report.residuals.iter().map(|r| format!("{r:.1e}")).collect::<Vec<_>>()),
+            history(&report.damping.iter().map(|a| format!("{a:.2e}")).collect::<Vec<_>>())
         ),
     };
     if !ev.scaled.is_finite() {
@@ -306,6 +306,16 @@ fn trajectory(
         trajectory.extend(seg.samples.into_iter().skip(skip));
     }
     Ok(trajectory)
+}
+
+/// An iteration history for an error message: all of it when short, else the first four and
+/// the last three entries around the count of those left out.
+fn history(v: &[String]) -> String {
+    if v.len() <= 8 {
+        v.join(" ")
+    } else {
+        format!("{} … ({} more) … {}", v[..4].join(" "), v.len() - 7, v[v.len() - 3..].join(" "))
+    }
 }
 
 /// The solution with a finer integrator (`opts.substeps` RK4 steps per segment) from nodes
