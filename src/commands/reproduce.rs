@@ -490,6 +490,95 @@ fn rrokm_section(ctx: &Context) -> Result<String> {
     Ok(s)
 }
 
+/// A stationary point that is not a minimum (issue 10): REDIESTRO without DCI, Newton from the
+/// kinematic (RROKM) guess alone on the default solve's grid; its certificate, the second
+/// variation along the direction that lowers P, and P along it (`rrodm/saddle_perturbation.*`).
+fn saddle(
+    ctx: &Context,
+    (_, _, sc, best): &(&str, f64, crate::scenario::Scenario, super::RrodmResult),
+) -> Result<String> {
+    use crate::report::plot::{Series, Stroke, line_plot};
+    use crate::resolve::rrodm::{RrodmOptions, RrodmProblem, SeedKind, kinematic_guess};
+    let o = super::rrodm_options(sc, Some(0.0))?;
+    let guess = kinematic_guess(&sc.robot, &sc.path, &best.q0, &o.weights, SeedKind::Rrokm, &best.run.times, 10)?;
+    let o = RrodmOptions { segments: best.run.times.len() - 1, refine_substeps: 0, ..o };
+    let r = super::solve_rrodm_with(sc, o, ctx.evaluator()?, None, &[("kinematic (rrokm)".into(), guess)])?;
+    let head = format!(
+        "**A stationary point that is not a minimum.** REDIESTRO without DCI, Newton from the kinematic (RROKM) guess \
+         alone: P = {:.4}, {} (the default solve: P = {:.4}, {}).",
+        r.metrics.objective,
+        super::describe_certificate(&r),
+        best.metrics.objective,
+        super::describe_certificate(best)
+    );
+    if r.second_variation.is_none() {
+        return Ok(format!("{head}\n\n"));
+    }
+    let p = RrodmProblem {
+        robot: &sc.robot,
+        path: &sc.path,
+        weights: r.options.weights.clone(),
+        q0: r.q0.clone(),
+        qd0: vec![0.0; sc.robot.dof()],
+    };
+    let d = crate::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, 2 * r.run.substeps)?;
+    let n = sc.robot.dof();
+    let size = d.dy.iter().map(|y| y.rows(0, n).amax()).fold(0.0, f64::max);
+    let p0 = p.perturbed_objective(&d, 0.0)?;
+    let amplitudes: Vec<f64> = (-8..=8).map(|k| 3e-3 * k as f64 / 8.0).collect();
+    let mut rises = Vec::new();
+    let mut csv = crate::report::CsvWriter::create(
+        &ctx.dir.file("rrodm/saddle_perturbation.csv")?,
+        &["max_abs_dq_rad", "eps", "p_minus_p0", "predicted_half_eps2_d2p"].map(String::from),
+    )?;
+    for &a in &amplitudes {
+        let eps = a / size;
+        let rise = p.perturbed_objective(&d, eps)? - p0;
+        csv.row(&[a, eps, rise, 0.5 * eps * eps * d.second_variation])?;
+        rises.push(rise);
+    }
+    csv.flush()?;
+    line_plot(
+        &ctx.dir.file("rrodm/saddle_perturbation.png")?,
+        "REDIESTRO (Q = 0) saddle: P along the direction of least second variation",
+        "max |εδq| (rad)",
+        "(P(ε) − P(0)) × 10⁶",
+        &[
+            Series::new(
+                "P(q + εδq), torques by inverse dynamics",
+                amplitudes.clone(),
+                rises.iter().map(|r| r * 1e6).collect(),
+                0,
+            ),
+            Series::new(
+                "½ε²δ²P (second variation)",
+                amplitudes.clone(),
+                amplitudes.iter().map(|a| 0.5e6 * (a / size).powi(2) * d.second_variation).collect(),
+                1,
+            )
+            .stroke(Stroke::Dashed),
+        ],
+        false,
+    )?;
+    let (lo, hi) = (rises[0], rises[rises.len() - 1]);
+    let eps = amplitudes[amplitudes.len() - 1] / size;
+    let second = (lo + hi) / (eps * eps);
+    Ok(format!(
+        "{head} The least eigenvalue of the accessory problem's quadratic form (`solver::negative_curvature`, a \
+         second algorithm beside the Jacobi test) is δ²P = {:.4} there. Along its direction the motion q + εδq, \
+         its torques by inverse dynamics, has P(ε) − P(0) = {:.3e} and P(−ε) − P(0) = {:.3e} at max |εδq| = {} rad \
+         ({}), and a second difference (P(ε) + P(−ε) − 2P(0))/ε² = {:.4} against δ²P = {:.4}. \
+         Data: `rrodm/saddle_perturbation.csv`.\n\n![](rrodm/saddle_perturbation.png)\n\n",
+        d.second_variation,
+        hi,
+        lo,
+        amplitudes[amplitudes.len() - 1],
+        if lo < 0.0 && hi < 0.0 { "P is lower for either sign" } else { "P is not lower for both signs" },
+        second,
+        d.second_variation
+    ))
+}
+
 fn rrodm_section(ctx: &Context) -> Result<String> {
     use crate::report::plot::{Series, Stroke, line_plot};
     let mut s = String::new();
@@ -552,6 +641,7 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
         }
     }
     let get = |name: &str, qs: f64| runs.iter().find(|r| r.0 == name && r.1 == qs).expect("run");
+    let saddle = saddle(ctx, get("rediestro-rrodm", 0.0))?;
     s += &solve_times()?;
     let t_of = |r: &super::RrodmResult| r.samples.iter().map(|x| x.t).collect::<Vec<f64>>();
     // Planar (Fig 4.2–4.12): copies of the run plots under the thesis's names, and the comparisons.
@@ -644,6 +734,7 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
           | run | P from the default guess (certificate) | P by continuation from the other weighting (certificate) |\n|---|---|---|\n";
     s += &basins;
     s += "\n";
+    s += &saddle;
     s += "| run | iLQR + Newton iterations (all, simplified steps included) | grid (segments × RK4 steps) | continuation | last residuals (scaled) | wall time, all attempts | P | track RMS | final error | mean / max cond(M) |\n|---|---|---|---|---|---|---|---|---|---|\n";
     for (name, qs, _, r) in &runs {
         let rep = &r.run.solution.report;

@@ -1374,6 +1374,28 @@ impl RrodmProblem<'_> {
             .collect()
     }
 
+    /// P = φ + ∫L dt of the motion q + εδq along a direction of
+    /// [`negative_curvature`](crate::solver::negative_curvature) (δq, δq̇, δq̈ from its δy and
+    /// δy'), the torques by inverse dynamics (so the motion is exactly the perturbed one), by
+    /// Simpson's rule on the direction's RK4 steps: P(ε) = P(0) + ½ε²δ²P + O(ε³) at a solution.
+    pub fn perturbed_objective(&self, d: &crate::solver::CurvatureDirection, eps: f64) -> Result<f64> {
+        let n = self.n();
+        let mut running = Vec::with_capacity(d.times.len());
+        let mut end = (Vec::new(), Vec::new());
+        for ((t, z), (dy, rate)) in d.times.iter().zip(&d.states).zip(d.dy.iter().zip(&d.dy_rate)) {
+            let z = z.as_slice();
+            let tau = self.torque(z)?;
+            let qdd = crate::dynamics::forward_dynamics(self.robot, &z[..n], &z[n..2 * n], &tau)?;
+            let q: Vec<f64> = (0..n).map(|i| z[i] + eps * dy[i]).collect();
+            let qd: Vec<f64> = (0..n).map(|i| z[n + i] + eps * dy[n + i]).collect();
+            let a: Vec<f64> = (0..n).map(|i| qdd[i] + eps * rate[n + i]).collect();
+            let tau = crate::dynamics::inverse_dynamics(self.robot, &q, &qd, &a, true);
+            running.push(self.running_cost(*t, &q, tau.as_slice()));
+            end = (q, qd);
+        }
+        Ok(integrate(&d.times, &running) + self.terminal_cost(&end.0, &end.1))
+    }
+
     /// The objective (with this problem's weights) and its parts along a sampled motion.
     pub fn metrics(&self, s: &[RrodmSample]) -> RrodmMetrics {
         let t: Vec<f64> = s.iter().map(|x| x.t).collect();
