@@ -198,6 +198,9 @@ fn rrokm_writes_the_spec_outputs() {
         assert!(header.contains(&col), "missing column {col}");
     }
     assert_eq!(csv.lines().count(), 22);
+    // No NaN anywhere: samples at rest (0/0 relative errors) are left out of perturbation.csv.
+    let pert = std::fs::read_to_string(out.join("perturbation.csv")).unwrap();
+    assert!(!pert.to_lowercase().contains("nan") && pert.lines().count() >= 2, "{pert}");
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert!(summary["iterations_total"].as_u64().unwrap() > 0);

@@ -173,12 +173,14 @@ fn proportional_perturbations_give_equal_relative_errors() {
     for m in [Measure::M3, Measure::M1] {
         let (_, _, s, motion) = get("planar-rrokm-line-b", m);
         let p = perturbation(&s.robot, s, motion, &[1e-3]);
-        for (task, joint) in p.iter().filter(|p| p.0.is_finite()) {
+        // At rest (t = 0 here) the ratios are 0/0: those samples are left out, the rest finite.
+        assert!(!p.is_empty() && p.len() < motion.t.len() && p.iter().all(|x| x.1.is_finite() && x.2.is_finite()));
+        for (_, task, joint) in &p {
             assert!((task - 1e-3).abs() < 1e-12 && (joint - task).abs() < 1e-12, "{task} vs {joint}");
         }
         // The mixed perturbation does not: the joint error differs from the task error.
         let p = perturbation(&s.robot, s, motion, &[1e-3, 1e-4]);
-        assert!(p.iter().filter(|p| p.0.is_finite()).any(|(a, b)| (a - b).abs() > 1e-6));
+        assert!(p.iter().any(|(_, a, b)| (a - b).abs() > 1e-6));
     }
 }
 

@@ -144,11 +144,12 @@ pub fn motion_rows(robot: &Robot, s: &Scenario, m: &Motion) -> MotionRows {
 }
 
 /// The perturbation study of (3.26)–(3.31): at each sample, ẋ = ẋ_d, q̇ = J⁺ẋ, δq̇ = J⁺δẋ;
-/// returns (‖δẋ‖/‖ẋ‖, ‖δq̇‖/‖q̇‖) per sample for δẋ = diag(scale)·ẋ (NaN where ẋ = 0).
-pub fn perturbation(robot: &Robot, s: &Scenario, m: &Motion, scale: &[f64]) -> Vec<(f64, f64)> {
+/// returns (t, ‖δẋ‖/‖ẋ‖, ‖δq̇‖/‖q̇‖) for δẋ = diag(scale)·ẋ at every sample where the path
+/// moves (at rest, ẋ = 0, both ratios are 0/0: those samples are left out).
+pub fn perturbation(robot: &Robot, s: &Scenario, m: &Motion, scale: &[f64]) -> Vec<(f64, f64, f64)> {
     m.t.iter()
         .zip(&m.q)
-        .map(|(t, q)| {
+        .filter_map(|(t, q)| {
             let j = measure_jacobian(robot, &forward(robot, q));
             // ẋ in the coordinates of J_N: (ṗ, L·ω) / L for a pose.
             let mut xd = target_velocity(robot, &s.path.at(*t));
@@ -157,11 +158,11 @@ pub fn perturbation(robot: &Robot, s: &Scenario, m: &Motion, scale: &[f64]) -> V
             }
             let dx = DVector::from_iterator(xd.len(), xd.iter().enumerate().map(|(i, v)| v * scale[i % scale.len()]));
             if xd.norm() < 1e-12 {
-                return (f64::NAN, f64::NAN);
+                return None;
             }
             let pinv = j.clone().pseudo_inverse(1e-14).unwrap_or_else(|_| j.transpose());
             let (qd, dqd) = (&pinv * &xd, &pinv * &dx);
-            (dx.norm() / xd.norm(), dqd.norm() / qd.norm())
+            Some((*t, dx.norm() / xd.norm(), dqd.norm() / qd.norm()))
         })
         .collect()
 }
@@ -246,9 +247,11 @@ pub fn write_motion(s: &Scenario, m: &Motion, dir: &Path) -> Result<serde_json::
         &["t", "task_rel_mixed", "joint_rel_mixed", "task_rel_proportional", "joint_rel_proportional"]
             .map(String::from),
     )?;
-    for k in 0..t.len() {
-        pcsv.row(&[t[k], pa[k].0, pa[k].1, pb[k].0, pb[k].1])?;
+    // (Samples at rest are absent from both: the same times.)
+    for (a, b) in pa.iter().zip(&pb) {
+        pcsv.row(&[a.0, a.1, a.2, b.1, b.2])?;
     }
+    let tp: Vec<f64> = pa.iter().map(|p| p.0).collect();
     pcsv.flush()?;
     line_plot(
         &dir.join("perturbation.png"),
@@ -256,10 +259,10 @@ pub fn write_motion(s: &Scenario, m: &Motion, dir: &Path) -> Result<serde_json::
         "t (s)",
         "relative error",
         &[
-            Series::new("task, δẋ mixed", t.clone(), pa.iter().map(|p| p.0).collect(), 6).stroke(Stroke::Dotted),
-            Series::new("joint, δẋ mixed", t.clone(), pa.iter().map(|p| p.1).collect(), 0),
-            Series::new("task, δẋ = 0.001ẋ", t.clone(), pb.iter().map(|p| p.0).collect(), 4).stroke(Stroke::Dotted),
-            Series::new("joint, δẋ = 0.001ẋ", t.clone(), pb.iter().map(|p| p.1).collect(), 1).stroke(Stroke::Dashed),
+            Series::new("task, δẋ mixed", tp.clone(), pa.iter().map(|p| p.1).collect(), 6).stroke(Stroke::Dotted),
+            Series::new("joint, δẋ mixed", tp.clone(), pa.iter().map(|p| p.2).collect(), 0),
+            Series::new("task, δẋ = 0.001ẋ", tp.clone(), pb.iter().map(|p| p.1).collect(), 4).stroke(Stroke::Dotted),
+            Series::new("joint, δẋ = 0.001ẋ", tp.clone(), pb.iter().map(|p| p.2).collect(), 1).stroke(Stroke::Dashed),
         ],
         true,
     )?;

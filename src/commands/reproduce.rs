@@ -351,25 +351,25 @@ fn rrokm_section(ctx: &Context) -> Result<String> {
     let pert = |scale: &[f64], m: &super::Motion| super::perturbation(&sb.robot, &sb, m, scale);
     let (pm3, pm1) = (pert(&[1e-3, 1e-4], &mb3), pert(&[1e-3, 1e-4], &mb1));
     let (pp3, pp1) = (pert(&[1e-3], &mb3), pert(&[1e-3], &mb1));
-    let fig36 = |name: &str, title: &str, a: &[(f64, f64)], b: &[(f64, f64)]| -> Result<()> {
+    let fig36 = |name: &str, title: &str, a: &[(f64, f64, f64)], b: &[(f64, f64, f64)]| -> Result<()> {
+        let t: Vec<f64> = a.iter().map(|p| p.0).collect();
         line_plot(
             &fig(name)?,
             title,
             "t (s)",
             "relative error",
             &[
-                Series::new("task velocity", t.clone(), a.iter().map(|p| p.0).collect(), 6).stroke(Stroke::Dotted),
-                Series::new("joint velocity, M3", t.clone(), a.iter().map(|p| p.1).collect(), 0),
-                Series::new("joint velocity, M1", t.clone(), b.iter().map(|p| p.1).collect(), 1).stroke(Stroke::Dashed),
+                Series::new("task velocity", t.clone(), a.iter().map(|p| p.1).collect(), 6).stroke(Stroke::Dotted),
+                Series::new("joint velocity, M3", t.clone(), a.iter().map(|p| p.2).collect(), 0),
+                Series::new("joint velocity, M1", t.clone(), b.iter().map(|p| p.2).collect(), 1).stroke(Stroke::Dashed),
             ],
             true,
         )
     };
     fig36("fig3_6a_perturbation_mixed", "Fig 3.6(a): δẋ = (0.001ẋ₁, 0.0001ẋ₂)", &pm3, &pm1)?;
     fig36("fig3_6b_perturbation_proportional", "Fig 3.6(b): δẋ = 0.001ẋ", &pp3, &pp1)?;
-    let equal = pp3.iter().chain(&pp1).filter(|p| p.0.is_finite()).map(|p| (p.1 - p.0).abs()).fold(0.0, f64::max);
-    let amplification =
-        pm1.iter().zip(&pm3).filter(|(a, _)| a.0.is_finite()).map(|(a, b)| a.1 / b.1).fold(0.0, f64::max);
+    let equal = pp3.iter().chain(&pp1).map(|p| (p.2 - p.1).abs()).fold(0.0, f64::max);
+    let amplification = pm1.iter().zip(&pm3).map(|(a, b)| a.2 / b.2).fold(0.0, f64::max);
 
     // The start of line b against dense sampling of the self-motion set.
     let target = sb.path.at(0.0);
