@@ -506,7 +506,8 @@ fn sigterm_and_sigint_leave_no_half_written_folder() {
         }
         assert!(!partials(&out).is_empty(), "no staging folder appeared");
         std::thread::sleep(std::time::Duration::from_millis(300));
-        let killed = Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
+        // The shell's own `kill` (no procps needed).
+        let killed = Command::new("sh").args(["-c", &format!("kill {signal} {}", child.id())]).status().unwrap();
         assert!(killed.success());
         let status = child.wait().unwrap();
         assert_eq!(status.code(), Some(130), "{signal}: {status:?}");
