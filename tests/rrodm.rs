@@ -180,30 +180,26 @@ fn newton_converges_quadratically_on_all_four_builtin_runs() {
         }
         assert!(fresh <= 1e-9, "{name} Q×{qs}: fresh residual {fresh:e}");
         // The default solve keeps a Newton matrix while steps contract fast, so its rate is not
-        // the test of the Jacobian: plain Newton (a new matrix every iteration) from the
-        // solution's nodes moved by 1e-4 relative, on the solve's grid, must fall quadratically,
-        // which only an exact Jacobian of the right-hand side and boundary conditions gives.
+        // the test of the Jacobian. Plain Newton (a new matrix every iteration) on the solve's
+        // grid, from that grid's own solution z* moved by ε·d (d fixed, random), must take a full
+        // first step whose residual scales as ε² while the initial one scales as ε: only an
+        // exact Jacobian of the right-hand side and boundary conditions gives that.
         let o = rrodm_options(s, Some(*qs)).unwrap();
-        let problem = problem_of(s, r);
-        let start: Vec<DVector<f64>> =
-            r.run.solution.nodes.iter().map(|z| z.map(|x| x + 1e-4 * (1.0 + x.abs()) * rng.normal())).collect();
         let plain =
             dexplore::solver::ShootingOptions { substeps: r.run.substeps, reuse_contraction: 0.0, ..o.shooting };
-        let sol = dexplore::solver::shoot(&problem, &problem, &r.run.times, start, &plain).unwrap();
-        let res = &sol.report.residuals;
-        assert_eq!(sol.report.matrices, sol.report.iterations, "{name}: one matrix per iteration");
-        let last = *res.last().unwrap();
-        // The last steps: each residual at most about the square of the one before.
-        let k = res.len();
-        assert!(k >= 3, "{name}: {res:?}");
-        let (a, b) = (res[k - 3], res[k - 2]);
-        assert!(b <= 10.0 * a.powf(1.5) || b < 1e-7, "{name} Q×{qs}: not quadratic near the end: {res:?}");
-        // (Below 1e-7 the last step meets the rounding floor of the scaled residual, ~1e-11.)
-        assert!(
-            last <= 10.0 * b.powf(1.5) || last < 1e-12 || (b < 1e-7 && last < 1e-10),
-            "{name} Q×{qs}: not quadratic at the end: {res:?}"
-        );
-        eprintln!("{name} Q×{qs}: plain Newton from the perturbed solution: {res:?}");
+        let star = dexplore::solver::shoot(&problem, &problem, times, nodes.clone(), &plain).unwrap().nodes;
+        let dir: Vec<DVector<f64>> = star.iter().map(|z| z.map(|x| (1.0 + x.abs()) * rng.normal())).collect();
+        let first = |eps: f64| {
+            let start: Vec<DVector<f64>> = star.iter().zip(&dir).map(|(z, d)| z + d * eps).collect();
+            let sol = dexplore::solver::shoot(&problem, &problem, times, start, &plain).unwrap();
+            assert_eq!(sol.report.matrices, sol.report.iterations, "{name}: one matrix per iteration");
+            assert!(sol.report.residuals.len() >= 2 && sol.report.damping[0] == 1.0, "{name}: {:?}", sol.report);
+            (sol.report.residuals[0], sol.report.residuals[1])
+        };
+        let ((a0, a1), (b0, b1)) = (first(1e-5), first(1e-6));
+        eprintln!("{name} Q×{qs}: ε = 1e-5: {a0:.3e} → {a1:.3e}; ε = 1e-6: {b0:.3e} → {b1:.3e}");
+        assert!((9.0..11.0).contains(&(a0 / b0)), "{name} Q×{qs}: initial residuals {a0:e}, {b0:e} not ∝ ε");
+        assert!((80.0..125.0).contains(&(a1 / b1)), "{name} Q×{qs}: first-step residuals {a1:e}, {b1:e} not ∝ ε²");
     }
 }
 
