@@ -61,6 +61,7 @@ fn gpu_rollouts_agree_with_the_cpu_twin() {
         let a = CpuRollouts.score(&p, &c).unwrap();
         let b = g.score(&p, &c).unwrap();
         let mut worst = 0.0f64;
+        let mut worst_part = 0.0f64;
         let mut finite = 0;
         for (x, y) in a.iter().zip(&b) {
             if !x.objective.is_finite() {
@@ -69,16 +70,19 @@ fn gpu_rollouts_agree_with_the_cpu_twin() {
             finite += 1;
             let e = (x.objective - y.objective).abs() / x.objective.abs();
             worst = worst.max(e);
+            // Each part of P̃ as well, relative to P̃.
             for (u, v) in [(x.dci, y.dci), (x.torque, y.torque), (x.tracking, y.tracking), (x.terminal, y.terminal)] {
-                if std::env::var("SHOW").is_ok() && (u - v).abs() > 2e-3 * x.objective.abs() {
-                    eprintln!("{x:?}\n{y:?}");
-                }
+                worst_part = worst_part.max((u - v).abs() / x.objective.abs());
             }
         }
         eprintln!(
             "{name}: {finite} finite candidates, worst relative difference of P̃ between GPU f32 and CPU f64: {worst:.2e}"
         );
+        eprintln!(
+            "{name}: worst difference of a part (DCI, torque, tracking, terminal) relative to P̃: {worst_part:.2e}"
+        );
         assert!(finite > 200 && worst < 3e-4, "{name}: worst {worst}");
+        assert!(worst_part < 3e-4, "{name}: worst part {worst_part}");
         // The ranking the seeding uses: the CPU's best is among the GPU's best few.
         let best = |s: &[dexplore::explore::rollout::RolloutScore]| {
             (0..s.len()).min_by(|&i, &j| s[i].objective.total_cmp(&s[j].objective)).unwrap()
