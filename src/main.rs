@@ -196,15 +196,19 @@ enum Command {
     },
     /// Run every built-in experiment and write results and REPORT.md.
     Reproduce {
-        /// Output folder (an earlier reproduce output there is replaced; anything else is refused).
+        /// Output folder (an earlier reproduce output there is replaced by a full run; anything else is refused).
         #[arg(long, default_value = "results")]
         out: PathBuf,
         /// Batch backend for the maps: auto, gpu or cpu.
         #[arg(long, default_value = "auto")]
         backend: String,
-        /// Run only these experiments (comma-separated names; for development).
+        /// Run only these experiments (comma-separated names; for development). The folder then
+        /// holds those alone, so an earlier output is replaced only with --force.
         #[arg(long, value_delimiter = ',')]
         only: Option<Vec<String>>,
+        /// With --only: replace an earlier reproduce output in --out.
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -476,10 +480,11 @@ fn run(cli: Cli) -> Result<()> {
                 print!("{}", dexplore::commands::bench_table(&rows));
             }
         }
-        Command::Reproduce { out, backend, only } => {
-            // reproduce regenerates its folder: an earlier reproduce output there is replaced (anything
-            // else is refused).
-            let output = dexplore::report::Output { path: out, replace: true, inputs: Vec::new() };
+        Command::Reproduce { out, backend, only, force } => {
+            // A full run regenerates its folder: an earlier reproduce output there is replaced
+            // (anything else is refused). A partial one (--only) would leave only its own
+            // experiments, so it replaces one only with --force.
+            let output = dexplore::report::Output { path: out, replace: only.is_none() || force, inputs: Vec::new() };
             let dir =
                 dexplore::commands::reproduce(&output, dexplore::batch::Backend::parse(&backend)?, only.as_deref())?;
             eprintln!("results in {}", dir.display());

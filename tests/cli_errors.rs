@@ -478,6 +478,14 @@ fn a_folder_that_is_not_an_earlier_output_is_never_replaced() {
     // An empty folder is filled.
     assert_eq!(rrokm_into(&empty, &[]).0, 0);
     assert!(empty.join("trajectory.csv").exists());
+    // A partial reproduce (--only) does not replace an earlier report without --force.
+    let report = root.join("report");
+    for (extra, ok) in [(None, true), (None, false), (Some("--force"), true)] {
+        let mut args = vec!["reproduce", "--only", "core", "--out", report.to_str().unwrap()];
+        args.extend(extra);
+        let (code, _, stderr) = dexplore(&args);
+        assert_eq!(code == 0, ok, "{args:?}: {stderr}");
+    }
     // A staging folder of a process that is gone (killed by SIGKILL) is swept at the next start.
     let stale = root.join(".fresh.partial-4194305");
     std::fs::create_dir_all(&stale).unwrap();
