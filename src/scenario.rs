@@ -320,9 +320,7 @@ struct LocalEntry {
 }
 
 fn vec3(v: &[f64], what: &str, task: Task) -> Result<Vector3<f64>> {
-    for x in v {
-        finite(what, *x)?;
-    }
+    crate::error::check_finite(what, v)?;
     match (v.len(), task) {
         (2, Task::Planar) => Ok(Vector3::new(v[0], v[1], 0.0)),
         (3, Task::Planar) => Err(Error::invalid(what, "a planar task takes 2 coordinates (x, y), got 3")),
@@ -411,8 +409,8 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
         }
     }
     for (what, v) in [("path.orientation_rpy_deg", p.orientation_rpy_deg), ("path.turn_axis", p.turn_axis)] {
-        for x in v.iter().flatten() {
-            finite(what, *x)?;
+        if let Some(v) = v {
+            crate::error::check_finite(what, &v)?;
         }
     }
     if p.turn_axis.is_some_and(|a| Vector3::from(a).norm() == 0.0) {
@@ -569,9 +567,7 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
                 if v.len() != n {
                     return Err(bad(format!("[rrodm] qdot_rad has {} values for {n} joints", v.len())));
                 }
-                for x in v {
-                    finite("[rrodm] qdot_rad", *x)?;
-                }
+                crate::error::check_finite("[rrodm] qdot_rad", v)?;
             }
             Method::Rrodm(RrodmOptions {
                 weights,

@@ -548,7 +548,7 @@ fn bad_numbers_are_refused_where_they_are_read() {
         (local("substeps = 100000000000"), "[local] substeps: 100000000000"),
         (local("feedback = -1000"), "[local] feedback: -1000"),
         (local("method = \"gp\"\ngain = 1e300"), "[local] gain: 1e300"),
-        (planar("", "kind = \"line\"\nfrom = [1.0, 0.0]\nto = [nan, 0.5]", ""), "path.to: NaN is not a finite number"),
+        (planar("", "kind = \"line\"\nfrom = [1.0, 0.0]\nto = [nan, 0.5]", ""), "path.to: entry 1 is NaN"),
         (
             planar("", "kind = \"line\"\nfrom = [1.0, 0.0]\nto = [1.5, 0.5, 0.3]", ""),
             "a planar task takes 2 coordinates",
@@ -563,7 +563,7 @@ fn bad_numbers_are_refused_where_they_are_read() {
             planar("", line, "").replace("samples = 11", "samples = 10000000000000"),
             "a sample count of 10000000000000: need 2 to 1000000",
         ),
-        (spatial("orientation_rpy_deg = [nan, 0.0, 0.0]"), "path.orientation_rpy_deg: NaN"),
+        (spatial("orientation_rpy_deg = [nan, 0.0, 0.0]"), "path.orientation_rpy_deg: entry 1 is NaN"),
         (spatial("turn_axis = [0.0, 0.0, 0.0]\nturn_deg = 10"), "path.turn_axis is the zero vector"),
         (spatial("turn_axis = [0.0, 0.0, 1.0]\nturn_deg = nan"), "path.turn_deg: NaN"),
     ];

@@ -167,7 +167,7 @@ fn newton_converges_quadratically_on_all_four_builtin_runs() {
     for (name, qs, s, r) in runs() {
         // The returned nodes solve the shooting equations: defects and boundary residuals from a
         // fresh integration (not the solver's own last residual).
-        let problem = problem_of(s, r);
+        let problem = r.problem(s);
         let (times, nodes) = (&r.run.times, &r.run.solution.nodes);
         let substeps = r.run.refinement.map_or(r.run.substeps, |(k, _, _)| k);
         let mut fresh =
@@ -220,18 +220,6 @@ fn spline(t: &[f64], y: &[f64]) -> impl Fn(f64) -> f64 + use<> {
     }
 }
 
-/// The TPBVP a result solved: its scenario's robot and path, the weights it used, its q₀, at rest.
-fn problem_of<'a>(s: &'a Scenario, r: &RrodmResult) -> RrodmProblem<'a> {
-    let n = s.robot.dof();
-    RrodmProblem {
-        robot: &s.robot,
-        path: &s.path,
-        weights: r.options.weights.clone(),
-        q0: r.q0.clone(),
-        qd0: vec![0.0; n],
-    }
-}
-
 /// Simulates M q̈ + b = τ(t) + ε δτ(t) with classical RK4 at 40 steps per output interval and
 /// accumulates P = φ + ∫L dt (an integrator independent of the solver's shooting segments).
 fn simulate(s: &Scenario, r: &RrodmResult, eps: f64, dtau: &dyn Fn(f64) -> Vec<f64>) -> (Vec<Vec<f64>>, f64) {
@@ -240,7 +228,7 @@ fn simulate(s: &Scenario, r: &RrodmResult, eps: f64, dtau: &dyn Fn(f64) -> Vec<f
     let t: Vec<f64> = r.samples.iter().map(|x| x.t).collect();
     let splines: Vec<_> = (0..n).map(|i| spline(&t, &r.samples.iter().map(|x| x.tau[i]).collect::<Vec<_>>())).collect();
     let tau = |time: f64| -> Vec<f64> { (0..n).map(|i| splines[i](time) + eps * dtau(time)[i]).collect() };
-    let p = problem_of(s, r);
+    let p = r.problem(s);
     let f = |time: f64, y: &[f64]| -> Vec<f64> {
         let qdd = forward_dynamics(robot, &y[..n], &y[n..2 * n], &tau(time)).unwrap();
         let mut d = y[n..2 * n].to_vec();
@@ -411,7 +399,7 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
     // The test runs on the solve's own grid; four times finer RK4 steps find the same
     // conjugate point (within a segment) and the same minimum margins.
     let finer = |r: &RrodmResult| {
-        let p = problem_of(s, r);
+        let p = r.problem(s);
         dexplore::solver::conjugate_point_test(&p, &p, &r.run.times, &r.run.solution.nodes, 4 * r.run.substeps).unwrap()
     };
     let segment = best.run.times[1] - best.run.times[0];
@@ -437,30 +425,35 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
     // negative at the saddle and positive at the minimum, and along the saddle's direction of
     // negative curvature the motion q + εδq, its torques by inverse dynamics, has a lower P for
     // either sign of ε, with the predicted second difference.
-    let curvature = |r: &RrodmResult| {
-        let p = problem_of(s, r);
+    let curvature = |s: &Scenario, r: &RrodmResult| {
+        let p = r.problem(s);
         dexplore::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, 2 * r.run.substeps).unwrap()
     };
-    let clock = std::time::Instant::now();
-    let at_saddle = curvature(&saddle);
-    eprintln!("second-variation eigenproblem in {:.2} s", clock.elapsed().as_secs_f64());
-    eprintln!("least second variation at the saddle: {:e}", at_saddle.second_variation);
     for (name, qs, s, r) in runs() {
-        let p = problem_of(s, r);
-        let d = dexplore::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, 2 * r.run.substeps)
-            .unwrap();
+        assert!(r.curvature.is_none(), "{name} Q×{qs}: a direction is computed only at a conjugate point");
+        let d = curvature(s, r);
         eprintln!("{name} Q×{qs}: least second variation {:e}", d.second_variation);
         assert!(d.second_variation > 0.0, "{name} Q×{qs}: certified, yet δ²P = {}", d.second_variation);
     }
+    // The solve computed the saddle's direction (its certificate found a conjugate point).
+    let at_saddle = saddle.curvature.as_ref().expect("the saddle's direction of negative curvature");
+    eprintln!("least second variation at the saddle: {:e}", at_saddle.second_variation);
     assert!(at_saddle.second_variation < 0.0, "saddle: {}", at_saddle.second_variation);
-    assert_eq!(saddle.second_variation, Some(at_saddle.second_variation), "the result reports it");
-    assert_eq!(best.second_variation, None);
+    let p = saddle.problem(s);
     let n = s.robot.dof();
     let size = at_saddle.dy.iter().map(|d| d.rows(0, n).amax()).fold(0.0, f64::max);
-    let p0 = cost_along(s, &saddle, &at_saddle, 0.0);
+    let cost = |eps: f64| p.perturbed_objective(at_saddle, eps).unwrap();
+    let p0 = cost(0.0);
+    // At ε = 0 the inverse-dynamics evaluation on the direction's grid is the solve's own P on
+    // its grid (a different quadrature of the same motion).
+    assert!(
+        (p0 - saddle.metrics.objective).abs() <= 1e-6 * p0,
+        "P(0) {p0} vs the solve's {}",
+        saddle.metrics.objective
+    );
     for rad in [3e-3, 1e-3, 3e-4] {
         let eps = rad / size;
-        let (plus, minus) = (cost_along(s, &saddle, &at_saddle, eps), cost_along(s, &saddle, &at_saddle, -eps));
+        let (plus, minus) = (cost(eps), cost(-eps));
         let second = (plus + minus - 2.0 * p0) / (eps * eps);
         eprintln!(
             "|εδq| ≤ {rad} rad: P(ε) − P(0) = {:e}, P(−ε) − P(0) = {:e}, second difference {second:e}",
@@ -474,26 +467,6 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
             at_saddle.second_variation
         );
     }
-}
-
-/// P = φ + ∫L dt of the motion q + εδq along a direction from `negative_curvature` (δq, δq̇, δq̈
-/// from δy and δy'), its torques by inverse dynamics, by Simpson's rule on the RK4 steps.
-fn cost_along(s: &Scenario, r: &RrodmResult, d: &dexplore::solver::CurvatureDirection, eps: f64) -> f64 {
-    let p = problem_of(s, r);
-    let n = s.robot.dof();
-    let mut running = Vec::new();
-    let mut end = (Vec::new(), Vec::new());
-    for ((t, z), (dy, rate)) in d.times.iter().zip(&d.states).zip(d.dy.iter().zip(&d.dy_rate)) {
-        let tau = p.torque(z.as_slice()).unwrap();
-        let qdd = forward_dynamics(&s.robot, &z.as_slice()[..n], &z.as_slice()[n..2 * n], &tau).unwrap();
-        let q: Vec<f64> = (0..n).map(|i| z[i] + eps * dy[i]).collect();
-        let qd: Vec<f64> = (0..n).map(|i| z[n + i] + eps * dy[n + i]).collect();
-        let a: Vec<f64> = (0..n).map(|i| qdd[i] + eps * rate[n + i]).collect();
-        let tau = inverse_dynamics(&s.robot, &q, &qd, &a, true);
-        running.push(p.running_cost(*t, &q, tau.as_slice()));
-        end = (q, qd);
-    }
-    dexplore::resolve::rrodm::integrate(&d.times, &running) + p.terminal_cost(&end.0, &end.1)
 }
 
 /// Arms nobody tuned for (issue 10): the Panda (line, pose and position task), the KUKA LBR
@@ -515,7 +488,7 @@ fn rrodm_converges_on_arms_nobody_tuned_for() {
         );
         assert!(matches!(r.certificate, Certificate::LocalMinimum { .. }), "{file}: {:?}", r.certificate);
         // The second algorithm agrees: the accessory problem's form is positive definite.
-        let p = problem_of(&s, &r);
+        let p = r.problem(&s);
         let clock = std::time::Instant::now();
         let d = dexplore::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, 2 * r.run.substeps)
             .unwrap();

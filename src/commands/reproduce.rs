@@ -498,7 +498,7 @@ fn saddle(
     (_, _, sc, best): &(&str, f64, crate::scenario::Scenario, super::RrodmResult),
 ) -> Result<String> {
     use crate::report::plot::{Series, Stroke, line_plot};
-    use crate::resolve::rrodm::{RrodmOptions, RrodmProblem, SeedKind, kinematic_guess};
+    use crate::resolve::rrodm::{RrodmOptions, SeedKind, kinematic_guess};
     let o = super::rrodm_options(sc, Some(0.0))?;
     let guess = kinematic_guess(&sc.robot, &sc.path, &best.q0, &o.weights, SeedKind::Rrokm, &best.run.times, 10)?;
     let o = RrodmOptions { segments: best.run.times.len() - 1, refine_substeps: 0, ..o };
@@ -511,20 +511,13 @@ fn saddle(
         best.metrics.objective,
         super::describe_certificate(best)
     );
-    if r.second_variation.is_none() {
+    let Some(d) = &r.curvature else {
         return Ok(format!("{head}\n\n"));
-    }
-    let p = RrodmProblem {
-        robot: &sc.robot,
-        path: &sc.path,
-        weights: r.options.weights.clone(),
-        q0: r.q0.clone(),
-        qd0: vec![0.0; sc.robot.dof()],
     };
-    let d = crate::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, 2 * r.run.substeps)?;
+    let p = r.problem(sc);
     let n = sc.robot.dof();
     let size = d.dy.iter().map(|y| y.rows(0, n).amax()).fold(0.0, f64::max);
-    let p0 = p.perturbed_objective(&d, 0.0)?;
+    let p0 = p.perturbed_objective(d, 0.0)?;
     let amplitudes: Vec<f64> = (-8..=8).map(|k| 3e-3 * k as f64 / 8.0).collect();
     let mut rises = Vec::new();
     let mut csv = crate::report::CsvWriter::create(
@@ -533,7 +526,7 @@ fn saddle(
     )?;
     for &a in &amplitudes {
         let eps = a / size;
-        let rise = p.perturbed_objective(&d, eps)? - p0;
+        let rise = p.perturbed_objective(d, eps)? - p0;
         csv.row(&[a, eps, rise, 0.5 * eps * eps * d.second_variation])?;
         rises.push(rise);
     }

@@ -30,10 +30,10 @@ pub struct RrodmResult {
     /// The Jacobi test of the second variation at the returned motion: a strict local minimum,
     /// or the conjugate point that makes it a saddle.
     pub certificate: crate::solver::Certificate,
-    /// Where the certificate finds a conjugate point: the second variation δ²P along the
-    /// perturbation that lowers P most ([`negative_curvature`](crate::solver::negative_curvature),
-    /// normalized to ∫ wᵀGw dt = 1; negative, a second algorithm's confirmation).
-    pub second_variation: Option<f64>,
+    /// Where the certificate finds a conjugate point: the perturbation that lowers P most and
+    /// its second variation δ²P ([`negative_curvature`](crate::solver::negative_curvature);
+    /// negative, a second algorithm's confirmation).
+    pub curvature: Option<crate::solver::CurvatureDirection>,
     /// Wall-clock seconds a user waits for the whole solve: start configuration, seeds, every
     /// attempt and continuation step (failed ones too) and the refinement.
     pub seconds_total: f64,
@@ -90,6 +90,14 @@ pub fn solve_rrodm_with(
     finish(s, options, run, q0, qd0, seed_report, start)
 }
 
+impl RrodmResult {
+    /// The TPBVP this result solves (its weights, start and initial velocity) on `s`.
+    pub fn problem<'a>(&self, s: &'a Scenario) -> RrodmProblem<'a> {
+        let qd0 = self.options.initial_velocity.clone().unwrap_or_else(|| vec![0.0; s.robot.dof()]);
+        RrodmProblem { robot: &s.robot, path: &s.path, weights: self.options.weights.clone(), q0: self.q0.clone(), qd0 }
+    }
+}
+
 /// Samples, metrics and the certificate of a converged run.
 fn finish(
     s: &Scenario,
@@ -118,7 +126,7 @@ fn finish(
             c
         }
     };
-    let second_variation = match certificate {
+    let curvature = match certificate {
         crate::solver::Certificate::ConjugatePoint { .. } => {
             let t = std::time::Instant::now();
             let d = crate::solver::negative_curvature(
@@ -129,19 +137,19 @@ fn finish(
                 2 * run.substeps,
             )?;
             run.certificate_seconds += t.elapsed().as_secs_f64();
-            Some(d.second_variation)
+            Some(d)
         }
         crate::solver::Certificate::LocalMinimum { .. } => None,
     };
     let seconds_total = start.elapsed().as_secs_f64();
-    Ok(RrodmResult { options, run, samples, metrics, q0, seeding, certificate, second_variation, seconds_total })
+    Ok(RrodmResult { options, run, samples, metrics, q0, seeding, certificate, curvature, seconds_total })
 }
 
 /// The certificate in words, with the second variation along the perturbation that lowers P
 /// where there is a conjugate point.
 pub fn describe_certificate(r: &RrodmResult) -> String {
-    match r.second_variation {
-        Some(v) => format!("{}, a perturbation lowers P (δ²P = {v:.3})", r.certificate.describe()),
+    match &r.curvature {
+        Some(d) => format!("{}, a perturbation lowers P (δ²P = {:.3})", r.certificate.describe(), d.second_variation),
         None => r.certificate.describe(),
     }
 }
@@ -348,7 +356,7 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_js
         "certificate": r.certificate.describe(),
         "certificate_substeps": r.run.substeps,
         "certificate_detail": r.certificate,
-        "second_variation": r.second_variation,
+        "second_variation": r.curvature.as_ref().map(|d| d.second_variation),
         "seconds_total": r.seconds_total,
         "seconds_newton": rep.seconds,
         "seconds_seed": r.run.seed_seconds,

@@ -271,10 +271,7 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
     // recognizes; the points.csv header and any cut-row repair are atomic too.
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     if !id_path.exists() {
-        write_json(
-            &out.join(crate::report::OUTPUT_MARKER),
-            &serde_json::json!({"command": "sweep", "version": env!("CARGO_PKG_VERSION")}),
-        )?;
+        crate::report::mark_output(out, "sweep")?;
         write_json(&id_path, &identity)?;
     }
     std::fs::create_dir_all(out.join("nodes")).map_err(|e| Error::io(out, e))?;

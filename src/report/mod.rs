@@ -28,6 +28,11 @@ impl Output {
 /// The file that marks a folder as a dexplore command's output: `{"command": …, "version": …}`.
 pub const OUTPUT_MARKER: &str = ".dexplore-output.json";
 
+/// Marks `dir` as an output of `command` ([`OUTPUT_MARKER`]).
+pub fn mark_output(dir: &Path, command: &str) -> Result<()> {
+    write_json(&dir.join(OUTPUT_MARKER), &serde_json::json!({"command": command, "version": env!("CARGO_PKG_VERSION")}))
+}
+
 /// The command whose output `dir` is, from its [`OUTPUT_MARKER`].
 pub fn output_of(dir: &Path) -> Option<String> {
     let text = fs::read_to_string(dir.join(OUTPUT_MARKER)).ok()?;
@@ -148,10 +153,7 @@ impl StagedDir {
             list.push(staging.clone());
         }
         let dir = Self { target, staging, committed: false };
-        write_json(
-            &dir.staging.join(OUTPUT_MARKER),
-            &serde_json::json!({"command": command, "version": env!("CARGO_PKG_VERSION")}),
-        )?;
+        mark_output(&dir.staging, command)?;
         Ok(dir)
     }
 

@@ -136,8 +136,9 @@ pub struct CurvatureDirection {
 
 /// The perturbation of least second variation at a solution (`nodes` at `times`, `substeps`
 /// RK4 steps per segment): the smallest eigenvalue of the accessory problem's quadratic form
-/// δ²P(w) (module doc) relative to ∫ wᵀ G w dt, with w(t) piecewise linear on the segment nodes
-/// and their midpoints, in the range of G. A second algorithm beside [`conjugate_point_test`]:
+/// δ²P(w) (module doc) relative to ∫ wᵀ G w dt, with w = K δy + v: K a stabilizing feedback
+/// (below) and v(t) piecewise linear on the segment nodes and their midpoints (at most
+/// [`MAX_CURVATURE_KNOTS`] knots), in the range of G. A second algorithm beside [`conjugate_point_test`]:
 /// for H_uu ≻ 0 the form is positive definite exactly when there is no conjugate point on
 /// (t₀, t_f], so a conjugate point shows up as a negative value, and its direction is a
 /// perturbation that lowers P.
@@ -236,8 +237,9 @@ pub fn negative_curvature(
     // The open-loop map from w to δy grows like the motion's fastest mode (e^100 and more over
     // a REDIESTRO motion), which would drown the form in rounding. So w = K δy + v, with K the
     // gain of the LQ regulator of |Ĥ| (a Riccati sweep, −K' = AᵀK + KA − KGK + |Ĥ|, K(t_f) = 0:
-    // a terminal |φ_yy| far above the steady gain would make the sweep stiff), a change of variables that keeps δy' = (A − GK) δy − G v bounded and
-    // leaves the form and its metric ∫ wᵀGw dt as they are, in the coefficients of v.
+    // a terminal |φ_yy| far above the steady gain would make the sweep stiff). That change of
+    // variables keeps δy' = (A − GK) δy − G v bounded and leaves the form and its metric
+    // ∫ wᵀGw dt as they are, now in the coefficients of v.
     let abs = |m: &DMatrix<f64>| {
         let e = nalgebra::SymmetricEigen::new(m.clone());
         let d = DMatrix::from_diagonal(&e.eigenvalues.map(f64::abs));
