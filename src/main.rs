@@ -147,11 +147,15 @@ enum Command {
         /// Solve every point from its seeds, without continuation from neighbours.
         #[arg(long)]
         no_continuation: bool,
+        /// Check the scenario, grid and shard, print how many points each shard owns, and exit
+        /// without solving or writing anything (what tools/slurm/submit runs before queueing).
+        #[arg(long)]
+        check: bool,
         #[command(flatten)]
         batch: BatchArgs,
-        /// Output folder.
-        #[arg(long)]
-        out: PathBuf,
+        /// Output folder (not needed with --check).
+        #[arg(long, required_unless_present = "check")]
+        out: Option<PathBuf>,
     },
     /// Joins the shard folders of a sweep into one.
     Merge {
@@ -420,7 +424,7 @@ fn run(cli: Cli) -> Result<()> {
                 out.display()
             );
         }
-        Command::Sweep { scenario, grid, resume, shard, gpu_seeds, no_continuation, batch, out } => {
+        Command::Sweep { scenario, grid, resume, shard, gpu_seeds, no_continuation, check, batch, out } => {
             let s = dexplore::scenario::load_scenario(&scenario)?;
             let grid = dexplore::explore::sweep::Grid::parse(&grid)?;
             let (i, n) = shard
@@ -436,6 +440,19 @@ fn run(cli: Cli) -> Result<()> {
                 continuation: !no_continuation,
                 gpu_seeds,
             };
+            if check {
+                let plan = dexplore::commands::check_sweep(&cfg)?;
+                let owned: Vec<String> = plan.owned.iter().map(|k| k.to_string()).collect();
+                println!(
+                    "sweep {}: {} points in {} shard(s) owning {} points",
+                    cfg.scenario.name,
+                    cfg.grid.len(),
+                    n,
+                    owned.join(", ")
+                );
+                return Ok(());
+            }
+            let out = out.ok_or_else(|| anyhow::anyhow!("--out: needed unless --check"))?;
             let scorer = if gpu_seeds {
                 Some(dexplore::batch::rollout_scorer(dexplore::batch::Backend::parse(&batch.backend)?)?)
             } else {

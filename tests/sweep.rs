@@ -112,6 +112,21 @@ fn shards_merged_equal_the_unsharded_run() {
     assert_eq!(&rows(&m), want);
     let bad = bin().args(["merge", "--out", tmp("m2").to_str().unwrap(), a.to_str().unwrap()]).output().unwrap();
     assert!(!bad.status.success(), "merging one of two shards must fail");
+    // A shard cut short (as by a cancelled job) is named, and nothing is written.
+    let cut = tmp("cut");
+    std::fs::create_dir_all(&cut).unwrap();
+    for f in ["sweep.json", "points.csv"] {
+        std::fs::copy(b.join(f), cut.join(f)).unwrap();
+    }
+    let text = std::fs::read_to_string(cut.join("points.csv")).unwrap();
+    let kept: Vec<&str> = text.lines().take(2).collect();
+    std::fs::write(cut.join("points.csv"), kept.join("\n") + "\n").unwrap();
+    let m3 = tmp("m3");
+    let bad = bin().args(["merge", "--out", m3.to_str().unwrap(), a.to_str().unwrap(), cut.to_str().unwrap()]).output();
+    let bad = bad.unwrap();
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success() && err.contains(&format!("{} (shard 1/2) holds 1 of its 3 points", cut.display())), "{err}");
+    assert!(!m3.exists());
     // A shard as the output (merge --out A A B) is refused and left whole, even with --force;
     // so is a second merge into the first one's folder without --force.
     let before = names(&a);
@@ -209,6 +224,14 @@ fn bad_sweeps_are_refused() {
     fails(&["sweep", "--scenario", "planar-rrodm", "--grid", "z=1:2:2", "--out", o], "unknown weight");
     fails(&["sweep", "--scenario", "planar-rrodm", "--grid", "q=1", "--shard", "2/2", "--out", o], "--shard");
     fails(&["sweep", "--scenario", "planar-rrokm-line-a", "--grid", "q=1", "--out", o], "RRODM scenario");
+    // Points are dealt to shards by the first dimension: a shard that would own none is refused.
+    fails(&["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--shard", "0/3", "--out", o], "at most 2 shards");
+    // --check checks and plans without writing: (q = 1, 3) × (r = 0.5, 1, 2) in 2 shards of 3.
+    let check = bin().args(["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--shard", "1/2", "--check"]).output();
+    let check = check.unwrap();
+    assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stderr));
+    assert!(String::from_utf8_lossy(&check.stdout).contains("6 points in 2 shard(s) owning 3, 3 points"));
+    fails(&["sweep", "--scenario", "planar-rrodm", "--grid", "q=1:3:0", "--check"], "empty range");
     assert!(!d.exists());
     // A folder holding another sweep.
     let other = tmp("other");

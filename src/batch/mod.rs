@@ -98,7 +98,7 @@ pub fn rollout_scorer(backend: Backend) -> Result<Box<dyn crate::explore::rollou
         Backend::Auto => match GpuEvaluator::new(Precision::F32) {
             Ok(g) => Ok(Box::new(g)),
             Err(e) => {
-                eprintln!("rollouts: cpu twin (no GPU adapter: {e})");
+                eprintln!("rollouts: on the CPU twin ({e})");
                 Ok(cpu())
             }
         },

@@ -22,7 +22,7 @@ pub use rrodm::{
     solve_rrodm, solve_rrodm_with, write_rrodm,
 };
 pub use study::{StudyOutcome, StudyProblem, seeding_study, study_problems};
-pub use sweep::{FRONT, SweepConfig, SweepIdentity, merge, read_rows, sweep};
+pub use sweep::{FRONT, SweepConfig, SweepIdentity, SweepPlan, check_sweep, merge, read_rows, sweep};
 
 use crate::robot::{Robot, builtin, builtin_names};
 

@@ -214,20 +214,62 @@ fn continue_from(
     continue_in_weights(&s.robot, &s.path, q0, qd0, times, &shooting, from, &opts.weights, nodes.to_vec(), label)
 }
 
-/// Runs (or resumes) a sweep into `out`.
-pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) -> Result<serde_json::Value> {
+/// A checked sweep request ([`check_sweep`]).
+pub struct SweepPlan<'a> {
+    /// The scenario's RRODM options, whose weights the grid scales.
+    pub base: &'a RrodmOptions,
+    /// The given initial configuration.
+    pub q0: &'a [f64],
+    /// The number of points each shard owns.
+    pub owned: Vec<usize>,
+}
+
+/// The plan of a sweep, after checking the request without solving anything:
+/// an RRODM scenario with a given initial configuration, valid weights at every grid point, and
+/// a shard i/N with 0 ≤ i < N where every shard owns a point (N at most the number of values of
+/// the grid's first dimension, by which points are dealt out).
+pub fn check_sweep(cfg: &SweepConfig) -> Result<SweepPlan<'_>> {
     let s = &cfg.scenario;
     let Method::Rrodm(base) = &s.method else {
         return Err(Error::Scenario { name: s.name.clone(), reason: "a sweep needs an RRODM scenario".into() });
+    };
+    let Initial::Given(q0) = &s.initial else {
+        return Err(Error::Scenario {
+            name: s.name.clone(),
+            reason: "a sweep needs a given initial configuration".into(),
+        });
     };
     let (shard, shards) = cfg.shard;
     if shards == 0 || shard >= shards {
         return Err(Error::invalid("--shard", format!("{shard}/{shards}: need 0 ≤ i < N")));
     }
     let grid = &cfg.grid;
+    let first = grid.dims.first().map_or(1, |d| d.values.len());
+    if shards > first {
+        return Err(Error::invalid(
+            "--shard",
+            format!(
+                "{shard}/{shards}: points are dealt to shards by the grid's first dimension, which has {first} \
+                 value(s): use at most {first} shards, or put a longer dimension first"
+            ),
+        ));
+    }
     for p in 0..grid.len() {
         grid.weights(&base.weights, p)?.check(s.robot.dof(), s.robot.task_dim())?;
     }
+    let mut owned = vec![0; shards];
+    for p in 0..grid.len() {
+        owned[grid.owner(p, shards)] += 1;
+    }
+    Ok(SweepPlan { base, q0, owned })
+}
+
+/// Runs (or resumes) a sweep into `out`.
+pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) -> Result<serde_json::Value> {
+    let SweepPlan { base, q0, .. } = check_sweep(cfg)?;
+    let s = &cfg.scenario;
+    let (shard, shards) = cfg.shard;
+    let grid = &cfg.grid;
     let identity = SweepIdentity {
         scenario: s.name.clone(),
         grid: grid.clone(),
@@ -296,15 +338,13 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
     } else {
         write_text(&points, &(head.join(",") + "\n"))?;
     }
+    crate::report::note_on_signal(format!(
+        "{} keeps the points finished so far: the same command with --resume continues it",
+        out.display()
+    ));
     let resumed = !done.is_empty();
     let file = std::fs::OpenOptions::new().append(true).open(&points).map_err(|e| Error::io(&points, e))?;
     let (owned, levels) = shard_plan(grid, shard, shards);
-    let Initial::Given(q0) = &s.initial else {
-        return Err(Error::Scenario {
-            name: s.name.clone(),
-            reason: "a sweep needs a given initial configuration".into(),
-        });
-    };
     let qd0 = base.initial_velocity.clone().unwrap_or_else(|| vec![0.0; q0.len()]);
     let start = Instant::now();
     let bar = crate::util::progress(owned.len() as u64, &format!("sweep {} ({}/{})", s.name, shard, shards));
@@ -375,7 +415,7 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                             robot: &s.robot,
                             path: &s.path,
                             weights: opts.weights.clone(),
-                            q0: q0.clone(),
+                            q0: q0.to_vec(),
                             qd0: qd0.clone(),
                         };
                         let m = problem.metrics(&problem.samples(&r.solution.trajectory)?);
@@ -462,6 +502,20 @@ pub fn merge(out: &crate::report::Output, shards: &[PathBuf]) -> Result<serde_js
             return Err(Error::invalid("merge", format!("{}: another header", d.display())));
         }
         head = Some(h);
+        let owns = (0..id.grid.len()).filter(|&p| id.grid.owner(p, id.shards) == id.shard).count();
+        if r.len() < owns {
+            return Err(Error::invalid(
+                "merge",
+                format!(
+                    "{} (shard {}/{}) holds {} of its {} points: finish it first (the same sweep command with --resume)",
+                    d.display(),
+                    id.shard,
+                    id.shards,
+                    r.len(),
+                    owns
+                ),
+            ));
+        }
         for row in r {
             let pid: usize = row["id"].parse().map_err(|_| Error::invalid("merge", "bad id"))?;
             if rows.insert(pid, row).is_some() {

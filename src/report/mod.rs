@@ -52,9 +52,23 @@ pub fn remove_staging_on_signal() {
                 let _ = fs::remove_dir_all(d);
             }
         }
-        eprintln!("error: interrupted; no results were written");
+        match SIGNAL_NOTE.lock().ok().and_then(|n| n.clone()) {
+            Some(note) => eprintln!("error: interrupted; {note}"),
+            None => eprintln!("error: interrupted; no results were written"),
+        }
         std::process::exit(130);
     });
+}
+
+/// What the SIGINT/SIGTERM handler says instead of "no results were written", for a command
+/// that keeps its finished work on purpose (a sweep's points, for `--resume`).
+static SIGNAL_NOTE: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
+
+/// Sets the handler's message (see [`SIGNAL_NOTE`]).
+pub fn note_on_signal(note: impl Into<String>) {
+    if let Ok(mut n) = SIGNAL_NOTE.lock() {
+        *n = Some(note.into());
+    }
 }
 
 /// Removes the staging folders `.NAME.partial-PID` (and `….old`) beside `target` whose process
