@@ -127,6 +127,13 @@ fn shards_merged_equal_the_unsharded_run() {
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(!bad.status.success() && err.contains(&format!("{} (shard 1/2) holds 1 of its 3 points", cut.display())), "{err}");
     assert!(!m3.exists());
+    // A shard given twice, and a shard of another grid, are named.
+    let (a_s, m3_s) = (a.to_str().unwrap(), m3.to_str().unwrap());
+    fails(&["merge", "--out", m3_s, a_s, a_s], &format!("{a_s}: shard 0/2 given twice"));
+    let other = tmp("othergrid");
+    run(&["sweep", "--scenario", "planar-rrodm", "--grid", "q=1:3:2", "--shard", "1/2", "--out", other.to_str().unwrap()]);
+    fails(&["merge", "--out", m3_s, a_s, other.to_str().unwrap()], &format!("{} is a shard of another sweep", other.display()));
+    assert!(!m3.exists());
     // A shard as the output (merge --out A A B) is refused and left whole, even with --force;
     // so is a second merge into the first one's folder without --force.
     let before = names(&a);

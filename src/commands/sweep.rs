@@ -492,7 +492,10 @@ pub fn merge(out: &crate::report::Output, shards: &[PathBuf]) -> Result<serde_js
             }
         }
         if id.shard >= seen.len().max(id.shards) || seen.get(id.shard).copied().unwrap_or(false) {
-            return Err(Error::invalid("merge", format!("shard {} given twice or out of range", id.shard)));
+            return Err(Error::invalid(
+                "merge",
+                format!("{}: shard {}/{} given twice or out of range", d.display(), id.shard, id.shards),
+            ));
         }
         if let Some(s) = seen.get_mut(id.shard) {
             *s = true;
