@@ -1,4 +1,5 @@
-//! Reading a user's files: the kind and size checked before any byte is read.
+//! Reading a user's input: files (the kind and size checked before any byte is read) and the
+//! command line's number lists.
 
 use crate::error::{Error, Result};
 use std::path::Path;
@@ -20,4 +21,20 @@ pub fn read_input(path: &Path, what: &str) -> Result<String> {
         ));
     }
     std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+}
+
+/// Parses a command-line list `a,b,c` of finite numbers (`flag` names it in errors).
+pub fn parse_numbers(text: &str, flag: &str) -> Result<Vec<f64>> {
+    let mut v = Vec::new();
+    for (i, s) in text.split(',').enumerate() {
+        let x: f64 = s
+            .trim()
+            .parse()
+            .map_err(|_| Error::invalid(flag, format!("entry {} `{}` is not a number", i + 1, s.trim())))?;
+        if !x.is_finite() {
+            return Err(Error::invalid(flag, format!("entry {} is {x}; the values must be finite", i + 1)));
+        }
+        v.push(x);
+    }
+    Ok(v)
 }

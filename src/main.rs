@@ -1,6 +1,6 @@
 //! The `dexplore` command line: parses flags into checked arguments and calls the library.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::{Args, Parser, Subcommand};
 use dexplore::robot::{LoadOptions, Task, load};
 use std::path::PathBuf;
@@ -294,7 +294,7 @@ impl JointArgs {
             (None, Some(t)) => (t, "--q-rad", false),
             _ => bail!("give the joint values with --q-deg or --q-rad"),
         };
-        let mut q = parse_list(text, flag)?;
+        let mut q = dexplore::input::parse_numbers(text, flag)?;
         if deg {
             for (x, j) in q.iter_mut().zip(&robot.joints) {
                 if j.kind == dexplore::robot::JointKind::Revolute {
@@ -307,27 +307,13 @@ impl JointArgs {
     }
 }
 
-/// Parses `a,b,c` into numbers, rejecting NaN and infinities.
-fn parse_list(text: &str, flag: &str) -> Result<Vec<f64>> {
-    let mut v = Vec::new();
-    for (i, s) in text.split(',').enumerate() {
-        let x: f64 =
-            s.trim().parse().with_context(|| format!("{flag}: entry {} `{}` is not a number", i + 1, s.trim()))?;
-        if !x.is_finite() {
-            bail!("{flag}: entry {} is {x}; joint values must be finite", i + 1);
-        }
-        v.push(x);
-    }
-    Ok(v)
-}
-
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Robots => print!("{}", dexplore::commands::robots_table()),
         Command::Measures { robot, q, qdot_rad } => {
             let robot = robot.load()?;
             let qv = q.values(&robot)?;
-            let qd = qdot_rad.map(|t| parse_list(&t, "--qdot-rad")).transpose()?;
+            let qd = qdot_rad.map(|t| dexplore::input::parse_numbers(&t, "--qdot-rad")).transpose()?;
             let report = dexplore::commands::measures(&robot, &qv, qd.as_deref())?;
             println!("{}", serde_json::to_string_pretty(&report)?);
         }
@@ -427,11 +413,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sweep { scenario, grid, resume, shard, gpu_seeds, no_continuation, check, batch, out } => {
             let s = dexplore::scenario::load_scenario(&scenario)?;
             let grid = dexplore::explore::sweep::Grid::parse(&grid)?;
-            let (i, n) = shard
-                .split_once('/')
-                .and_then(|(a, b)| Some((a.trim().parse::<usize>().ok()?, b.trim().parse::<usize>().ok()?)))
-                .filter(|(a, b)| *b > 0 && a < b)
-                .ok_or_else(|| anyhow::anyhow!("--shard: `{shard}` is not i/N with 0 ≤ i < N"))?;
+            let (i, n) = dexplore::explore::sweep::parse_shard(&shard)?;
             let cfg = dexplore::commands::SweepConfig {
                 scenario: s,
                 grid,

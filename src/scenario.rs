@@ -332,6 +332,32 @@ fn vec3(v: &[f64], what: &str, task: Task) -> Result<Vector3<f64>> {
     }
 }
 
+/// The rows `t, x, y[, z]` of a waypoint CSV (`planar`: `t, x, y` only; a first line that does
+/// not start with a number is a header): the times and points, or what is wrong and on which line.
+pub fn parse_waypoints(text: &str, planar: bool) -> std::result::Result<(Vec<f64>, Vec<Vector3<f64>>), String> {
+    let (mut times, mut points) = (Vec::new(), Vec::new());
+    for (i, line) in text.lines().enumerate() {
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if i == 0 && fields.first().is_some_and(|s| s.parse::<f64>().is_err()) {
+            continue;
+        }
+        let v: std::result::Result<Vec<f64>, _> = fields.iter().map(|s| s.parse::<f64>()).collect();
+        let v = v
+            .ok()
+            .filter(|v| v.iter().all(|x| x.is_finite()))
+            .ok_or_else(|| format!("line {}: not finite numbers", i + 1))?;
+        if planar && v.len() > 3 {
+            return Err(format!("line {}: a planar task takes t, x, y", i + 1));
+        }
+        if v.len() < 3 || v.len() > 4 {
+            return Err(format!("line {}: expected t, x, y[, z], got {} values", i + 1, v.len()));
+        }
+        times.push(v[0]);
+        points.push(Vector3::new(v[1], v[2], v.get(3).copied().unwrap_or(0.0)));
+    }
+    Ok((times, points))
+}
+
 /// Loads a scenario: a built-in name or a TOML file.
 pub fn load_scenario(spec: &str) -> Result<Scenario> {
     if let Some(s) = builtin_scenario(spec) {
@@ -395,8 +421,11 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
     };
     let p = &file.path;
     let duration = p.duration.unwrap_or(1.0);
-    if !(duration.is_finite() && duration > 0.0) {
-        return Err(bad(format!("path duration must be positive, got {duration}")));
+    if !(duration > 0.0 && duration <= crate::trajectory::MAX_DURATION) {
+        return Err(bad(format!(
+            "path.duration must be positive and at most {} s, got {duration}",
+            crate::trajectory::MAX_DURATION
+        )));
     }
     for (what, x) in [
         ("path.radius", p.radius),
@@ -468,26 +497,8 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
         "waypoints" => {
             let f = rel(p.file.as_deref().ok_or_else(|| bad("path.file is missing".into()))?);
             let text = crate::input::read_input(&f, "path.file")?;
-            let (mut times, mut points) = (Vec::new(), Vec::new());
-            for (i, line) in text.lines().enumerate() {
-                let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-                if i == 0 && fields.first().is_some_and(|s| s.parse::<f64>().is_err()) {
-                    continue;
-                }
-                let v: std::result::Result<Vec<f64>, _> = fields.iter().map(|s| s.parse::<f64>()).collect();
-                let v = v
-                    .ok()
-                    .filter(|v| v.iter().all(|x| x.is_finite()))
-                    .ok_or_else(|| bad(format!("{} line {}: not finite numbers", f.display(), i + 1)))?;
-                if robot.task == Task::Planar && v.len() > 3 {
-                    return Err(bad(format!("{} line {}: a planar task takes t, x, y", f.display(), i + 1)));
-                }
-                if v.len() < 3 {
-                    return Err(bad(format!("{} line {}: expected t, x, y[, z]", f.display(), i + 1)));
-                }
-                times.push(v[0]);
-                points.push(Vector3::new(v[1], v[2], v.get(3).copied().unwrap_or(0.0)));
-            }
+            let (times, points) = parse_waypoints(&text, robot.task == Task::Planar)
+                .map_err(|reason| bad(format!("{}: {reason}", f.display())))?;
             let tp = TaskPath::waypoints(times, points, orient)?;
             if p.duration.is_some() && (tp.duration - duration).abs() > 1e-12 {
                 return Err(bad("path.duration does not match the last waypoint time".into()));

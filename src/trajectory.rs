@@ -87,6 +87,14 @@ pub struct Target {
     pub w: Vector3<f64>,
 }
 
+/// The longest path (s): 11.6 days, far beyond any motion an arm plans, and small enough that
+/// times and rates stay well inside f64's range.
+pub const MAX_DURATION: f64 = 1e6;
+
+/// The closest two waypoint times (s): a microsecond, far below any path's sampling interval;
+/// closer, the spline's divided differences overflow.
+pub const MIN_WAYPOINT_SPACING: f64 = 1e-6;
+
 impl TaskPath {
     /// A line along the cycloidal profile with a fixed orientation.
     pub fn line(from: Vector3<f64>, to: Vector3<f64>, orientation: Matrix3<f64>, duration: f64) -> Self {
@@ -101,8 +109,22 @@ impl TaskPath {
         if times[0] != 0.0 || times.windows(2).any(|w| !(w[1] > w[0])) {
             return Err(Error::invalid("waypoints", "times must start at 0 and increase strictly"));
         }
-        if points.iter().any(|p| p.iter().any(|x| !x.is_finite())) {
-            return Err(Error::invalid("waypoints", "non-finite coordinate"));
+        if let Some(w) = times.windows(2).find(|w| w[1] - w[0] < MIN_WAYPOINT_SPACING) {
+            return Err(Error::invalid(
+                "waypoints",
+                format!("times {} and {} are closer than {MIN_WAYPOINT_SPACING} s", w[0], w[1]),
+            ));
+        }
+        let last = *times.last().expect("two times");
+        if last > MAX_DURATION {
+            return Err(Error::invalid("waypoints", format!("the last time is {last} s; at most {MAX_DURATION} s")));
+        }
+        let bound = crate::robot::MAX_LENGTH;
+        if let Some(p) = points.iter().find(|p| p.iter().any(|x| !(x.abs() <= bound))) {
+            return Err(Error::invalid(
+                "waypoints",
+                format!("point ({}, {}, {}): coordinates must be finite and within ±{bound} m", p.x, p.y, p.z),
+            ));
         }
         // Natural spline: tridiagonal system for the second derivatives, zero at both ends.
         let k = times.len();
@@ -203,6 +225,27 @@ impl TaskPath {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Found by fuzzing (fuzz/fuzz_targets/waypoints.rs): finite but extreme waypoint times gave
+    /// NaN positions; now they are refused, as are times closer than a microsecond and
+    /// coordinates beyond the robots' length bound.
+    #[test]
+    fn extreme_waypoints_are_refused() {
+        let fixed = || OrientationPath::Fixed(Matrix3::identity());
+        let p = |x: f64| Vector3::new(x, 0.0, 0.0);
+        let err = TaskPath::waypoints(vec![0.0, 0.14, 1.0, 2e168], vec![p(0.0), p(3.0), p(5.0), p(0.0)], fixed());
+        assert!(err.unwrap_err().to_string().contains("at most 1000000 s"));
+        let err = TaskPath::waypoints(vec![0.0, 1e-9], vec![p(0.0), p(1.0)], fixed());
+        assert!(err.unwrap_err().to_string().contains("closer than"));
+        let err = TaskPath::waypoints(vec![0.0, 1.0], vec![p(0.0), p(2e3)], fixed());
+        assert!(err.unwrap_err().to_string().contains("within ±1000 m"));
+        // At the bounds the spline is finite everywhere.
+        let path = TaskPath::waypoints(vec![0.0, 1e-6, 1e6], vec![p(-1e3), p(1e3), p(-1e3)], fixed()).unwrap();
+        for k in 0..=100 {
+            let target = path.at(1e6 * k as f64 / 100.0);
+            assert!(target.p.iter().chain(target.v.iter()).chain(target.a.iter()).all(|x| x.is_finite()));
+        }
+    }
 
     fn fd_check(path: &TaskPath) {
         let h = 1e-6;

@@ -72,10 +72,20 @@ impl Dimension {
 pub const MAX_POINTS: usize = 1_000_000;
 
 /// A weight grid: the cartesian product of its dimensions.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Grid {
     /// Dimensions, first varying slowest.
     pub dims: Vec<Dimension>,
+    /// [`Grid::root`], computed once (it scans every value; [`Grid::parent`] needs it at every step).
+    #[serde(skip)]
+    root: std::sync::OnceLock<Vec<usize>>,
+}
+
+impl PartialEq for Grid {
+    /// Two grids are equal when their dimensions are (the cached root follows from them).
+    fn eq(&self, other: &Self) -> bool {
+        self.dims == other.dims
+    }
 }
 
 impl Grid {
@@ -156,7 +166,7 @@ impl Grid {
                 "{total:.3e} points; a grid has at most {MAX_POINTS} (shard a larger study into several sweeps)"
             )));
         }
-        Ok(Grid { dims })
+        Ok(Grid { dims, root: Default::default() })
     }
 
     /// Number of points (at most [`MAX_POINTS`]).
@@ -187,13 +197,19 @@ impl Grid {
     /// The root of the continuation tree: in each dimension the value nearest 1 on a log scale
     /// (the scenario's own weights when the grid holds them).
     pub fn root(&self) -> Vec<usize> {
-        self.dims
-            .iter()
-            .map(|d| {
-                let far = |v: f64| if v > 0.0 { v.ln().abs() } else { f64::INFINITY };
-                (0..d.values.len()).fold(0, |best, i| if far(d.values[i]) < far(d.values[best]) { i } else { best })
-            })
-            .collect()
+        self.root_coords().to_vec()
+    }
+
+    fn root_coords(&self) -> &[usize] {
+        self.root.get_or_init(|| {
+            self.dims
+                .iter()
+                .map(|d| {
+                    let far = |v: f64| if v > 0.0 { v.ln().abs() } else { f64::INFINITY };
+                    (0..d.values.len()).fold(0, |best, i| if far(d.values[i]) < far(d.values[best]) { i } else { best })
+                })
+                .collect()
+        })
     }
 
     /// The parent of a point in the continuation tree (its last coordinate that differs from the
@@ -201,7 +217,7 @@ impl Grid {
     /// parent's solution, so every point is reached from the root one grid step at a time.
     pub fn parent(&self, id: usize) -> Option<usize> {
         let mut c = self.coords(id);
-        let r = self.root();
+        let r = self.root_coords();
         let k = (0..c.len()).rposition(|k| c[k] != r[k])?;
         if c[k] > r[k] {
             c[k] -= 1;
@@ -213,7 +229,7 @@ impl Grid {
 
     /// Grid steps from the root.
     pub fn depth(&self, id: usize) -> usize {
-        self.coords(id).iter().zip(self.root()).map(|(a, b)| a.abs_diff(b)).sum()
+        self.coords(id).iter().zip(self.root_coords()).map(|(a, b)| a.abs_diff(*b)).sum()
     }
 
     /// The shard that owns a point: its first coordinate mod N.
@@ -256,6 +272,14 @@ impl Grid {
         }
         Ok(w)
     }
+}
+
+/// Parses a shard spec `i/N` (0 ≤ i < N).
+pub fn parse_shard(text: &str) -> Result<(usize, usize)> {
+    text.split_once('/')
+        .and_then(|(a, b)| Some((a.trim().parse::<usize>().ok()?, b.trim().parse::<usize>().ok()?)))
+        .filter(|(a, b)| *b > 0 && a < b)
+        .ok_or_else(|| Error::invalid("--shard", format!("`{text}` is not i/N with 0 ≤ i < N")))
 }
 
 /// Which points a shard writes, and the points it must solve: its own with their ancestors,
@@ -302,6 +326,24 @@ pub fn pareto_front(objectives: &[Vec<f64>]) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Found by fuzzing (fuzz/fuzz_targets/grid.rs): with the root recomputed at every step, the
+    /// parent chain of a point of a 323 102-value dimension took 10¹⁰ operations. Every step
+    /// moves one grid step towards the root, so the chain is as long as the point's depth.
+    #[test]
+    fn the_parent_chain_of_a_long_dimension_is_walked_in_linear_time() {
+        let g = Grid::parse("q=122;r=0.5:2:323102").unwrap();
+        let last = g.len() - 1;
+        let (mut p, mut steps) = (Some(last), 0);
+        while let Some(x) = p {
+            p = g.parent(x);
+            steps += 1;
+        }
+        // The root is r = 1, at index 161 550 of 0..323 102 log-spaced from 0.5 to 2.
+        assert_eq!(g.root(), vec![0, 161_550]);
+        assert_eq!(steps - 1, 323_101 - 161_550);
+        assert_eq!(g.depth(last), steps - 1);
+    }
 
     #[test]
     fn grids_parse_and_enumerate() {

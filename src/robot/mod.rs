@@ -325,20 +325,32 @@ pub fn load(spec: &str, opts: &LoadOptions) -> Result<Robot> {
             return Err(Error::UnknownRobot { name: spec.into(), builtins: builtin_names().join(", ") });
         }
         let text = crate::input::read_input(path, "--robot")?;
-        match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
-            Some("toml") => {
-                if opts.tip.is_some() {
-                    return Err(Error::invalid("--tip", "only applies to URDF files"));
-                }
-                dh::parse_dh_toml(&text, path)?
+        return parse_robot(&text, path, opts);
+    };
+    if let Some(t) = opts.task {
+        robot.task = t;
+    }
+    robot.validate()?;
+    Ok(robot)
+}
+
+/// Reads a robot description from its text, the format by `path`'s extension (`.toml`: DH
+/// table, `.urdf`/`.xml`: URDF; `path` also names the file in errors), then checks it
+/// ([`Robot::validate`]). What [`load`] does with a file's contents.
+pub fn parse_robot(text: &str, path: &Path, opts: &LoadOptions) -> Result<Robot> {
+    let mut robot = match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("toml") => {
+            if opts.tip.is_some() {
+                return Err(Error::invalid("--tip", "only applies to URDF files"));
             }
-            Some("urdf") | Some("xml") => urdf::parse_urdf(&text, path, opts.tip.as_deref())?,
-            _ => {
-                return Err(Error::RobotFile {
-                    path: path.into(),
-                    reason: "unknown format: use a .toml DH table or a .urdf file".into(),
-                });
-            }
+            dh::parse_dh_toml(text, path)?
+        }
+        Some("urdf") | Some("xml") => urdf::parse_urdf(text, path, opts.tip.as_deref())?,
+        _ => {
+            return Err(Error::RobotFile {
+                path: path.into(),
+                reason: "unknown format: use a .toml DH table or a .urdf file".into(),
+            });
         }
     };
     if let Some(t) = opts.task {
