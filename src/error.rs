@@ -39,10 +39,8 @@ pub enum Error {
     Scenario { name: String, reason: String },
 
     /// A desired path point that the robot cannot reach.
-    #[error(
-        "path point out of reach at sample {sample} (t = {t:.4} s): the closest configuration found misses it by {distance:.3e} m"
-    )]
-    OutOfReach { sample: usize, t: f64, distance: f64 },
+    #[error("path point out of reach at sample {sample} (t = {t:.4} s): {}", miss.describe())]
+    OutOfReach { sample: usize, t: f64, miss: Miss },
 
     /// An iterative solver that stopped before reaching its tolerance.
     #[error(
@@ -105,5 +103,27 @@ pub fn check_finite(what: &str, values: &[f64]) -> Result<()> {
     match values.iter().position(|x| !x.is_finite()) {
         None => Ok(()),
         Some(i) => Err(Error::invalid(what, format!("entry {} is {}", i + 1, values[i]))),
+    }
+}
+
+/// How a path point was found out of reach ([`Error::OutOfReach`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Miss {
+    /// Farther from the first joint than the arm's reach bound, by this much (m): no
+    /// configuration comes closer.
+    BeyondReach(f64),
+    /// The closest configuration the solver found misses it by this much (m).
+    Closest(f64),
+    /// No sampled configuration of the self-motion reaches it.
+    NoSample,
+}
+
+impl Miss {
+    fn describe(&self) -> String {
+        match self {
+            Miss::BeyondReach(d) => format!("it lies {d:.3e} m beyond the arm's reach"),
+            Miss::Closest(d) => format!("the closest configuration found misses it by {d:.3e} m"),
+            Miss::NoSample => "no sampled configuration reaches it".into(),
+        }
     }
 }

@@ -235,7 +235,7 @@ fn rrokm_path_out_of_reach_names_the_sample_and_the_distance() {
             "--out",
             out.to_str().unwrap(),
         ],
-        "misses it by",
+        "m beyond the arm's reach",
     );
     assert!(!out.exists(), "nothing half-written");
 }

@@ -116,7 +116,7 @@ pub fn check_request(robot: &Robot, cell: f64) -> Result<()> {
         let nx = 2.0 * (l.iter().sum::<f64>() / cell).ceil() + 1.0;
         check_memory("planar map grid", nx * nx * 6.0 * 8.0)
     } else {
-        let side = 2.0 * robot.reach_bound() / cell + 2.0;
+        let side = 2.0 * robot.sampled_reach() / cell + 2.0;
         check_memory("voxel grid", side.powi(3) * 64.0)
     }
 }

@@ -74,7 +74,7 @@ pub fn best_start(
     let t = std::time::Instant::now();
     let samples = self_motion_samples(robot, target, count, 17);
     if samples.is_empty() {
-        return Err(Error::OutOfReach { sample: 0, t: target.t, distance: f64::NAN });
+        return Err(Error::OutOfReach { sample: 0, t: target.t, miss: crate::error::Miss::NoSample });
     }
     let flat: Vec<f64> = samples.iter().flatten().copied().collect();
     let evals = ev.evaluate(robot, &flat, Outputs::KINEMATIC)?;

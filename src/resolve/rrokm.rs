@@ -2,7 +2,7 @@
 //! x_d(t_k) − f(q) = 0, by SQP with a BFGS Hessian, warm-started from the previous sample.
 
 use super::task::{KinematicPoint, kinematic_point, project, task_error};
-use crate::error::{Error, Result};
+use crate::error::{Error, Miss, Result};
 use crate::kinematics::{forward, measure_jacobian};
 use crate::measures::{KinematicMeasures, Measure, measure_gradient_from};
 use crate::robot::Robot;
@@ -121,7 +121,7 @@ pub fn check_reach(robot: &Robot, path: &TaskPath, times: &[f64]) -> Result<()> 
             _ => (p - base).norm(),
         };
         if d > reach {
-            return Err(Error::OutOfReach { sample: k, t, distance: d - reach });
+            return Err(Error::OutOfReach { sample: k, t, miss: Miss::BeyondReach(d - reach) });
         }
     }
     Ok(())
@@ -144,7 +144,7 @@ pub fn solve_sample(
             // Restore feasibility first, then optimize again with a fresh Hessian.
             let (qp, dist) = project(robot, q_start, target, 200, 1e-12);
             if dist > 1e-7 {
-                return Err(Error::OutOfReach { sample, t: target.t, distance: dist });
+                return Err(Error::OutOfReach { sample, t: target.t, miss: Miss::Closest(dist) });
             }
             match sqp(&prob, &DVector::from_column_slice(&qp), None, &opts.sqp) {
                 Ok((x, r)) => Ok((x.as_slice().to_vec(), r)),

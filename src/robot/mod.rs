@@ -289,13 +289,22 @@ impl Robot {
             .collect()
     }
 
-    /// An upper bound on the distance from the first joint axis origin to the operation point (m).
+    /// An upper bound on the distance from the first joint axis origin to the operation point (m):
+    /// infinite where a prismatic joint has no limits.
     pub fn reach_bound(&self) -> f64 {
+        if self.joints.iter().any(|j| j.kind == JointKind::Prismatic && j.limits.is_none()) {
+            return f64::INFINITY;
+        }
+        self.sampled_reach()
+    }
+
+    /// An upper bound on that distance over the configurations within [`Robot::joint_ranges`]
+    /// (what maps sample: a prismatic joint without limits within ±1 m).
+    pub fn sampled_reach(&self) -> f64 {
         let mut r = 0.0;
-        for j in &self.joints {
+        for (j, [lo, hi]) in self.joints.iter().zip(self.joint_ranges()) {
             r += j.next.pos.norm();
             if j.kind == JointKind::Prismatic {
-                let [lo, hi] = j.limits.unwrap_or([-1.0, 1.0]);
                 r += lo.abs().max(hi.abs());
             }
         }

@@ -13,7 +13,8 @@ use std::path::Path;
 /// and their links' inertials merged into the moving link they hang from. Branches off the
 /// root–tip path are ignored, except links rigidly attached to it. Gravity is (0, 0, −9.81) in
 /// the root frame; the task is `planar` when every joint axis is parallel to the root's z axis,
-/// else `pose` for n ≥ 6 and `position` below.
+/// else `pose` for n ≥ 6, `position` for 3 ≤ n < 6, and `planar` (the x–y position, the largest
+/// task fewer joints can serve) below.
 pub(crate) fn parse_urdf(text: &str, path: &Path, tip: Option<&str>) -> Result<Robot> {
     let bad = |reason: String| Error::RobotFile { path: path.into(), reason };
     let urdf = urdf_rs::read_from_string(text).map_err(|e| bad(super::dh::one_line(&e.to_string())))?;
@@ -186,7 +187,7 @@ pub(crate) fn parse_urdf(text: &str, path: &Path, tip: Option<&str>) -> Result<R
         frame = frame.compose(&j.next);
     }
     let n = joints.len();
-    let task = if planar {
+    let task = if planar || n < 3 {
         Task::Planar
     } else if n >= 6 {
         Task::Pose
