@@ -74,9 +74,17 @@ impl Scenario {
             ("a sample count", 2, MAX_SAMPLES)
         };
         if samples < least || samples > most {
+            // What a kinematic run holds per sample, measured: 0.69 kB for REDIESTRO's 7 joints
+            // (max RSS of `rrokm --scenario rediestro-rrokm-line` at 10⁴ and 10⁵ samples).
+            let memory = if samples > most && !matches!(self.method, Method::Rrodm(_)) {
+                let bytes = samples as f64 * 100.0 * self.robot.dof() as f64;
+                format!(" (the motion would need about {:.1} GiB of memory)", bytes / (1u64 << 30) as f64)
+            } else {
+                String::new()
+            };
             return Err(Error::Scenario {
                 name: self.name,
-                reason: format!("{what} of {samples}: need {least} to {most}"),
+                reason: format!("{what} of {samples}: need {least} to {most}{memory}"),
             });
         }
         self.samples = samples;
@@ -87,8 +95,9 @@ impl Scenario {
     }
 }
 
-/// The most samples of a kinematic scenario (RROKM, local methods): about 1 GB of motion
-/// rows for a 16-joint arm, the size where a run stops being interactive.
+/// The most samples of a kinematic scenario (RROKM, local methods): about 1.5 GB of motion
+/// for a 16-joint arm (≈ 0.1 kB per joint and sample, measured), the size where a run stops
+/// being interactive.
 pub const MAX_SAMPLES: usize = 1_000_000;
 /// The most shooting nodes of an RRODM scenario (the adapted grid's own limit, plus one).
 pub const MAX_NODES: usize = crate::resolve::rrodm::MAX_SEGMENTS + 1;

@@ -582,6 +582,11 @@ fn bad_numbers_are_refused_where_they_are_read() {
         &["rrokm", "--scenario", "planar-rrokm-line-b", "--samples", "1000000000000", "--out", o],
         "need 2 to 1000000",
     );
+    // The memory the request would need: 10¹² samples × 3 joints × 0.1 kB.
+    fails_with(
+        &["rrokm", "--scenario", "planar-rrokm-line-b", "--samples", "1000000000000", "--out", o],
+        &format!("the motion would need about {:.1} GiB of memory", 1e12 * 300.0 / 1073741824.0),
+    );
     fails_with(&["map", "--robot", "rediestro", "--samples", "18446744073709551615", "--out", o], "at most 1e10");
     fails_with(
         &["map", "--robot", "planar3", "--phi-samples", "1000000000", "--out", o],
@@ -590,6 +595,10 @@ fn bad_numbers_are_refused_where_they_are_read() {
     fails_with(
         &["sweep", "--scenario", "planar-rrodm", "--grid", "q=0.1:10:1000;r=0.1:10:1000;s=0.1:10:1000", "--out", o],
         "1.000e9 points; a grid has at most 1000000",
+    );
+    fails_with(
+        &["sweep", "--scenario", "planar-rrodm", "--grid", "q=0.1:10:1000;r=0.1:10:1000;s=0.1:10:1000", "--out", o],
+        &format!("points.csv alone would take about {:.1} GiB", 1e9 * 300.0 / 1073741824.0),
     );
     fails_with(
         &["measures", "--robot", "planar3", "--q-rad", "0.1,0.2,0.3", "--qdot-rad", "1e155,0,0"],

@@ -71,6 +71,9 @@ impl Dimension {
 /// points.csv of a few hundred MB.
 pub const MAX_POINTS: usize = 1_000_000;
 
+/// Bytes of one points.csv row (measured: 270 on REDIESTRO's 125-point sweep, rounded up).
+const POINT_ROW_BYTES: f64 = 300.0;
+
 /// A weight grid: the cartesian product of its dimensions.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Grid {
@@ -163,7 +166,10 @@ impl Grid {
         if points.is_none() {
             let total: f64 = dims.iter().map(|d| d.values.len() as f64).product();
             return Err(bad(format!(
-                "{total:.3e} points; a grid has at most {MAX_POINTS} (shard a larger study into several sweeps)"
+                "{total:.3e} points; a grid has at most {MAX_POINTS} (shard a larger study into several sweeps): \
+                 its points.csv alone would take about {:.1} GiB, and each point's saved nodes another 18 kB on \
+                 REDIESTRO",
+                total * POINT_ROW_BYTES / (1u64 << 30) as f64
             )));
         }
         Ok(Grid { dims, root: Default::default() })
