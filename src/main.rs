@@ -353,10 +353,10 @@ fn run(cli: Cli) -> Result<()> {
             eprintln!(
                 "rrokm {}: {} samples in {:.1} ms ({} SQP iterations), max constraint error {:.1e} m → {}",
                 s.name,
-                summary["samples"],
-                summary["seconds"].as_f64().unwrap_or(0.0) * 1e3,
-                summary["iterations_total"],
-                summary["constraint_max"].as_f64().unwrap_or(f64::NAN),
+                summary.samples,
+                summary.seconds * 1e3,
+                summary.iterations_total,
+                summary.constraint_max,
                 out.display()
             );
         }
@@ -373,15 +373,15 @@ fn run(cli: Cli) -> Result<()> {
             } else {
                 None
             };
-            let summary = dexplore::commands::rrodm_command(&s, q_scale, ev.as_ref(), scorer.as_deref(), &output)?;
+            let r = dexplore::commands::rrodm_command(&s, q_scale, ev.as_ref(), scorer.as_deref(), &output)?;
             eprintln!(
                 "rrodm {}: {} Newton iterations (continuation: {}), residual {:.1e}, P = {:.4} in {:.2} s wall (all attempts) → {}",
                 s.name,
-                summary["iterations_total"],
-                summary["needed_continuation"],
-                summary["residual"].as_f64().unwrap_or(f64::NAN),
-                summary["metrics"]["objective"].as_f64().unwrap_or(f64::NAN),
-                summary["seconds_total"].as_f64().unwrap_or(0.0),
+                r.run.total_iterations,
+                !r.run.continuation.is_empty(),
+                r.run.solution.report.residuals.last().copied().unwrap_or(f64::NAN),
+                r.metrics.objective,
+                r.seconds_total,
                 out.display()
             );
         }
@@ -405,8 +405,8 @@ fn run(cli: Cli) -> Result<()> {
                 "local {} ({}): {} samples, max tracking error {:.1e} m → {}",
                 s.name,
                 opts.method.name(),
-                summary["samples"],
-                summary["constraint_max"].as_f64().unwrap_or(f64::NAN),
+                summary.samples,
+                summary.constraint_max,
                 out.display()
             );
         }
@@ -443,10 +443,10 @@ fn run(cli: Cli) -> Result<()> {
             let summary = dexplore::commands::sweep(&cfg, scorer.as_deref(), &out)?;
             eprintln!(
                 "sweep: {} points, {} converged, {} on the front, {:.2} points/s → {}",
-                summary["points"],
-                summary["converged"],
-                summary["front"],
-                summary["points_per_second"].as_f64().unwrap_or(0.0),
+                summary.points,
+                summary.converged,
+                summary.front,
+                summary.points_per_second,
                 out.display()
             );
         }
@@ -455,8 +455,8 @@ fn run(cli: Cli) -> Result<()> {
             eprintln!(
                 "merged {} shards: {} points, {} on the front → {}",
                 shards.len(),
-                summary["points"],
-                summary["front"],
+                summary.points,
+                summary.front,
                 out.display()
             );
         }

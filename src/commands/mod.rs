@@ -13,7 +13,7 @@ pub use bench::{BenchRow, bench, bench_table, cpu_peak, flops_per_config};
 pub use map::{MapConfig, MapSummary, map, write_map};
 pub use measures::{MeasuresReport, measures};
 pub use motion::{
-    Motion, MotionRows, local_command, motion_rows, perturbation, recompute_kkt, rrokm_command, run_local, run_rrokm,
+    Motion, MotionRows, MotionSummary, local_command, motion_rows, perturbation, recompute_kkt, rrokm_command, run_local, run_rrokm,
     start_configuration, write_motion,
 };
 pub use reproduce::{Experiment, reproduce};
@@ -22,7 +22,7 @@ pub use rrodm::{
     solve_rrodm, solve_rrodm_with, write_rrodm,
 };
 pub use study::{StudyOutcome, StudyProblem, seeding_study, study_problems};
-pub use sweep::{FRONT, SweepConfig, SweepIdentity, SweepPlan, check_sweep, merge, read_rows, sweep};
+pub use sweep::{FRONT, SweepConfig, SweepIdentity, SweepPlan, SweepSummary, check_sweep, merge, read_rows, sweep};
 
 use crate::robot::{Robot, builtin, builtin_names};
 

@@ -13,7 +13,6 @@ use crate::resolve::task::{coordinates, desired_coordinates};
 use crate::robot::{Robot, Task};
 use crate::scenario::{Initial, Method, Scenario};
 use nalgebra::DVector;
-use serde_json::json;
 use std::path::Path;
 
 /// A resolved motion: joint values at the sample times, with solver figures.
@@ -167,8 +166,51 @@ pub fn perturbation(robot: &Robot, s: &Scenario, m: &Motion, scale: &[f64]) -> V
         .collect()
 }
 
+/// The `summary.json` of a kinematic motion (RROKM or a local method). NaN is written null.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct MotionSummary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Robot name.
+    pub robot: String,
+    /// `rrokm` or the local method's name.
+    pub method: String,
+    /// The measure optimized (RROKM) or followed, if any.
+    pub objective: Option<String>,
+    /// Path samples.
+    pub samples: usize,
+    /// Path duration (s).
+    pub duration_s: f64,
+    /// Solve time (s), start search excluded.
+    pub seconds: f64,
+    /// `seconds` per path interval.
+    pub seconds_per_sample: f64,
+    /// How the start was found (optimal starts).
+    pub start: Option<StartReport>,
+    /// The first configuration (rad or m).
+    pub start_q: Vec<f64>,
+    /// SQP iterations over all samples.
+    pub iterations_total: usize,
+    /// Most SQP iterations at one sample.
+    pub iterations_max: Option<usize>,
+    /// Mean SQP iterations per sample after the start (NaN for local methods).
+    pub iterations_mean: f64,
+    /// KKT residual at the start.
+    pub kkt_start: Option<f64>,
+    /// Largest KKT residual after the start (NaN for local methods).
+    pub kkt_max_after_start: f64,
+    /// Largest joint rate (rad/s or m/s).
+    pub joint_rate_max: f64,
+    /// Largest task error along the path (m).
+    pub constraint_max: f64,
+    /// Largest and mean cond(J) (M2).
+    pub cond_j_max: f64,
+    /// Mean cond(J).
+    pub cond_j_mean: f64,
+}
+
 /// Writes trajectory.csv, summary.json and the plots of a motion into `dir`.
-pub fn write_motion(s: &Scenario, m: &Motion, dir: &Path) -> Result<serde_json::Value> {
+pub fn write_motion(s: &Scenario, m: &Motion, dir: &Path) -> Result<MotionSummary> {
     let robot = &s.robot;
     let rows = motion_rows(robot, s, m);
     let (n, dim) = (robot.dof(), robot.task_dim());
@@ -276,27 +318,31 @@ pub fn write_motion(s: &Scenario, m: &Motion, dir: &Path) -> Result<serde_json::
     } else {
         m.qd.iter().flatten().map(|v| v.abs()).fold(0.0, f64::max)
     };
-    let summary = json!({
-        "scenario": s.name,
-        "robot": robot.name,
-        "method": m.method,
-        "objective": m.objective.map(|o| o.name()),
-        "samples": t.len(),
-        "duration_s": s.path.duration,
-        "seconds": m.seconds,
-        "seconds_per_sample": m.seconds / (t.len().max(2) - 1) as f64,
-        "start": m.start,
-        "start_q": m.q[0],
-        "iterations_total": m.iterations.iter().sum::<usize>(),
-        "iterations_max": m.iterations.iter().copied().max(),
-        "iterations_mean": if with_sqp { m.iterations.iter().skip(1).sum::<usize>() as f64 / (t.len() - 1) as f64 } else { f64::NAN },
-        "kkt_start": m.kkt.first(),
-        "kkt_max_after_start": if with_sqp { later(&m.kkt) } else { f64::NAN },
-        "joint_rate_max": rate,
-        "constraint_max": rows.error.iter().copied().fold(0.0, f64::max),
-        "cond_j_max": rows.measures.iter().map(|k| k.m2).fold(0.0, f64::max),
-        "cond_j_mean": rows.measures.iter().map(|k| k.m2).sum::<f64>() / t.len() as f64,
-    });
+    let summary = MotionSummary {
+        scenario: s.name.clone(),
+        robot: robot.name.clone(),
+        method: m.method.clone(),
+        objective: m.objective.map(|o| o.name().to_string()),
+        samples: t.len(),
+        duration_s: s.path.duration,
+        seconds: m.seconds,
+        seconds_per_sample: m.seconds / (t.len().max(2) - 1) as f64,
+        start: m.start.clone(),
+        start_q: m.q[0].clone(),
+        iterations_total: m.iterations.iter().sum::<usize>(),
+        iterations_max: m.iterations.iter().copied().max(),
+        iterations_mean: if with_sqp {
+            m.iterations.iter().skip(1).sum::<usize>() as f64 / (t.len() - 1) as f64
+        } else {
+            f64::NAN
+        },
+        kkt_start: m.kkt.first().copied(),
+        kkt_max_after_start: if with_sqp { later(&m.kkt) } else { f64::NAN },
+        joint_rate_max: rate,
+        constraint_max: rows.error.iter().copied().fold(0.0, f64::max),
+        cond_j_max: rows.measures.iter().map(|k| k.m2).fold(0.0, f64::max),
+        cond_j_mean: rows.measures.iter().map(|k| k.m2).sum::<f64>() / t.len() as f64,
+    };
     write_json(&dir.join("summary.json"), &summary)?;
     Ok(summary)
 }
@@ -307,7 +353,7 @@ pub fn rrokm_command(
     objective: Option<Measure>,
     ev: &dyn Evaluator,
     out: &Output,
-) -> Result<serde_json::Value> {
+) -> Result<MotionSummary> {
     let dir = StagedDir::new(out, "rrokm")?;
     let m = run_rrokm(s, objective, ev)?;
     let summary = write_motion(s, &m, dir.path())?;
@@ -316,7 +362,7 @@ pub fn rrokm_command(
 }
 
 /// `dexplore local`: runs and writes, atomically.
-pub fn local_command(s: &Scenario, opts: &LocalOptions, ev: &dyn Evaluator, out: &Output) -> Result<serde_json::Value> {
+pub fn local_command(s: &Scenario, opts: &LocalOptions, ev: &dyn Evaluator, out: &Output) -> Result<MotionSummary> {
     let dir = StagedDir::new(out, "local")?;
     let m = run_local(s, opts, ev)?;
     let summary = write_motion(s, &m, dir.path())?;

@@ -903,7 +903,7 @@ fn run_sweep(
     continuation: bool,
     scorer: Option<&dyn crate::explore::rollout::RolloutScorer>,
     rel: &str,
-) -> Result<(PathBuf, serde_json::Value)> {
+) -> Result<(PathBuf, super::SweepSummary)> {
     let cfg = super::SweepConfig {
         scenario: crate::scenario::builtin_scenario(scenario).expect("built-in"),
         grid: crate::explore::sweep::Grid::parse(grid)?,
@@ -918,7 +918,7 @@ fn run_sweep(
 }
 
 /// Where the thesis's weights (every multiplier 1) sit among a sweep's points.
-fn placement(s: &mut String, d: &Path, summary: &serde_json::Value) -> Result<()> {
+fn placement(s: &mut String, d: &Path, summary: &super::SweepSummary) -> Result<()> {
     let (_, rows) = super::read_rows(&d.join("points.csv"))?;
     let (_, front) = super::read_rows(&d.join("pareto.csv"))?;
     let num = |r: &std::collections::BTreeMap<String, String>, k: &str| {
@@ -929,7 +929,7 @@ fn placement(s: &mut String, d: &Path, summary: &serde_json::Value) -> Result<()
         .iter()
         .filter(|r| r["converged"] == "true" && r.get("certificate").map(String::as_str) == Some("local minimum"))
         .collect();
-    let Some(id) = summary["thesis_point"].as_u64() else {
+    let Some(id) = summary.thesis_point else {
         writeln!(s, "The grid does not hold the thesis's weights.").ok();
         return Ok(());
     };
@@ -1018,7 +1018,7 @@ fn sweep_section(ctx: &Context) -> Result<String> {
              (the front is taken over those), {} on the front, in {:.1} s. \
              Files: `sweep/{tag}/points.csv`, `pareto.csv`, `summary.json`.\n\n\
              ![front](sweep/{tag}/pareto_track_rms_torque_sq.png)\n",
-            sum["points"], sum["converged"], sum["certified"], sum["front"], secs
+            sum.points, sum.converged, sum.certified, sum.front, secs
         )
         .ok();
         placement(&mut s, &d, &sum)?;
@@ -1052,9 +1052,9 @@ fn sweep_section(ctx: &Context) -> Result<String> {
         writeln!(
             s,
             "| {tag} | `{grid}` | {mode} | {} | {} | {secs:.1} | {:.2} |",
-            sum["points"],
-            sum["converged"],
-            sum["points"].as_f64().unwrap_or(0.0) / secs.max(1e-9)
+            sum.points,
+            sum.converged,
+            sum.points as f64 / secs.max(1e-9)
         )
         .ok();
     }

@@ -203,7 +203,7 @@ pub fn acceleration_perturbation(s: &Scenario, samples: &[RrodmSample], scale: &
 }
 
 /// Writes trajectory.csv, summary.json and the plots of a solved RRODM scenario into `dir`.
-pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_json::Value> {
+pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<()> {
     let robot = &s.robot;
     let (n, dim) = (robot.dof(), robot.task_dim());
     let r0 = s.path.reference_orientation();
@@ -366,23 +366,22 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<serde_js
         "q0": r.q0,
         "samples": r.samples.len(),
     });
-    write_json(&dir.join("summary.json"), &summary)?;
-    Ok(summary)
+    write_json(&dir.join("summary.json"), &summary)
 }
 
-/// `dexplore rrodm`: solves and writes, atomically.
+/// `dexplore rrodm`: solves and writes, atomically; the solve it wrote.
 pub fn rrodm_command(
     s: &Scenario,
     q_scale: Option<f64>,
     ev: &dyn Evaluator,
     seeding: Option<&dyn crate::explore::rollout::RolloutScorer>,
     out: &Output,
-) -> Result<serde_json::Value> {
+) -> Result<RrodmResult> {
     let options = rrodm_options(s, q_scale)?;
     let dir = StagedDir::new(out, "rrodm")?;
     let so = crate::explore::seed::RrodmSeedOptions { reference: Some(options.seed), ..Default::default() };
     let r = solve_rrodm_with(s, options, ev, seeding.map(|x| (x, &so)), &[])?;
-    let summary = write_rrodm(s, &r, dir.path())?;
+    write_rrodm(s, &r, dir.path())?;
     dir.commit()?;
-    Ok(summary)
+    Ok(r)
 }

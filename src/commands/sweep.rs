@@ -11,7 +11,6 @@ use crate::resolve::rrodm::{RrodmOptions, RrodmProblem, RrodmRun, Weights, conti
 use crate::scenario::{Initial, Method, Scenario};
 use nalgebra::DVector;
 use rayon::prelude::*;
-use serde_json::json;
 use std::collections::{BTreeMap, HashMap};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -113,8 +112,35 @@ fn objectives(rows: &[BTreeMap<String, String>]) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// A sweep's (or a merge's) `summary.json`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SweepSummary {
+    /// What was swept.
+    pub sweep: SweepIdentity,
+    /// Rows of points.csv.
+    pub points: usize,
+    /// Points where RRODM converged.
+    pub converged: usize,
+    /// Converged points certified a local minimum (the Jacobi test).
+    pub certified: usize,
+    /// Converged points with a conjugate point (stationary, not minima).
+    pub not_certified: usize,
+    /// Points on the Pareto front (certified minima only).
+    pub front: usize,
+    /// The point with every multiplier 1 (the scenario's own weights), if the grid holds it.
+    pub thesis_point: Option<usize>,
+    /// Whether that point is on the front.
+    pub thesis_on_front: Option<bool>,
+    /// Its objectives ([`FRONT`]; NaN, written null, where it is not a certified minimum).
+    pub thesis_objectives: Option<Vec<f64>>,
+    /// Wall time of the run, or the points' summed solve time for a merged or resumed sweep (s).
+    pub seconds: f64,
+    /// `points / seconds`.
+    pub points_per_second: f64,
+}
+
 /// Writes pareto.csv, the front's plots and summary.json for a folder's points.csv.
-fn finish(dir: &Path, grid: &Grid, identity: &SweepIdentity, elapsed: f64) -> Result<serde_json::Value> {
+fn finish(dir: &Path, grid: &Grid, identity: &SweepIdentity, elapsed: f64) -> Result<SweepSummary> {
     let (head, rows) = read_rows(&dir.join("points.csv"))?;
     let objs = objectives(&rows);
     let front = pareto_front(&objs);
@@ -158,19 +184,19 @@ fn finish(dir: &Path, grid: &Grid, identity: &SweepIdentity, elapsed: f64) -> Re
         rows.iter().filter_map(|r| r.get("seconds").and_then(|v| v.parse::<f64>().ok())).sum()
     };
     let thesis_on_front = thesis_row.map(|i| front.contains(&i));
-    let summary = json!({
-        "sweep": identity,
-        "points": rows.len(),
-        "converged": converged,
-        "certified": certified,
-        "not_certified": converged - certified,
-        "front": front.len(),
-        "thesis_point": thesis,
-        "thesis_on_front": thesis_on_front,
-        "thesis_objectives": thesis_row.map(|i| objs[i].clone()),
-        "seconds": elapsed,
-        "points_per_second": rows.len() as f64 / elapsed.max(1e-9),
-    });
+    let summary = SweepSummary {
+        sweep: identity.clone(),
+        points: rows.len(),
+        converged,
+        certified,
+        not_certified: converged - certified,
+        front: front.len(),
+        thesis_point: thesis,
+        thesis_on_front,
+        thesis_objectives: thesis_row.map(|i| objs[i].clone()),
+        seconds: elapsed,
+        points_per_second: rows.len() as f64 / elapsed.max(1e-9),
+    };
     write_json(&dir.join("summary.json"), &summary)?;
     Ok(summary)
 }
@@ -265,7 +291,7 @@ pub fn check_sweep(cfg: &SweepConfig) -> Result<SweepPlan<'_>> {
 }
 
 /// Runs (or resumes) a sweep into `out`.
-pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) -> Result<serde_json::Value> {
+pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) -> Result<SweepSummary> {
     let SweepPlan { base, q0, .. } = check_sweep(cfg)?;
     let s = &cfg.scenario;
     let (shard, shards) = cfg.shard;
@@ -472,7 +498,7 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
 }
 
 /// `dexplore merge`: joins shard folders into one sweep equal to the unsharded run.
-pub fn merge(out: &crate::report::Output, shards: &[PathBuf]) -> Result<serde_json::Value> {
+pub fn merge(out: &crate::report::Output, shards: &[PathBuf]) -> Result<SweepSummary> {
     if shards.is_empty() {
         return Err(Error::invalid("merge", "no shard folders given"));
     }
