@@ -8,7 +8,6 @@ use crate::explore::map::{
 use crate::report::plot::{Grid2, heatmap};
 use crate::report::{CsvWriter, Output, StagedDir, fmt_number, write_json, write_text};
 use crate::robot::Robot;
-use serde_json::json;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
@@ -51,8 +50,69 @@ pub struct MapSummary {
     pub seconds: f64,
     /// The batch backend.
     pub backend: String,
-    /// Further figures (best values, slices).
-    pub details: serde_json::Value,
+    /// Further figures of the map's kind.
+    pub details: MapDetails,
+}
+
+/// The figures of a planar or a voxel map (written flat into summary.json).
+#[derive(Clone, Debug, serde::Serialize)]
+#[serde(untagged)]
+pub enum MapDetails {
+    /// A planar 3R map.
+    Planar {
+        /// Grid cell (m).
+        cell_m: f64,
+        /// Orientations sampled per elbow branch.
+        phi_samples: usize,
+        /// The arm's link lengths (m).
+        link_lengths: [f64; 3],
+        /// The (q₂, q₃) map's cell (rad).
+        joint_cell_rad: f64,
+        /// The best value of each measure over the workspace.
+        best_over_workspace: std::collections::BTreeMap<&'static str, f64>,
+    },
+    /// A voxel map.
+    Voxel {
+        /// Voxel edge (m).
+        voxel_m: f64,
+        /// Seed of the Halton sampling.
+        seed: u64,
+        /// Largest distance of a sampled operation point from the base (m).
+        max_distance_m: f64,
+        /// The voxel of the home point.
+        home_voxel: Option<HomeVoxel>,
+        /// The polish (`--polish`): its report and the home voxel before it.
+        polish: Option<Polish>,
+    },
+}
+
+/// The voxel that holds the robot's home operation point.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct HomeVoxel {
+    /// Its integer index.
+    pub index: [i32; 3],
+    /// Its samples' figures, if any sample fell into it.
+    pub voxel: Option<VoxelBest>,
+}
+
+/// A voxel's sample count and best values.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct VoxelBest {
+    /// Samples in the voxel.
+    pub count: u64,
+    /// Best M3.
+    pub best_m3: f64,
+    /// Best cond(J).
+    pub best_cond_j: f64,
+}
+
+/// What `--polish` did.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Polish {
+    /// The polish's report.
+    pub report: crate::explore::map::PolishReport,
+    /// The home voxel as sampled, before the polish.
+    pub home_voxel_before: Option<HomeVoxel>,
 }
 
 impl MapConfig {
@@ -173,13 +233,13 @@ pub fn write_map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, dir: &Path)
             cells,
             seconds: start.elapsed().as_secs_f64(),
             backend: ev.describe(),
-            details: json!({
-                "cell_m": opts.cell,
-                "phi_samples": opts.phi_samples,
-                "link_lengths": map.lengths,
-                "joint_cell_rad": jm.dx,
-                "best_over_workspace": MapMeasure::ALL.iter().map(|m| (m.name(), best(*m))).collect::<std::collections::BTreeMap<_, _>>(),
-            }),
+            details: MapDetails::Planar {
+                cell_m: opts.cell,
+                phi_samples: opts.phi_samples,
+                link_lengths: map.lengths,
+                joint_cell_rad: jm.dx,
+                best_over_workspace: MapMeasure::ALL.iter().map(|m| (m.name(), best(*m))).collect(),
+            },
         }
     } else {
         let opts = VoxelMapOptions { voxel: cfg.cell.unwrap_or(0.05), samples: cfg.samples, seed: cfg.seed };
@@ -195,13 +255,13 @@ pub fn write_map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, dir: &Path)
             cells: map.voxels.len(),
             seconds: start.elapsed().as_secs_f64(),
             backend: ev.describe(),
-            details: json!({
-                "voxel_m": map.voxel,
-                "seed": opts.seed,
-                "max_distance_m": map.max_distance,
-                "home_voxel": home_voxel,
-                "polish": polished.map(|p| json!({"report": p, "home_voxel_before": sampled_home})),
-            }),
+            details: MapDetails::Voxel {
+                voxel_m: map.voxel,
+                seed: opts.seed,
+                max_distance_m: map.max_distance,
+                home_voxel,
+                polish: polished.map(|report| Polish { report, home_voxel_before: sampled_home }),
+            },
         }
     };
     write_json(&dir.join("summary.json"), &summary)?;
@@ -209,11 +269,13 @@ pub fn write_map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, dir: &Path)
 }
 
 /// The voxel holding the robot's home operation point: index, count, best M3 and cond(J).
-fn home_voxel(robot: &Robot, map: &VoxelMap) -> Option<serde_json::Value> {
+fn home_voxel(robot: &Robot, map: &VoxelMap) -> Option<HomeVoxel> {
     robot.home.as_ref().map(|h| {
         let p = crate::kinematics::forward(robot, h).tool.pos;
-        let idx = map.index_of([p.x, p.y, p.z]);
-        json!({ "index": idx, "voxel": map.voxels.get(&idx).map(|v| json!({"count": v.count, "best_m3": v.best[2], "best_cond_j": v.best[1]})) })
+        let index = map.index_of([p.x, p.y, p.z]);
+        let voxel =
+            map.voxels.get(&index).map(|v| VoxelBest { count: v.count, best_m3: v.best[2], best_cond_j: v.best[1] });
+        HomeVoxel { index, voxel }
     })
 }
 

@@ -186,6 +186,13 @@ fn maps(ctx: &Context) -> Result<String> {
     s +=
         "| best M3 over the self-motion | cond(J) over (q2, q3) | best cond(M) over the self-motion |\n|---|---|---|\n";
     s += "| ![](maps/planar3/map_m3.png) | ![](maps/planar3/joint_map_cond_j.png) | ![](maps/planar3/map_cond_m.png) |\n\n";
+    let super::MapDetails::Voxel { max_distance_m: max_distance, home_voxel, polish: Some(polish), .. } = &sr.details
+    else {
+        return Err(crate::Error::invalid("reproduce", "the REDIESTRO map is not a polished voxel map"));
+    };
+    let report = &polish.report;
+    let before = polish.home_voxel_before.as_ref().and_then(|h| h.voxel);
+    let after = home_voxel.as_ref().and_then(|h| h.voxel);
     writeln!(
         s,
         "**rediestro**: {} configurations (Halton over [−π, π]⁷) binned into {} reachable 5 cm voxels, sampled and polished in {:.1} s; \
@@ -199,19 +206,19 @@ fn maps(ctx: &Context) -> Result<String> {
         sr.configurations,
         sr.cells,
         sr.seconds,
-        sr.details["max_distance_m"].as_f64().unwrap_or(f64::NAN),
-        sr.details["polish"]["home_voxel_before"]["voxel"]["count"],
-        sr.details["polish"]["home_voxel_before"]["voxel"]["best_cond_j"].as_f64().unwrap_or(f64::NAN),
-        sr.details["polish"]["home_voxel_before"]["voxel"]["best_m3"].as_f64().unwrap_or(f64::NAN),
-        sr.details["polish"]["report"]["passes"].as_u64().unwrap_or(1).saturating_sub(1),
-        sr.details["polish"]["report"]["solves"],
-        sr.details["polish"]["report"]["improved"],
-        sr.details["polish"]["report"]["voxels"],
-        100.0 * sr.details["polish"]["report"]["median_gain"].as_f64().unwrap_or(f64::NAN),
-        sr.details["polish"]["report"]["from_neighbour"],
-        sr.details["polish"]["report"]["failed"],
-        sr.details["home_voxel"]["voxel"]["best_cond_j"].as_f64().unwrap_or(f64::NAN),
-        sr.details["home_voxel"]["voxel"]["best_m3"].as_f64().unwrap_or(f64::NAN),
+        max_distance,
+        before.map_or(0, |v| v.count),
+        before.map_or(f64::NAN, |v| v.best_cond_j),
+        before.map_or(f64::NAN, |v| v.best_m3),
+        report.passes.saturating_sub(1),
+        report.solves,
+        report.improved,
+        report.voxels,
+        100.0 * report.median_gain,
+        report.from_neighbour,
+        report.failed,
+        after.map_or(f64::NAN, |v| v.best_cond_j),
+        after.map_or(f64::NAN, |v| v.best_m3),
     )
     .ok();
     s += "| best M3, x–z plane through the base | best cond(J), layer of the home point | best cond(M), x–z plane |\n|---|---|---|\n";
