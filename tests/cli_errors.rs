@@ -99,6 +99,15 @@ fn malformed_toml() {
     fails_with(&["measures", "--robot", data("bad_unknown_key.toml").to_str().unwrap(), "--q-rad", "0"], "alpah");
 }
 
+/// Found by fuzzing (fuzz/fuzz_targets/urdf.rs): an unbound namespace prefix made the XML
+/// reader under urdf-rs panic; it is a one-line error naming the file.
+#[test]
+fn urdf_with_an_unbound_namespace_prefix() {
+    let file = data("fuzz_unbound_prefix.urdf");
+    fails_with(&["measures", "--robot", file.to_str().unwrap(), "--q-rad", "0"], "malformed XML");
+    fails_with(&["measures", "--robot", file.to_str().unwrap(), "--q-rad", "0"], "fuzz_unbound_prefix.urdf");
+}
+
 #[test]
 fn urdf_with_a_loop() {
     fails_with(&["measures", "--robot", data("bad_loop.urdf").to_str().unwrap(), "--q-rad", "0,0"], "loop");

@@ -7,6 +7,41 @@ use nalgebra::{Matrix3, Rotation3, Vector3};
 use std::collections::HashMap;
 use std::path::Path;
 
+thread_local! {
+    /// Set while this thread parses URDF text, so that the panic hook stays silent there.
+    static PARSING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// urdf-rs's parse of `text`, with a panic inside it (its XML reader, RustyXML, panics on an
+/// unbound namespace prefix such as `xmlns:xmlns="…"`; found by fuzz/fuzz_targets/urdf.rs) turned
+/// into an error, and no panic message printed.
+fn read_xml(text: &str) -> std::result::Result<urdf_rs::Robot, String> {
+    static QUIET: std::sync::Once = std::sync::Once::new();
+    QUIET.call_once(|| {
+        let default = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !PARSING.with(|p| p.get()) {
+                default(info);
+            }
+        }));
+    });
+    PARSING.with(|p| p.set(true));
+    let parsed = std::panic::catch_unwind(|| urdf_rs::read_from_string(text));
+    PARSING.with(|p| p.set(false));
+    match parsed {
+        Ok(Ok(robot)) => Ok(robot),
+        Ok(Err(e)) => Err(super::dh::one_line(&e.to_string())),
+        Err(panic) => {
+            let what = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "the XML reader failed".into());
+            Err(format!("malformed XML: {what}"))
+        }
+    }
+}
+
 /// Reads a URDF robot: the chain from the root to `tip` (default: the last link in the file).
 ///
 /// Revolute, continuous and prismatic joints move; fixed joints are folded into the transforms
@@ -17,7 +52,7 @@ use std::path::Path;
 /// task fewer joints can serve) below.
 pub(crate) fn parse_urdf(text: &str, path: &Path, tip: Option<&str>) -> Result<Robot> {
     let bad = |reason: String| Error::RobotFile { path: path.into(), reason };
-    let urdf = urdf_rs::read_from_string(text).map_err(|e| bad(super::dh::one_line(&e.to_string())))?;
+    let urdf = read_xml(text).map_err(bad)?;
     let link_index: HashMap<&str, usize> = urdf.links.iter().enumerate().map(|(i, l)| (l.name.as_str(), i)).collect();
     if link_index.len() != urdf.links.len() {
         return Err(bad("two links share a name".into()));
