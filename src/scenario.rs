@@ -29,6 +29,7 @@ pub enum Initial {
 
 /// How the motion is resolved.
 #[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)] // one per scenario: its size does not matter
 pub enum Method {
     /// RROKM (§3.2.2).
     Rrokm(RrokmOptions),

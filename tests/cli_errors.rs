@@ -60,7 +60,7 @@ fn measures_at_a_singularity_writes_null_condition_number() {
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert!(v["m2"].is_null(), "M2 at a singularity is +inf, written null");
-    assert_eq!(v["m1"].as_f64().unwrap().abs() < 1e-12, true);
+    assert!(v["m1"].as_f64().unwrap().abs() < 1e-12);
     assert_eq!(v["m3"].as_f64().unwrap(), 0.0);
     assert!(v["m4"].as_f64().unwrap().abs() < 1e-12);
 }

@@ -249,7 +249,8 @@ fn an_unlimited_prismatic_joint_does_not_bound_the_reach() {
     let q = [0.3, 3.0, -0.4];
     let start = dexplore::kinematics::forward(&robot, &q).tool;
     assert!(start.pos.norm() > 2.0, "the joint extends the arm beyond the old ±1 m bound");
-    let path = dexplore::trajectory::TaskPath::line(start.pos, start.pos + Vector3::new(0.0, 0.02, 0.01), start.rot, 1.0);
+    let path =
+        dexplore::trajectory::TaskPath::line(start.pos, start.pos + Vector3::new(0.0, 0.02, 0.01), start.rot, 1.0);
     let times: Vec<f64> = (0..=10).map(|k| k as f64 / 10.0).collect();
     let run = dexplore::resolve::rrokm::rrokm(&robot, &path, &times, &q, &Default::default()).unwrap();
     let last = run.samples.last().unwrap();

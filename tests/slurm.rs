@@ -31,9 +31,8 @@ fn tmp(tag: &str) -> PathBuf {
 
 /// A program on PATH or in /usr/sbin (where Debian puts the daemons).
 fn found(program: &str) -> bool {
-    let on_path = std::env::var_os("PATH")
-        .map(|p| std::env::split_paths(&p).any(|d| d.join(program).is_file()))
-        .unwrap_or(false);
+    let on_path =
+        std::env::var_os("PATH").map(|p| std::env::split_paths(&p).any(|d| d.join(program).is_file())).unwrap_or(false);
     on_path || Path::new("/usr/sbin").join(program).is_file()
 }
 
@@ -153,11 +152,10 @@ fn logs(out: &Path) -> String {
 
 #[test]
 fn an_array_job_with_a_cancelled_task_merges_to_the_unsharded_front() {
-    let missing: Vec<&str> =
-        ["munged", "slurmctld", "slurmd", "sbatch", "squeue", "scontrol", "scancel", "sinfo"]
-            .into_iter()
-            .filter(|p| !found(p))
-            .collect();
+    let missing: Vec<&str> = ["munged", "slurmctld", "slurmd", "sbatch", "squeue", "scontrol", "scancel", "sinfo"]
+        .into_iter()
+        .filter(|p| !found(p))
+        .collect();
     if !missing.is_empty() {
         let msg = format!("Slurm not installed ({} not found): apt-get install slurm-wlm munge", missing.join(", "));
         assert!(std::env::var("DEXPLORE_REQUIRE_SLURM").as_deref() != Ok("1"), "{msg} (DEXPLORE_REQUIRE_SLURM=1)");

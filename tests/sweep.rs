@@ -125,14 +125,30 @@ fn shards_merged_equal_the_unsharded_run() {
     let bad = bin().args(["merge", "--out", m3.to_str().unwrap(), a.to_str().unwrap(), cut.to_str().unwrap()]).output();
     let bad = bad.unwrap();
     let err = String::from_utf8_lossy(&bad.stderr);
-    assert!(!bad.status.success() && err.contains(&format!("{} (shard 1/2) holds 1 of its 3 points", cut.display())), "{err}");
+    assert!(
+        !bad.status.success() && err.contains(&format!("{} (shard 1/2) holds 1 of its 3 points", cut.display())),
+        "{err}"
+    );
     assert!(!m3.exists());
     // A shard given twice, and a shard of another grid, are named.
     let (a_s, m3_s) = (a.to_str().unwrap(), m3.to_str().unwrap());
     fails(&["merge", "--out", m3_s, a_s, a_s], &format!("{a_s}: shard 0/2 given twice"));
     let other = tmp("othergrid");
-    run(&["sweep", "--scenario", "planar-rrodm", "--grid", "q=1:3:2", "--shard", "1/2", "--out", other.to_str().unwrap()]);
-    fails(&["merge", "--out", m3_s, a_s, other.to_str().unwrap()], &format!("{} is a shard of another sweep", other.display()));
+    run(&[
+        "sweep",
+        "--scenario",
+        "planar-rrodm",
+        "--grid",
+        "q=1:3:2",
+        "--shard",
+        "1/2",
+        "--out",
+        other.to_str().unwrap(),
+    ]);
+    fails(
+        &["merge", "--out", m3_s, a_s, other.to_str().unwrap()],
+        &format!("{} is a shard of another sweep", other.display()),
+    );
     assert!(!m3.exists());
     // A shard as the output (merge --out A A B) is refused and left whole, even with --force;
     // so is a second merge into the first one's folder without --force.
@@ -234,7 +250,8 @@ fn bad_sweeps_are_refused() {
     // Points are dealt to shards by the first dimension: a shard that would own none is refused.
     fails(&["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--shard", "0/3", "--out", o], "at most 2 shards");
     // --check checks and plans without writing: (q = 1, 3) × (r = 0.5, 1, 2) in 2 shards of 3.
-    let check = bin().args(["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--shard", "1/2", "--check"]).output();
+    let check =
+        bin().args(["sweep", "--scenario", "planar-rrodm", "--grid", GRID, "--shard", "1/2", "--check"]).output();
     let check = check.unwrap();
     assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stderr));
     assert!(String::from_utf8_lossy(&check.stdout).contains("6 points in 2 shard(s) owning 3, 3 points"));

@@ -11,7 +11,8 @@ fuzz_target!(|data: &[u8]| {
     let scenario = parts.next().unwrap_or_default();
     let robot = parts.next().unwrap_or_default();
     let csv = parts.next().unwrap_or_default();
-    for (name, bytes) in [("scenario.toml", scenario), ("robot.toml", robot), ("robot.urdf", robot), ("path.csv", csv)] {
+    for (name, bytes) in [("scenario.toml", scenario), ("robot.toml", robot), ("robot.urdf", robot), ("path.csv", csv)]
+    {
         std::fs::write(dir.join(name), bytes).unwrap();
     }
     if let Ok(s) = dexplore::scenario::load_scenario(dir.join("scenario.toml").to_str().unwrap()) {

@@ -80,7 +80,7 @@ impl Evaluator for CpuEvaluator {
 /// Checks a batch: whole rows of n finite values.
 pub(crate) fn check_batch(robot: &Robot, qs: &[f64]) -> Result<()> {
     let n = robot.dof();
-    if qs.len() % n != 0 {
+    if !qs.len().is_multiple_of(n) {
         return Err(crate::Error::Dimension {
             what: format!("batch of {}-joint configurations", n),
             expected: qs.len().div_ceil(n) * n,

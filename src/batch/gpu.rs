@@ -567,7 +567,7 @@ impl crate::explore::rollout::RolloutScorer for GpuEvaluator {
     ) -> Result<Vec<crate::explore::rollout::RolloutScore>> {
         use crate::explore::rollout::RolloutScore;
         let k = problem.coefficients();
-        if coefs.is_empty() || coefs.len() % k != 0 {
+        if coefs.is_empty() || !coefs.len().is_multiple_of(k) {
             return Err(Error::Dimension {
                 what: "rollout coefficient batch".into(),
                 expected: coefs.len().div_ceil(k).max(1) * k,

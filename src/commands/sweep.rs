@@ -77,9 +77,12 @@ fn header(grid: &Grid) -> Vec<String> {
     h
 }
 
+/// A CSV row as a map from column name to text.
+pub type Row = BTreeMap<String, String>;
+
 /// Reads the complete rows of a points.csv (a line without its newline is dropped: it was cut
 /// by a kill), as maps from column to text.
-pub fn read_rows(path: &Path) -> Result<(Vec<String>, Vec<BTreeMap<String, String>>)> {
+pub fn read_rows(path: &Path) -> Result<(Vec<String>, Vec<Row>)> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let mut lines: Vec<&str> = text.split_inclusive('\n').filter(|l| l.ends_with('\n')).map(|l| l.trim_end()).collect();
     if lines.is_empty() {
@@ -380,7 +383,9 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
     let mut solved: HashMap<usize, Vec<DVector<f64>>> = HashMap::new();
     let file = Mutex::new(file);
     for level in &levels {
-        let results: Vec<Result<Option<(usize, Vec<DVector<f64>>)>>> = level
+        // Per point: its id and solved nodes (None where it did not converge).
+        type Solved = Option<(usize, Vec<DVector<f64>>)>;
+        let results: Vec<Result<Solved>> = level
             .par_iter()
             .map(|&p| {
                 let is_owned = grid.owner(p, shards) == shard;
@@ -510,12 +515,11 @@ pub fn merge(out: &crate::report::Output, shards: &[PathBuf]) -> Result<SweepSum
         let text = std::fs::read_to_string(d.join("sweep.json")).map_err(|e| Error::io(d.join("sweep.json"), e))?;
         let id: SweepIdentity =
             serde_json::from_str(&text).map_err(|e| Error::invalid(d.display().to_string(), e.to_string()))?;
-        if let Some(first) = &identity {
-            if (first.scenario.clone(), first.grid.clone(), first.continuation, first.gpu_seeds, first.shards)
+        if let Some(first) = &identity
+            && (first.scenario.clone(), first.grid.clone(), first.continuation, first.gpu_seeds, first.shards)
                 != (id.scenario.clone(), id.grid.clone(), id.continuation, id.gpu_seeds, id.shards)
-            {
-                return Err(Error::invalid("merge", format!("{} is a shard of another sweep", d.display())));
-            }
+        {
+            return Err(Error::invalid("merge", format!("{} is a shard of another sweep", d.display())));
         }
         if id.shard >= seen.len().max(id.shards) || seen.get(id.shard).copied().unwrap_or(false) {
             return Err(Error::invalid(

@@ -444,7 +444,8 @@ pub fn voxel_map(robot: &Robot, ev: &dyn Evaluator, opts: &VoxelMapOptions) -> R
     let halton = Halton::new(n, opts.seed);
     let chunk = 1u64 << 16;
     // Per voxel: count and, per measure, (value, sample index).
-    let mut acc: HashMap<[i32; 3], (u64, [(f64, u64); 6])> = HashMap::new();
+    type Acc = (u64, [(f64, u64); 6]);
+    let mut acc: HashMap<[i32; 3], Acc> = HashMap::new();
     let bar = progress(opts.samples, "voxel map: sampling");
     let mut max_distance = 0.0f64;
     let inv = 1.0 / opts.voxel;
@@ -680,14 +681,13 @@ pub fn polish(robot: &Robot, map: &mut VoxelMap) -> Result<PolishReport> {
                 for d in 0..27 {
                     let o = [d / 9 - 1, d / 3 % 3 - 1, d % 3 - 1];
                     let nb = [k[0] + o[0], k[1] + o[1], k[2] + o[2]];
-                    if let Some(&u) = slot.get(&nb) {
-                        if u != i
-                            && improved[u]
-                            && best(u) > best(i) * (1.0 + PROPAGATE_GAIN)
-                            && top.is_none_or(|t| best(u) > best(t))
-                        {
-                            top = Some(u);
-                        }
+                    if let Some(&u) = slot.get(&nb)
+                        && u != i
+                        && improved[u]
+                        && best(u) > best(i) * (1.0 + PROPAGATE_GAIN)
+                        && top.is_none_or(|t| best(u) > best(t))
+                    {
+                        top = Some(u);
                     }
                 }
                 top.map(|u| (i, map.voxels[&keys[u]].best_m3_q.clone()))

@@ -229,7 +229,7 @@ impl RolloutScorer for CpuRollouts {
 
     fn score(&self, problem: &RolloutProblem, coefs: &[f64]) -> Result<Vec<RolloutScore>> {
         let k = problem.coefficients();
-        if coefs.len() % k != 0 {
+        if !coefs.len().is_multiple_of(k) {
             return Err(Error::Dimension {
                 what: "rollout coefficient batch".into(),
                 expected: coefs.len().div_ceil(k) * k,

@@ -208,7 +208,7 @@ pub fn rrodm_seeds(
     segments: usize,
     scorer: &dyn crate::explore::rollout::RolloutScorer,
     opts: &RrodmSeedOptions,
-) -> Result<(Vec<(String, Vec<nalgebra::DVector<f64>>)>, RrodmSeedReport)> {
+) -> Result<(Vec<crate::resolve::rrodm::Guess>, RrodmSeedReport)> {
     use crate::explore::rollout::RolloutProblem;
     let t = std::time::Instant::now();
     let steps = segments * opts.steps_per_segment;

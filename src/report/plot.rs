@@ -346,6 +346,7 @@ pub fn stick_figures(path: &Path, title: &str, arms: &[Vec<(f64, f64)>], desired
 }
 
 /// A scatter plot coloured by a third value, with optional marked points (label, x, y).
+#[allow(clippy::too_many_arguments)]
 pub fn scatter(
     path: &Path,
     title: &str,

@@ -673,6 +673,9 @@ pub fn rrodm(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &Rro
     rrodm_with(robot, path, q0, qd0, opts, &[], 1, true)
 }
 
+/// A labelled node guess for the TPBVP (the nodes z = (y, λ) at the shooting times).
+pub type Guess = (String, Vec<DVector<f64>>);
+
 /// [`rrodm`] from given node guesses first (labelled and ranked; e.g. a solved neighbour in a
 /// weight sweep, or GPU seeds): they are tried in order by Newton alone until `accept` have
 /// converged, and the converged solution with the lowest P wins; if none converges, the
@@ -684,7 +687,7 @@ pub fn rrodm_with(
     q0: &[f64],
     qd0: &[f64],
     opts: &RrodmOptions,
-    guesses: &[(String, Vec<DVector<f64>>)],
+    guesses: &[Guess],
     accept: usize,
     fallback: bool,
 ) -> Result<RrodmRun> {
@@ -917,6 +920,9 @@ pub const HALVINGS: u32 = 3;
 /// Continuation in S from `guess`: Newton at S × m for each m of `opts.tracking_continuation`
 /// until one converges, then [`weight_homotopy`] back to the requested weights. Returns the
 /// solution, the steps and the m that worked.
+/// A solve by continuation: the solution, its steps (label, Newton iterations) and the last multiplier.
+type Continued = (crate::solver::ShootingSolution, Vec<(String, usize)>, f64);
+
 fn tracking_continuation(
     robot: &Robot,
     path: &TaskPath,
@@ -925,7 +931,7 @@ fn tracking_continuation(
     opts: &RrodmOptions,
     times: &[f64],
     guess: Vec<DVector<f64>>,
-) -> Result<(crate::solver::ShootingSolution, Vec<(String, usize)>, f64)> {
+) -> Result<Continued> {
     let mut last = Error::invalid("continuation in S", "no multipliers given");
     for &m in &opts.tracking_continuation {
         let w = Weights { s: opts.weights.s.iter().map(|x| x * m).collect(), ..opts.weights.clone() };
@@ -1334,7 +1340,7 @@ pub fn integrate(t: &[f64], y: &[f64]) -> f64 {
         return 0.0;
     }
     let h = (t[k - 1] - t[0]) / (k - 1) as f64;
-    if (k - 1) % 2 == 0 {
+    if (k - 1).is_multiple_of(2) {
         let mut s = y[0] + y[k - 1];
         for i in 1..k - 1 {
             s += if i % 2 == 1 { 4.0 * y[i] } else { 2.0 * y[i] };

@@ -42,7 +42,7 @@ impl SampleProblem<'_> {
     }
 
     /// The point's objective, gradient, constraint and its Jacobian from a [`KinematicPoint`].
-    fn from_point(&self, kp: &KinematicPoint) -> Result<NlpPoint> {
+    fn nlp_point(&self, kp: &KinematicPoint) -> Result<NlpPoint> {
         let km = KinematicMeasures::of(&kp.j);
         let grad = measure_gradient_from(&kp.j, &kp.dj, self.measure)? * self.sign();
         Ok(NlpPoint { f: self.sign() * km.get(self.measure), grad, c: kp.e.clone(), jac: kp.de.clone() })
@@ -62,7 +62,7 @@ impl Nlp for SampleProblem<'_> {
     }
 
     fn point(&self, x: &DVector<f64>) -> Result<NlpPoint> {
-        self.from_point(&kinematic_point(self.robot, x.as_slice(), &self.target))
+        self.nlp_point(&kinematic_point(self.robot, x.as_slice(), &self.target))
     }
 
     fn bounds(&self) -> Option<(DVector<f64>, DVector<f64>)> {

@@ -226,10 +226,10 @@ impl Robot {
         if !self.base.is_finite() || self.gravity.iter().any(|g| !g.is_finite()) {
             return Err(bad("non-finite base transform or gravity".into()));
         }
-        if let Some(l) = self.characteristic_length {
-            if !(l.is_finite() && l > 0.0) {
-                return Err(bad(format!("characteristic length must be positive, got {l}")));
-            }
+        if let Some(l) = self.characteristic_length
+            && !(l.is_finite() && l > 0.0)
+        {
+            return Err(bad(format!("characteristic length must be positive, got {l}")));
         }
         for (i, j) in self.joints.iter().enumerate() {
             if !j.next.is_finite() {
@@ -252,10 +252,10 @@ impl Robot {
                 )));
             }
             j.inertial.check().map_err(|e| bad(format!("link {} ({}): {e}", i + 1, j.name)))?;
-            if let Some([lo, hi]) = j.limits {
-                if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                    return Err(bad(format!("joint {} ({}) has invalid limits [{lo}, {hi}]", i + 1, j.name)));
-                }
+            if let Some([lo, hi]) = j.limits
+                && !(lo.is_finite() && hi.is_finite() && lo < hi)
+            {
+                return Err(bad(format!("joint {} ({}) has invalid limits [{lo}, {hi}]", i + 1, j.name)));
             }
         }
         if let Some(h) = &self.home {

@@ -236,7 +236,7 @@ pub fn sqp(
             let (m1, c_full) = merit(&x_new)?;
             if m1 <= merit0 + 1e-4 * slope {
                 accepted = true;
-            } else if c_full.len() > 0 {
+            } else if !c_full.is_empty() {
                 // Second-order correction: back onto the constraints with a minimum-norm step.
                 let a = &p.jac;
                 if let Some(corr) = (a * a.transpose()).lu().solve(&c_full) {
