@@ -126,11 +126,6 @@ impl DciWeights {
         Self(None)
     }
 
-    /// Q = s·I.
-    pub fn scaled(n: usize, s: f64) -> Self {
-        Self(Some(vec![s; n * (n + 1) / 2]))
-    }
-
     fn weight(&self, k: usize) -> f64 {
         self.0.as_ref().map_or(1.0, |w| w[k])
     }

@@ -179,11 +179,6 @@ fn sorted_adapters() -> Vec<wgpu::Adapter> {
     a
 }
 
-/// One line per adapter found: name, backend, device type, f64 support.
-pub fn adapters_found() -> Vec<String> {
-    sorted_adapters().iter().map(describe_adapter).collect()
-}
-
 fn describe_adapter(a: &wgpu::Adapter) -> String {
     let i = a.get_info();
     let f64s = if a.features().contains(wgpu::Features::SHADER_F64) { ", f64" } else { "" };

@@ -8,9 +8,7 @@ mod cpu;
 mod gpu;
 
 pub use cpu::CpuEvaluator;
-pub use gpu::{
-    GpuEvaluator, GpuParams, MAX_CHUNK, Precision, RolloutParams, adapters_found, rollout_source, shader_source,
-};
+pub use gpu::{GpuEvaluator, GpuParams, MAX_CHUNK, Precision, RolloutParams, rollout_source, shader_source};
 
 use crate::error::{Error, Result};
 use crate::robot::Robot;

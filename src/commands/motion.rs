@@ -1,14 +1,14 @@
 //! `dexplore rrokm` and `dexplore local`: a scenario's motion as CSV, JSON and PNG.
 
 use crate::batch::Evaluator;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::explore::seed::{StartReport, best_start};
 use crate::kinematics::{forward, measure_jacobian};
 use crate::measures::{KinematicMeasures, Measure};
 use crate::report::plot::{Series, Stroke, line_plot, stick_figures};
 use crate::report::{CsvWriter, Output, StagedDir, write_json};
 use crate::resolve::local::{LocalOptions, local, target_velocity};
-use crate::resolve::rrokm::{RrokmOptions, kkt_residual, rrokm};
+use crate::resolve::rrokm::{RrokmOptions, rrokm};
 use crate::resolve::task::{coordinates, desired_coordinates};
 use crate::robot::{Robot, Task};
 use crate::scenario::{Initial, Method, Scenario};
@@ -368,10 +368,4 @@ pub fn local_command(s: &Scenario, opts: &LocalOptions, ev: &dyn Evaluator, out:
     let summary = write_motion(s, &m, dir.path())?;
     dir.commit()?;
     Ok(summary)
-}
-
-/// KKT residual at every sample of an RROKM motion, recomputed from scratch (for tests).
-pub fn recompute_kkt(s: &Scenario, m: &Motion) -> Result<Vec<f64>> {
-    let obj = m.objective.ok_or_else(|| Error::invalid("motion", "no objective"))?;
-    m.t.iter().zip(&m.q).map(|(t, q)| kkt_residual(&s.robot, q, &s.path.at(*t), obj)).collect()
 }

@@ -176,11 +176,6 @@ impl StagedDir {
         &self.staging
     }
 
-    /// The folder the results will have once committed.
-    pub fn target(&self) -> &Path {
-        &self.target
-    }
-
     /// A path inside the staging folder, creating its parent folders.
     pub fn file(&self, rel: impl AsRef<Path>) -> Result<PathBuf> {
         let p = self.staging.join(rel);

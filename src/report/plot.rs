@@ -91,6 +91,22 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// The axes, labels and light grid every chart here shares (a macro: the charts' coordinate
+/// types differ between linear and logarithmic axes).
+macro_rules! mesh {
+    ($chart:expr, $xlabel:expr, $ylabel:expr, $path:expr) => {
+        $chart
+            .configure_mesh()
+            .x_desc($xlabel)
+            .y_desc($ylabel)
+            .label_style((FONT, 20))
+            .axis_desc_style((FONT, 24))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|e| err($path, e))?
+    };
+}
+
 /// A line plot of several series against a common abscissa; `log_y` for a logarithmic ordinate.
 pub fn line_plot(path: &Path, title: &str, xlabel: &str, ylabel: &str, series: &[Series], log_y: bool) -> Result<()> {
     init_font();
@@ -106,15 +122,7 @@ pub fn line_plot(path: &Path, title: &str, xlabel: &str, ylabel: &str, series: &
     macro_rules! draw {
         ($chart:expr) => {{
             let mut chart = $chart;
-            chart
-                .configure_mesh()
-                .x_desc(xlabel)
-                .y_desc(ylabel)
-                .label_style((FONT, 20))
-                .axis_desc_style((FONT, 24))
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()
-                .map_err(|e| err(path, e))?;
+            mesh!(chart, xlabel, ylabel, path);
             for s in series {
                 let color = PALETTE[s.color % PALETTE.len()];
                 let pts: Vec<(f64, f64)> =
@@ -374,15 +382,7 @@ pub fn scatter(
     macro_rules! draw {
         ($chart:expr) => {{
             let mut chart = $chart;
-            chart
-                .configure_mesh()
-                .x_desc(xlabel)
-                .y_desc(ylabel)
-                .label_style((FONT, 20))
-                .axis_desc_style((FONT, 24))
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()
-                .map_err(|e| err(path, e))?;
+            mesh!(chart, xlabel, ylabel, path);
             chart
                 .draw_series(
                     points

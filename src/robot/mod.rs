@@ -201,11 +201,6 @@ impl Robot {
         self.characteristic_length.unwrap_or(1.0)
     }
 
-    /// Sum of the link masses (kg).
-    pub fn total_mass(&self) -> f64 {
-        self.joints.iter().map(|j| j.inertial.mass).sum()
-    }
-
     /// Checks the model: joint count, finite parameters, physical inertias, a sensible task.
     pub fn validate(&self) -> Result<()> {
         let bad = |reason: String| Error::InvalidRobot { robot: self.name.clone(), reason };
