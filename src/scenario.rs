@@ -193,6 +193,7 @@ pub fn builtin_scenario(name: &str) -> Option<Scenario> {
                     tracking_continuation: vec![10.0, 100.0],
                     initial_velocity: None,
                     refine_substeps: 0,
+                    escape_saddles: true,
                     descent: Default::default(),
                 }),
                 robot,
@@ -221,6 +222,7 @@ pub fn builtin_scenario(name: &str) -> Option<Scenario> {
                     // RK4 with 10 steps per 1/30 s segment misses the fast wrist modes by ~5e-5 rad;
                     // 30 steps bring the motion within 1e-6 rad of its continuous dynamics.
                     refine_substeps: 30,
+                    escape_saddles: true,
                     descent: Default::default(),
                 }),
             }
@@ -604,6 +606,7 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
                 tracking_continuation: r.tracking_continuation.clone().unwrap_or_else(|| vec![10.0, 100.0]),
                 initial_velocity: r.qdot_rad.clone(),
                 refine_substeps: r.refine_substeps.unwrap_or(0),
+                escape_saddles: true,
                 descent: crate::resolve::direct::DescentOptions {
                     max_iterations: r.direct_iterations.unwrap_or(1000),
                     ..Default::default()

@@ -392,8 +392,15 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
     let o = rrodm_options(s, Some(0.0)).unwrap();
     let q0 = best.q0.clone();
     let guess = kinematic_guess(&s.robot, &s.path, &q0, &o.weights, SeedKind::Rrokm, &best.run.times, 10).unwrap();
-    let o = dexplore::resolve::rrodm::RrodmOptions { segments: best.run.times.len() - 1, refine_substeps: 0, ..o };
-    let saddle = solve_rrodm_with(s, o, &CpuEvaluator::new(), None, &[("kinematic (rrokm)".into(), guess)]).unwrap();
+    let o = dexplore::resolve::rrodm::RrodmOptions {
+        segments: best.run.times.len() - 1,
+        refine_substeps: 0,
+        escape_saddles: false,
+        ..o
+    };
+    let saddle =
+        solve_rrodm_with(s, o.clone(), &CpuEvaluator::new(), None, &[("kinematic (rrokm)".into(), guess.clone())])
+            .unwrap();
     eprintln!("from the kinematic guess: P = {:.4}, {:?}", saddle.metrics.objective, saddle.certificate);
     assert!(matches!(saddle.certificate, Certificate::ConjugatePoint { .. }), "{:?}", saddle.certificate);
     // The test runs on the solve's own grid; four times finer RK4 steps find the same
@@ -467,6 +474,33 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
             at_saddle.second_variation
         );
     }
+    // The same solve with the escape (the default): it leaves the saddle along that direction and
+    // returns a certified minimum with a lower P, re-simulated and compared with the default
+    // solve's as every solution here is.
+    let escaped = solve_rrodm_with(
+        s,
+        // With the default refinement, so that the independent re-simulation holds to 1e-6 rad.
+        dexplore::resolve::rrodm::RrodmOptions {
+            escape_saddles: true,
+            refine_substeps: rrodm_options(s, Some(0.0)).unwrap().refine_substeps,
+            ..o
+        },
+        &CpuEvaluator::new(),
+        None,
+        &[("kinematic (rrokm)".into(), guess)],
+    )
+    .unwrap();
+    eprintln!(
+        "escaped: P = {:.4}, {:?} ({}); the default solve: P = {:.4}",
+        escaped.metrics.objective, escaped.certificate, escaped.run.guess, best.metrics.objective
+    );
+    assert!(matches!(escaped.certificate, Certificate::LocalMinimum { .. }), "{:?}", escaped.certificate);
+    assert!(escaped.run.guess.starts_with("escape from the saddle"), "{}", escaped.run.guess);
+    assert!(escaped.metrics.objective < saddle.metrics.objective - 1.0, "{}", escaped.metrics.objective);
+    let p = escaped.problem(s);
+    let d = dexplore::solver::negative_curvature(&p, &p, &escaped.run.times, &escaped.run.solution.nodes, 20).unwrap();
+    assert!(d.second_variation > 0.0, "escaped, yet δ²P = {}", d.second_variation);
+    check_optimal("rediestro escaped from the saddle", 0.0, s, &escaped, [3e-3, 1e-3, 3e-4]);
 }
 
 /// Arms nobody tuned for (issue 10): the Panda (line, pose and position task), the KUKA LBR

@@ -508,8 +508,18 @@ fn saddle(
     use crate::resolve::rrodm::{RrodmOptions, SeedKind, kinematic_guess};
     let o = super::rrodm_options(sc, Some(0.0))?;
     let guess = kinematic_guess(&sc.robot, &sc.path, &best.q0, &o.weights, SeedKind::Rrokm, &best.run.times, 10)?;
-    let o = RrodmOptions { segments: best.run.times.len() - 1, refine_substeps: 0, ..o };
-    let r = super::solve_rrodm_with(sc, o, ctx.evaluator()?, None, &[("kinematic (rrokm)".into(), guess)])?;
+    let refine_substeps = o.refine_substeps;
+    let o = RrodmOptions { segments: best.run.times.len() - 1, refine_substeps: 0, escape_saddles: false, ..o };
+    let guesses = [("kinematic (rrokm)".to_string(), guess)];
+    let r = super::solve_rrodm_with(sc, o.clone(), ctx.evaluator()?, None, &guesses)?;
+    // The same solve with the escape from saddles that every solve has by default.
+    let escaped = super::solve_rrodm_with(
+        sc,
+        RrodmOptions { escape_saddles: true, refine_substeps, ..o },
+        ctx.evaluator()?,
+        None,
+        &guesses,
+    )?;
     let head = format!(
         "**A stationary point that is not a minimum.** REDIESTRO without DCI, Newton from the kinematic (RROKM) guess \
          alone: P = {:.4}, {} (the default solve: P = {:.4}, {}).",
@@ -568,14 +578,24 @@ fn saddle(
          second algorithm beside the Jacobi test) is δ²P = {:.4} there. Along its direction the motion q + εδq, \
          its torques by inverse dynamics, has P(ε) − P(0) = {:.3e} and P(−ε) − P(0) = {:.3e} at max |εδq| = {} rad \
          ({}), and a second difference (P(ε) + P(−ε) − 2P(0))/ε² = {:.4} against δ²P = {:.4}. \
-         Data: `rrodm/saddle_perturbation.csv`.\n\n![](rrodm/saddle_perturbation.png)\n\n",
+         Data: `rrodm/saddle_perturbation.csv`.\n\n![](rrodm/saddle_perturbation.png)\n\n\
+         **Leaving the saddle.** Every solve that ends on such a point leaves it (`resolve::rrodm::escape_saddle`): \
+         the motion moved by ±{} rad along this direction starts the direct method, and Newton solves from its \
+         result. Here: {}, P = {:.4}, {} ({:.1} s for the whole solve, the saddle's included). It is a minimum \
+         with a lower P than the saddle's, not necessarily the lowest: the default solve's is P = {:.4}.\n\n",
         d.second_variation,
         hi,
         lo,
         amplitudes[amplitudes.len() - 1],
         if lo < 0.0 && hi < 0.0 { "P is lower for either sign" } else { "P is not lower for both signs" },
         second,
-        d.second_variation
+        d.second_variation,
+        crate::resolve::rrodm::ESCAPE_STEP,
+        escaped.run.guess,
+        escaped.metrics.objective,
+        super::describe_certificate(&escaped),
+        escaped.seconds_total,
+        best.metrics.objective
     ))
 }
 

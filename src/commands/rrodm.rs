@@ -87,7 +87,37 @@ pub fn solve_rrodm_with(
     if let Some(r) = &seed_report {
         run.seed_seconds += r.seconds;
     }
-    finish(s, options, run, q0, qd0, seed_report, start)
+    let r = finish(s, options, run, q0, qd0, seed_report, start)?;
+    escape_if_saddle(s, r, start)
+}
+
+/// Where `r` is a saddle (a conjugate point, δ²P < 0 along its direction) and its options ask
+/// for it, the minimum [`escape_saddle`](crate::resolve::rrodm::escape_saddle) reaches, with
+/// the saddle in its record of attempts and the whole wall time since `start`; else `r`, with
+/// a failed escape in its record.
+fn escape_if_saddle(s: &Scenario, mut r: RrodmResult, start: std::time::Instant) -> Result<RrodmResult> {
+    let Some(d) = r.curvature.as_ref().filter(|d| d.second_variation < 0.0 && r.options.escape_saddles) else {
+        return Ok(r);
+    };
+    let problem = r.problem(s);
+    match crate::resolve::rrodm::escape_saddle(&problem, &r.options, &r.run, d) {
+        Ok(mut run) => {
+            let mut tried = std::mem::take(&mut r.run.tried);
+            tried.push((
+                "the solve's result".into(),
+                format!("P = {:.6}, {} ({})", r.metrics.objective, describe_certificate(&r), r.run.guess),
+            ));
+            tried.append(&mut run.tried);
+            run.tried = tried;
+            run.seed_seconds += r.run.seed_seconds;
+            let qd0 = problem.qd0.clone();
+            finish(s, r.options, run, r.q0, qd0, r.seeding, start)
+        }
+        Err(e) => {
+            r.run.tried.push(("escape from the saddle".into(), format!("failed: {e}")));
+            Ok(r)
+        }
+    }
 }
 
 impl RrodmResult {

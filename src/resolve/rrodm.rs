@@ -380,6 +380,9 @@ pub struct RrodmOptions {
     /// nodes (a few Newton iterations) when it exceeds `shooting.substeps`: the accuracy of a fine
     /// integrator for the price of a coarse one's iterations.
     pub refine_substeps: usize,
+    /// Where the returned solution is a saddle (a conjugate point), leave it along its direction
+    /// of negative curvature ([`escape_saddle`]) and return the minimum reached, if any.
+    pub escape_saddles: bool,
 }
 
 /// The result of [`rrodm`].
@@ -1189,6 +1192,110 @@ fn shoot_either(
     }
 }
 
+/// The largest joint displacement (rad or m) of the perturbation that leaves a saddle in
+/// [`escape_saddle`]: far enough that the direct method starts clearly below the saddle's P,
+/// small against any joint's range.
+pub const ESCAPE_STEP: f64 = 0.05;
+
+/// An escape from a stationary point that is not a minimum (its Jacobi test found a conjugate
+/// point): the motion moved along the direction of negative second variation `d` by ±ε
+/// (max |εδq| = [`ESCAPE_STEP`]), lowers P for either sign; its torques by inverse dynamics at the
+/// midpoint of every RK4 step of the run's grid start the direct method, which lowers P further
+/// (every accepted step does), and Newton solves from its states and costates. Of the two signs,
+/// the certified solution with the lower P; an error where neither gives a minimum below `run`.
+pub fn escape_saddle(
+    problem: &RrodmProblem,
+    opts: &RrodmOptions,
+    run: &RrodmRun,
+    d: &crate::solver::CurvatureDirection,
+) -> Result<RrodmRun> {
+    let n = problem.n();
+    let saddle = problem.metrics(&problem.samples(&run.solution.trajectory)?).objective;
+    let size = d.dy.iter().map(|y| y.rows(0, n).amax()).fold(0.0, f64::max);
+    if !(size > 0.0 && d.second_variation < 0.0) {
+        return Err(Error::invalid("saddle escape", "the direction does not lower P"));
+    }
+    let (times, substeps) = (&run.times, run.substeps);
+    let k = times.len() - 1;
+    let steps = k * substeps;
+    let fine: Vec<f64> = (0..=steps).map(|i| problem.path.duration * i as f64 / steps as f64).collect();
+    let nearest = |t: f64| {
+        let j = d.times.partition_point(|x| *x < t).min(d.times.len() - 1);
+        if j > 0 && (d.times[j - 1] - t).abs() < (d.times[j] - t).abs() { j - 1 } else { j }
+    };
+    let shooting = crate::solver::ShootingOptions { substeps, ..opts.shooting.clone() };
+    let mut best: Option<Candidate> = None;
+    let mut tried = Vec::new();
+    let t0 = std::time::Instant::now();
+    for sign in [1.0, -1.0] {
+        let eps = sign * ESCAPE_STEP / size;
+        let label = format!("escape from the saddle (P = {saddle:.4}) along δq × {:+.3}", eps);
+        let outcome = (|| {
+            let tau = (0..steps)
+                .map(|i| Ok(problem.perturbed_point(d, nearest(0.5 * (fine[i] + fine[i + 1])), eps)?.2))
+                .collect::<Result<Vec<_>>>()?;
+            let descent = super::direct::descend(problem, &fine, tau, &opts.descent)?;
+            let nodes = super::direct::nodes(&descent, substeps);
+            let solution = match shoot_either(problem, times, nodes, &shooting) {
+                Ok(s) => s,
+                Err(Error::NotConverged { .. }) => {
+                    let alt = super::direct::torque_nodes(problem, &descent, substeps);
+                    shoot_either(problem, times, alt, &shooting)?
+                }
+                Err(e) => return Err(e),
+            };
+            let run = RrodmRun {
+                coarse_report: solution.report.clone(),
+                total_iterations: solution.report.iterations,
+                solution,
+                times: times.clone(),
+                continuation: Vec::new(),
+                seed_seconds: 0.0,
+                refinement: None,
+                guess: format!("{label}, {} iterations of the direct method", descent.iterations),
+                tried: Vec::new(),
+                descent_iterations: descent.iterations,
+                substeps,
+                grid: run.grid,
+                certificate: None,
+                certificate_seconds: 0.0,
+            };
+            Candidate::of(problem, opts, run)
+        })();
+        match outcome {
+            Ok(c) => {
+                tried.push((
+                    label,
+                    format!(
+                        "converged, P = {:.6}{}",
+                        c.objective,
+                        if c.certified { ", a local minimum" } else { ", not a minimum (conjugate point)" }
+                    ),
+                ));
+                if c.certified && c.objective < saddle && best.as_ref().is_none_or(|b| c.better_than(b)) {
+                    best = Some(c);
+                }
+            }
+            Err(e) => tried.push((label, format!("failed: {e}"))),
+        }
+    }
+    let Some(mut best) = best else {
+        return Err(Error::NotConverged {
+            solver: "saddle escape".into(),
+            iterations: 0,
+            residual: f64::NAN,
+            tolerance: opts.shooting.tolerance,
+            context: format!(
+                ": no certified minimum below P = {saddle:.4} ({})",
+                tried.iter().map(|(l, o)| format!("{l}: {o}")).collect::<Vec<_>>().join("; ")
+            ),
+        });
+    };
+    best.run.seed_seconds = t0.elapsed().as_secs_f64();
+    best.run.tried = tried;
+    Ok(best.run)
+}
+
 /// Newton from the kinematic guess of `seed`; if it fails, continuation in Q, then in S.
 fn solve_chain(
     robot: &Robot,
@@ -1385,21 +1492,33 @@ impl RrodmProblem<'_> {
     /// δy'), the torques by inverse dynamics (so the motion is exactly the perturbed one), by
     /// Simpson's rule on the direction's RK4 steps: P(ε) = P(0) + ½ε²δ²P + O(ε³) at a solution.
     pub fn perturbed_objective(&self, d: &crate::solver::CurvatureDirection, eps: f64) -> Result<f64> {
-        let n = self.n();
         let mut running = Vec::with_capacity(d.times.len());
         let mut end = (Vec::new(), Vec::new());
-        for ((t, z), (dy, rate)) in d.times.iter().zip(&d.states).zip(d.dy.iter().zip(&d.dy_rate)) {
-            let z = z.as_slice();
-            let tau = self.torque(z)?;
-            let qdd = crate::dynamics::forward_dynamics(self.robot, &z[..n], &z[n..2 * n], &tau)?;
-            let q: Vec<f64> = (0..n).map(|i| z[i] + eps * dy[i]).collect();
-            let qd: Vec<f64> = (0..n).map(|i| z[n + i] + eps * dy[n + i]).collect();
-            let a: Vec<f64> = (0..n).map(|i| qdd[i] + eps * rate[n + i]).collect();
-            let tau = crate::dynamics::inverse_dynamics(self.robot, &q, &qd, &a, true);
+        for (j, t) in d.times.iter().enumerate() {
+            let (q, qd, tau) = self.perturbed_point(d, j, eps)?;
             running.push(self.running_cost(*t, &q, tau.as_slice()));
             end = (q, qd);
         }
         Ok(integrate(&d.times, &running) + self.terminal_cost(&end.0, &end.1))
+    }
+
+    /// The motion q + εδq of [`RrodmProblem::perturbed_objective`] at `d`'s sample `j`: q, q̇
+    /// and the torque by inverse dynamics.
+    fn perturbed_point(
+        &self,
+        d: &crate::solver::CurvatureDirection,
+        j: usize,
+        eps: f64,
+    ) -> Result<(Vec<f64>, Vec<f64>, DVector<f64>)> {
+        let n = self.n();
+        let (z, dy, rate) = (d.states[j].as_slice(), &d.dy[j], &d.dy_rate[j]);
+        let tau = self.torque(z)?;
+        let qdd = crate::dynamics::forward_dynamics(self.robot, &z[..n], &z[n..2 * n], &tau)?;
+        let q: Vec<f64> = (0..n).map(|i| z[i] + eps * dy[i]).collect();
+        let qd: Vec<f64> = (0..n).map(|i| z[n + i] + eps * dy[n + i]).collect();
+        let a: Vec<f64> = (0..n).map(|i| qdd[i] + eps * rate[n + i]).collect();
+        let tau = crate::dynamics::inverse_dynamics(self.robot, &q, &qd, &a, true);
+        Ok((q, qd, tau))
     }
 
     /// The objective (with this problem's weights) and its parts along a sampled motion.
