@@ -1063,19 +1063,7 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
                     };
                     let seconds = t.elapsed().as_secs_f64();
                     let shooting = crate::solver::ShootingOptions { substeps: grid.substeps, ..opts.shooting.clone() };
-                    // Newton from the adjoint costates; where it fails, from costates consistent
-                    // with the descent's torques (see `torque_nodes`).
-                    let mut costates = "adjoint costates";
-                    let solution = match shoot_either(&problem, &times, nodes, &shooting) {
-                        Ok(s) => s,
-                        Err(e @ Error::NotConverged { .. }) => {
-                            costates = "costates from its torques";
-                            let alt = super::direct::torque_nodes(&problem, &d, grid.substeps);
-                            shoot_either(&problem, &times, alt, &shooting)
-                                .map_err(|e2| e2.with_context(format!("; and from the adjoint costates: {e}")))?
-                        }
-                        Err(e) => return Err(e),
-                    };
+                    let (solution, costates) = newton_from_descent(&problem, &times, &d, nodes, &shooting)?;
                     Ok(RrodmRun {
                         coarse_report: solution.report.clone(),
                         total_iterations: solution.report.iterations,
@@ -1177,6 +1165,28 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
 /// the residual test (measured: planar-rrodm converges in 17 iterations with the first and 36
 /// with the second from its kinematic guess; rediestro-rrodm stalls with the first and
 /// converges with the second).
+/// Newton from a descent's nodes (`nodes`: its states and adjoint costates on `times`); where it
+/// fails, from costates consistent with the descent's torques ([`torque_nodes`](super::direct::torque_nodes)).
+/// The solution and which costates it started from.
+fn newton_from_descent(
+    problem: &RrodmProblem,
+    times: &[f64],
+    descent: &super::direct::Descent,
+    nodes: Vec<DVector<f64>>,
+    shooting: &crate::solver::ShootingOptions,
+) -> Result<(crate::solver::ShootingSolution, &'static str)> {
+    match shoot_either(problem, times, nodes, shooting) {
+        Ok(s) => Ok((s, "adjoint costates")),
+        Err(e @ Error::NotConverged { .. }) => {
+            let alt = super::direct::torque_nodes(problem, descent, shooting.substeps);
+            shoot_either(problem, times, alt, shooting)
+                .map(|s| (s, "costates from its torques"))
+                .map_err(|e2| e2.with_context(format!("; and from the adjoint costates: {e}")))
+        }
+        Err(e) => Err(e),
+    }
+}
+
 fn shoot_either(
     p: &RrodmProblem,
     times: &[f64],
@@ -1236,14 +1246,7 @@ pub fn escape_saddle(
                 .collect::<Result<Vec<_>>>()?;
             let descent = super::direct::descend(problem, &fine, tau, &opts.descent)?;
             let nodes = super::direct::nodes(&descent, substeps);
-            let solution = match shoot_either(problem, times, nodes, &shooting) {
-                Ok(s) => s,
-                Err(Error::NotConverged { .. }) => {
-                    let alt = super::direct::torque_nodes(problem, &descent, substeps);
-                    shoot_either(problem, times, alt, &shooting)?
-                }
-                Err(e) => return Err(e),
-            };
+            let (solution, _) = newton_from_descent(problem, times, &descent, nodes, &shooting)?;
             let run = RrodmRun {
                 coarse_report: solution.report.clone(),
                 total_iterations: solution.report.iterations,
