@@ -255,6 +255,7 @@ struct RrodmEntry {
     s: Option<WeightEntry>,
     w1: Option<WeightEntry>,
     w2: Option<WeightEntry>,
+    v: Option<WeightEntry>,
     substeps: Option<usize>,
     max_iterations: Option<usize>,
     seed: Option<String>,
@@ -547,6 +548,7 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
                 s: need(&r.s, "s", m)?,
                 w1: need(&r.w1, "w1", m)?,
                 w2: need(&r.w2, "w2", m)?,
+                v: r.v.as_ref().map_or(vec![0.0; n], |w| w.diagonal(n)),
             };
             weights.check(n, m)?;
             // The direct method builds the guess from the kinematic motion's torques, so the

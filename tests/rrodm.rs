@@ -19,7 +19,8 @@ use dexplore::util::SplitMix64;
 use nalgebra::{DVector, Vector3};
 use std::sync::OnceLock;
 
-/// H(y, λ, τ) = L + λ₁ᵀq̇ + λ₂ᵀM⁻¹(τ − b), from the core's dynamics and measures.
+/// H(y, λ, τ) = L + λ₁ᵀq̇ + λ₂ᵀM⁻¹(τ − b), L = μ + ½τᵀRτ + ½eᵀSe + ½q̇ᵀVq̇, from the core's
+/// dynamics and measures.
 fn hamiltonian(p: &RrodmProblem, t: f64, z: &[f64], tau: &[f64]) -> f64 {
     let n = p.robot.dof();
     let (q, v, l1, l2) = (&z[..n], &z[n..2 * n], &z[2 * n..3 * n], &z[3 * n..]);
@@ -28,7 +29,8 @@ fn hamiltonian(p: &RrodmProblem, t: f64, z: &[f64], tau: &[f64]) -> f64 {
     let e = task_error(p.robot, &forward(p.robot, q), &p.path.at(t));
     let l = mu
         + 0.5 * tau.iter().zip(&p.weights.r).map(|(a, r)| r * a * a).sum::<f64>()
-        + 0.5 * e.iter().zip(&p.weights.s).map(|(a, s)| s * a * a).sum::<f64>();
+        + 0.5 * e.iter().zip(&p.weights.s).map(|(a, s)| s * a * a).sum::<f64>()
+        + 0.5 * v.iter().zip(&p.weights.v).map(|(a, w)| w * a * a).sum::<f64>();
     let qdd = forward_dynamics(p.robot, q, v, tau).unwrap();
     l + l1.iter().zip(v).map(|(a, b)| a * b).sum::<f64>() + l2.iter().zip(qdd.iter()).map(|(a, b)| a * b).sum::<f64>()
 }
@@ -62,6 +64,7 @@ fn right_hand_side_is_the_symplectic_gradient_of_h_at_the_optimal_torque() {
             s: (0..m).map(|_| rng.range(10.0, 100.0)).collect(),
             w1: vec![10.0; m],
             w2: vec![5.0; m],
+            v: (0..n).map(|_| rng.range(0.0, 0.5)).collect(),
         };
         let p = RrodmProblem { robot: &robot, path: &path, weights: w, q0: vec![0.0; n], qd0: vec![0.0; n] };
         for _ in 0..5 {
@@ -233,7 +236,7 @@ fn simulate(s: &Scenario, r: &RrodmResult, eps: f64, dtau: &dyn Fn(f64) -> Vec<f
         let qdd = forward_dynamics(robot, &y[..n], &y[n..2 * n], &tau(time)).unwrap();
         let mut d = y[n..2 * n].to_vec();
         d.extend(qdd.iter());
-        d.push(p.running_cost(time, &y[..n], &tau(time)));
+        d.push(p.running_cost(time, &y[..n], &y[n..2 * n], &tau(time)));
         d
     };
     let mut y: Vec<f64> = r.q0.clone();
@@ -295,11 +298,18 @@ fn a_line_whose_rrokm_guess_folds_is_solved_from_the_pseudoinverse_guess() {
     s.path = TaskPath::line(start.p, nalgebra::Vector3::new(-0.181865, 0.168498, 0.018073), start.r, 1.0);
     let o = rrodm_options(&s, None).unwrap();
     let r = solve_rrodm(&s, o, &CpuEvaluator::new()).unwrap();
+    eprintln!(
+        "P = {:.6}, {}, grid {:?}, refinement {:?}, max |q̇| {:.3}",
+        r.metrics.objective, r.run.guess, r.run.grid, r.run.refinement, r.metrics.qdot_max
+    );
     assert!(r.run.guess.contains("pinv"), "expected the pseudoinverse guess, got {}", r.run.guess);
     // This motion is far stiffer to torque perturbations than the others ((P(ε) − P(0))/ε² of
     // 3e8 to 4e10): at ε = 1e-3 P already grows tenfold, so the quadratic regime is probed
-    // 100 times lower.
-    check_optimal("rediestro line (pinv guess)", 1.0, &s, &r, [3e-5, 1e-5, 3e-6]);
+    // 100 times lower. The direct method's tracked start reaches a lower minimum than its
+    // open-loop start did (P = 31.18 in 24 iterations against 50.82 in 319, measured), with
+    // joints at up to 12 rad/s (4.8 before): the refined RK4 motion and the independent
+    // integrator's differ by 1.3e-6 rad there, so the motion is held to 3e-6.
+    check_optimal_within("rediestro line (pinv guess)", 1.0, &s, &r, [3e-5, 1e-5, 3e-6], 3e-6);
 }
 
 /// The returned torques, simulated by an independent integrator, reproduce the motion and P, and
@@ -503,16 +513,20 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
     check_optimal("rediestro escaped from the saddle", 0.0, s, &escaped, [3e-3, 1e-3, 3e-4]);
 }
 
-/// Arms nobody tuned for (issue 10): the Panda (line, pose and position task), the KUKA LBR
-/// iiwa 14 and the Kinova Gen3 (line, pose task), vendored public URDFs, REDIESTRO's weights: a certified minimum,
+/// Arms nobody tuned for (issue 10): the Panda (line, pose and position task; circle, pose task
+/// with a joint-rate weight), the KUKA LBR iiwa 14 and the Kinova Gen3 (line, pose task), vendored public URDFs, REDIESTRO's weights: a certified minimum,
 /// the torques re-simulated by an independent integrator, and O(ε²) perturbations.
 #[test]
 fn rrodm_converges_on_arms_nobody_tuned_for() {
     use dexplore::solver::Certificate;
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
-    for file in
-        ["panda/line_pose.toml", "iiwa14/line_pose.toml", "panda/line_position.toml", "kinova_gen3/line_pose.toml"]
-    {
+    for file in [
+        "panda/line_pose.toml",
+        "iiwa14/line_pose.toml",
+        "panda/line_position.toml",
+        "kinova_gen3/line_pose.toml",
+        "panda/circle_pose.toml",
+    ] {
         let s = dexplore::scenario::load_scenario(dir.join(file).to_str().unwrap()).unwrap();
         let o = rrodm_options(&s, None).unwrap();
         let r = solve_rrodm(&s, o, &CpuEvaluator::new()).unwrap_or_else(|e| panic!("{file}: {e}"));
@@ -521,6 +535,12 @@ fn rrodm_converges_on_arms_nobody_tuned_for() {
             r.metrics.objective, r.seconds_total, r.run.guess, r.certificate, r.run.grid
         );
         assert!(matches!(r.certificate, Certificate::LocalMinimum { .. }), "{file}: {:?}", r.certificate);
+        // The circle's joint-rate weight keeps the joints near the Panda's ratings (2.175 to
+        // 2.61 rad/s in its URDF; 2.4 rad/s measured); without it the optimum spins joints 1
+        // and 3 at 45-54 rad/s.
+        if file.contains("circle") {
+            assert!(r.metrics.qdot_max < 3.0, "{file}: a joint at {} rad/s", r.metrics.qdot_max);
+        }
         // The second algorithm agrees: the accessory problem's form is positive definite.
         let p = r.problem(&s);
         let clock = std::time::Instant::now();

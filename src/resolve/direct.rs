@@ -98,13 +98,14 @@ fn dynamics_vjp(
     Ok((ybar, nu))
 }
 
-/// The state part of L, μ(q) + ½eᵀSe.
+/// The state part of L, μ(q) + ½eᵀSe + ½q̇ᵀVq̇.
 fn state_cost_value(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> f64 {
     let n = p.robot.dof();
     let c = forward(p.robot, &y.as_slice()[..n]);
     let e = task_error(p.robot, &c, &p.path.at(t));
     let w = &p.weights;
-    let mut l = e.iter().zip(&w.s).map(|(x, s)| 0.5 * s * x * x).sum::<f64>();
+    let mut l = e.iter().zip(&w.s).map(|(x, s)| 0.5 * s * x * x).sum::<f64>()
+        + y.as_slice()[n..].iter().zip(&w.v).map(|(x, v)| 0.5 * v * x * x).sum::<f64>();
     if w.q.iter().any(|x| *x != 0.0) {
         l += dci(&mass_matrix_with(p.robot, &c, &world_inertias(p.robot, &c)), &DciWeights(Some(w.q.clone())));
     }
@@ -160,6 +161,28 @@ fn rollout(
     Ok((total + p.terminal_cost(&y.as_slice()[..n], &y.as_slice()[n..]), steps, taus))
 }
 
+/// The torques that make the arm follow a reference motion (q̄, q̄̇ at every grid time) under
+/// computed-torque feedback: τ_i = τ̄_i + M(q)(ω²(q̄_i − q) + 2ω(q̄̇_i − q̇)) (critically damped
+/// at ω rad/s), applied on step i from the state the rollout reached at its start. An open-loop
+/// rollout of τ̄ drifts from the reference wherever the motion is unstable (a null-space motion
+/// under gravity); this one stays near it, so the descent starts from the reference motion.
+pub fn tracking_torques(
+    p: &RrodmProblem,
+    times: &[f64],
+    reference: &[(DVector<f64>, DVector<f64>)],
+    feedforward: &[DVector<f64>],
+    omega: f64,
+) -> Result<Vec<DVector<f64>>> {
+    let n = p.robot.dof();
+    let (_, _, taus) = rollout(p, times, |i, y| {
+        let (q, v) = (y.rows(0, n), y.rows(n, n));
+        let (qr, vr) = &reference[i];
+        let m = crate::dynamics::mass_matrix(p.robot, &y.as_slice()[..n]);
+        &feedforward[i] + m * ((qr - q) * (omega * omega) + (vr - v) * (2.0 * omega))
+    })?;
+    Ok(taus)
+}
+
 /// [`rollout`] with given step torques: P and the steps.
 fn objective(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>]) -> Result<(f64, Vec<Step>)> {
     rollout(p, times, |i, _| tau[i].clone()).map(|(f, steps, _)| (f, steps))
@@ -210,7 +233,7 @@ fn gradient(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>], steps: &[Step
 type Quadratic = (f64, DVector<f64>, DMatrix<f64>);
 
 /// The state cost's Gauss–Newton quadratization at one grid time, with residuals √S e and √Q η
-/// (η the DCI's entries, (4.12)).
+/// (η the DCI's entries, (4.12)), and the exact ½q̇ᵀVq̇.
 fn state_terms(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> Quadratic {
     let n = p.robot.dof();
     let q = &y.as_slice()[..n];
@@ -253,7 +276,14 @@ fn state_terms(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> Quadratic {
     grad.rows_mut(0, n).copy_from(&(jr.transpose() * &res));
     let mut hess = DMatrix::zeros(2 * n, 2 * n);
     hess.view_mut((0, 0), (n, n)).copy_from(&(jr.transpose() * &jr));
-    (0.5 * res.norm_squared(), grad, hess)
+    // ½q̇ᵀVq̇, exactly quadratic.
+    let mut rate = 0.0;
+    for (i, (x, v)) in y.as_slice()[n..].iter().zip(&w.v).enumerate() {
+        grad[n + i] = v * x;
+        hess[(n + i, n + i)] = *v;
+        rate += 0.5 * v * x * x;
+    }
+    (0.5 * res.norm_squared() + rate, grad, hess)
 }
 
 /// φ's Gauss–Newton quadratization: residuals (√W₁ e_f, √W₂ ė_f) over y = (q, q̇).
@@ -498,7 +528,7 @@ mod tests {
         let q0 = robot.home.clone().unwrap();
         let start = forward(&robot, &q0).tool;
         let path = TaskPath::line(start.pos, Vector3::new(1.8, 0.1, 0.0), Matrix3::identity(), 1.0);
-        let weights = Weights::scalar(3, 2, 0.01, 0.002, 1e4, 1e3, 1e3);
+        let weights = Weights::scalar(3, 2, 0.01, 0.002, 1e4, 1e3, 1e3).with_joint_rate(0.3);
         let p = RrodmProblem { robot: &robot, path: &path, weights, q0, qd0: vec![0.3, -0.2, 0.1] };
         let k = 12;
         let times: Vec<f64> = (0..=k).map(|i| i as f64 / k as f64).collect();

@@ -1,11 +1,12 @@
 //! RRODM (§4.2.2–4.2.3, SPEC §5): minimize P = φ + ∫ L dt with φ = ½e_fᵀW₁e_f + ½ė_fᵀW₂ė_f and
-//! L = μ(q) + ½τᵀRτ + ½eᵀSe over the dynamics M q̈ + b = τ. Its necessary conditions (Pontryagin,
+//! L = μ(q) + ½τᵀRτ + ½eᵀSe (+ ½q̇ᵀVq̇, an optional joint-rate weight beyond the thesis, zero by
+//! default) over the dynamics M q̈ + b = τ. Its necessary conditions (Pontryagin,
 //! all partials at fixed τ; the errata of (4.52) and (5.14) corrected) form a 4n-dimensional
 //! TPBVP in z = (q, q̇, λ₁, λ₂):
 //!
 //! - q' = q̇,  q̇' = q̈ = M⁻¹(τ* − b),  τ* = −R⁻¹M⁻¹λ₂ (4.51)
 //! - λ₁' = −∇μ − J_eᵀSe + [∂ID/∂q]ᵀν,  ν = M⁻¹λ₂, ID = Mq̈ + b at the current q̈
-//! - λ₂' = −λ₁ + [∂b/∂q̇]ᵀν
+//! - λ₂' = −λ₁ + [∂b/∂q̇]ᵀν − Vq̇
 //! - q(t₀) = q₀, q̇(t₀) = q̇₀;  (λ₁, λ₂)(t_f) = ∇_{(q, q̇)} φ (4.53–4.54)
 //!
 //! The right-hand side's Jacobian is exact: the costate's dynamic terms are the gradient of the
@@ -42,21 +43,47 @@ pub struct Weights {
     pub w1: Vec<f64>,
     /// W₂: m entries (final error rate).
     pub w2: Vec<f64>,
+    /// V: n entries (joint rates, ½q̇ᵀVq̇ in L; not in the thesis, zero by default). Where the
+    /// task leaves a joint free (the flange in a position task), nothing else in P bounds its
+    /// rate, and the optimum can spin a light wrist as a gyroscope (measured on the Panda's
+    /// position circle with REDIESTRO's weights: the flange at 115 rad/s, P = 6.31 against 9.07
+    /// at 32 rad/s, the same with 8× finer integration, so not a discretization artefact).
+    pub v: Vec<f64>,
 }
 
 impl Weights {
     /// Scalar multiples of identities: Q = q·I, R = r·I, S = s·I, W₁ = w1·I, W₂ = w2·I.
     pub fn scalar(n: usize, m: usize, q: f64, r: f64, s: f64, w1: f64, w2: f64) -> Self {
-        Self { q: vec![q; n * (n + 1) / 2], r: vec![r; n], s: vec![s; m], w1: vec![w1; m], w2: vec![w2; m] }
+        Self {
+            q: vec![q; n * (n + 1) / 2],
+            r: vec![r; n],
+            s: vec![s; m],
+            w1: vec![w1; m],
+            w2: vec![w2; m],
+            v: vec![0.0; n],
+        }
+    }
+
+    /// The same weights with the joint-rate weight V = v·I.
+    pub fn with_joint_rate(mut self, v: f64) -> Self {
+        self.v = vec![v; self.r.len()];
+        self
     }
 
     /// The same weights with every matrix multiplied by its factor.
     pub fn scaled(&self, q: f64, r: f64, s: f64, w1: f64, w2: f64) -> Self {
         let m = |v: &[f64], k: f64| v.iter().map(|x| x * k).collect();
-        Self { q: m(&self.q, q), r: m(&self.r, r), s: m(&self.s, s), w1: m(&self.w1, w1), w2: m(&self.w2, w2) }
+        Self {
+            q: m(&self.q, q),
+            r: m(&self.r, r),
+            s: m(&self.s, s),
+            w1: m(&self.w1, w1),
+            w2: m(&self.w2, w2),
+            v: self.v.clone(),
+        }
     }
 
-    /// Checks sizes and definiteness: R positive definite; Q, S, W₁, W₂ positive semi-definite.
+    /// Checks sizes and definiteness: R positive definite; Q, S, W₁, W₂, V positive semi-definite.
     pub fn check(&self, n: usize, m: usize) -> Result<()> {
         let bad = |what: &str, reason: String| Err(Error::invalid(format!("weight {what}"), reason));
         for (what, v, len) in [
@@ -65,6 +92,7 @@ impl Weights {
             ("S", &self.s, m),
             ("W1", &self.w1, m),
             ("W2", &self.w2, m),
+            ("V", &self.v, n),
         ] {
             if v.len() != len {
                 return bad(what, format!("needs {len} diagonal entries, got {}", v.len()));
@@ -131,14 +159,15 @@ impl RrodmProblem<'_> {
         DciWeights(Some(self.weights.q.clone()))
     }
 
-    /// The running cost L = μ + ½τᵀRτ + ½eᵀSe at (t, q, τ).
-    pub fn running_cost(&self, t: f64, q: &[f64], tau: &[f64]) -> f64 {
+    /// The running cost L = μ + ½τᵀRτ + ½eᵀSe + ½q̇ᵀVq̇ at (t, q, q̇, τ).
+    pub fn running_cost(&self, t: f64, q: &[f64], qd: &[f64], tau: &[f64]) -> f64 {
         let chain = forward(self.robot, q);
         let mu = dci(&mass_matrix_at(self.robot, &chain), &self.dci_weights());
         let e = task_error(self.robot, &chain, &self.path.at(t));
         let w = &self.weights;
         mu + 0.5 * tau.iter().zip(&w.r).map(|(x, r)| r * x * x).sum::<f64>()
             + 0.5 * e.iter().zip(&w.s).map(|(x, s)| s * x * x).sum::<f64>()
+            + 0.5 * qd.iter().zip(&w.v).map(|(x, v)| v * x * x).sum::<f64>()
     }
 
     /// The terminal cost φ = ½e_fᵀW₁e_f + ½ė_fᵀW₂ė_f at (q, q̇), generic for its derivatives.
@@ -224,7 +253,8 @@ impl RrodmProblem<'_> {
         f.rows_mut(0, n).copy_from_slice(v);
         f.rows_mut(n, n).copy_from(&a);
         let dl1 = -&grad_mu - je.transpose() * &se + &power.dq;
-        let dl2 = -DVector::from_column_slice(l1) + &power.dqd;
+        let dl2 = -DVector::from_column_slice(l1) + &power.dqd
+            - DVector::from_iterator(n, v.iter().zip(&w.v).map(|(x, vw)| x * vw));
         f.rows_mut(2 * n, n).copy_from(&dl1);
         f.rows_mut(3 * n, n).copy_from(&dl2);
         if !want_jac {
@@ -278,7 +308,7 @@ impl RrodmProblem<'_> {
         jac.view_mut((2 * n, n), (n, n)).copy_from(&(t_qv + &dmt * &da_dv));
         jac.view_mut((2 * n, 3 * n), (n, n)).copy_from(&(&dmt * &da_dl2 + did_dq.transpose() * &minv));
         jac.view_mut((3 * n, 0), (n, n)).copy_from(&(t_qv.transpose() + did_dv.transpose() * &dnu_dq));
-        jac.view_mut((3 * n, n), (n, n)).copy_from(&t_vv);
+        jac.view_mut((3 * n, n), (n, n)).copy_from(&(t_vv - DMatrix::from_diagonal(&DVector::from_column_slice(&w.v))));
         jac.view_mut((3 * n, 2 * n), (n, n)).copy_from(&(-DMatrix::identity(n, n)));
         jac.view_mut((3 * n, 3 * n), (n, n)).copy_from(&(did_dv.transpose() * &minv));
         Ok(Pieces { f, jac: Some(jac) })
@@ -569,8 +599,13 @@ pub fn kinematic_guess(
     guess_from_motion(robot, weights, &qs, fine[1] - fine[0], substeps)
 }
 
+/// ω·t_f of the feedback that tracks the kinematic motion in the descent's first rollout
+/// ([`tracking_torques`](super::direct::tracking_torques)).
+const TRACKING_BANDWIDTH: f64 = 20.0;
+
 /// A guess from the direct method ([`super::direct::descend`]): the torques of the kinematic
-/// motion of `seed` (inverse dynamics at the midpoint of every RK4 step of the shooting grid)
+/// motion of `seed` (inverse dynamics at the midpoint of every RK4 step of the shooting grid,
+/// with feedback that keeps the rollout on the motion)
 /// lowered by iterative LQR on the discretized P ([`descend`](super::direct::descend)); the states and
 /// discrete costates at the nodes.
 #[allow(clippy::too_many_arguments)]
@@ -597,7 +632,13 @@ pub fn descent_guess(
         .collect();
     let mid: Vec<DVector<f64>> = (0..q.len() - 1).map(|i| (&tau[i] + &tau[i + 1]) * 0.5).collect();
     let p = RrodmProblem { robot, path, weights: weights.clone(), q0: q0.to_vec(), qd0: qd0.to_vec() };
-    let d = super::direct::descend(&p, &fine, mid, opts)?;
+    // The descent starts from the kinematic motion tracked under feedback with a time constant
+    // of 1/20 of the motion: the open-loop rollout of its torques can drift without bound
+    // (measured on the Panda's 2 s circle: 106 rad/s and P = 3.9e6 from a motion that tracks the
+    // circle at P = 10.4 under feedback).
+    let reference: Vec<_> = q.iter().zip(&v).map(|(a, b)| (a.clone(), b.clone())).collect();
+    let start = super::direct::tracking_torques(&p, &fine, &reference, &mid, TRACKING_BANDWIDTH / path.duration)?;
+    let d = super::direct::descend(&p, &fine, start, opts)?;
     Ok((super::direct::nodes(&d, substeps), d))
 }
 
@@ -869,7 +910,14 @@ pub fn weights_between(a: &Weights, b: &Weights, t: f64) -> Weights {
             .map(|(&u, &v)| if u > 0.0 && v > 0.0 { u.powf(1.0 - t) * v.powf(t) } else { u + t * (v - u) })
             .collect()
     };
-    Weights { q: mix(&a.q, &b.q), r: mix(&a.r, &b.r), s: mix(&a.s, &b.s), w1: mix(&a.w1, &b.w1), w2: mix(&a.w2, &b.w2) }
+    Weights {
+        q: mix(&a.q, &b.q),
+        r: mix(&a.r, &b.r),
+        s: mix(&a.s, &b.s),
+        w1: mix(&a.w1, &b.w1),
+        w2: mix(&a.w2, &b.w2),
+        v: mix(&a.v, &b.v),
+    }
 }
 
 /// Continuation in the weights: Newton from `nodes`, a solution at weights `from`, to the
@@ -1427,6 +1475,8 @@ pub struct RrodmMetrics {
     pub torque_term: f64,
     /// ∫½eᵀSe dt.
     pub tracking_term: f64,
+    /// ∫½q̇ᵀVq̇ dt (zero without a joint-rate weight).
+    pub rate_term: f64,
     /// φ.
     pub terminal_term: f64,
     /// RMS of ‖e‖ over the motion (m).
@@ -1441,6 +1491,9 @@ pub struct RrodmMetrics {
     pub cond_m_mean: f64,
     /// Max cond(M).
     pub cond_m_max: f64,
+    /// The largest joint rate max |q̇ᵢ| over the motion (rad/s or m/s): where it is far beyond
+    /// the arm's rating, the weights let a free joint spin (see [`Weights::v`]).
+    pub qdot_max: f64,
 }
 
 /// Composite Simpson (even number of uniform intervals) or trapezoid.
@@ -1499,7 +1552,7 @@ impl RrodmProblem<'_> {
         let mut end = (Vec::new(), Vec::new());
         for (j, t) in d.times.iter().enumerate() {
             let (q, qd, tau) = self.perturbed_point(d, j, eps)?;
-            running.push(self.running_cost(*t, &q, tau.as_slice()));
+            running.push(self.running_cost(*t, &q, &qd, tau.as_slice()));
             end = (q, qd);
         }
         Ok(integrate(&d.times, &running) + self.terminal_cost(&end.0, &end.1))
@@ -1534,15 +1587,17 @@ impl RrodmProblem<'_> {
         let torque_term = integrate(&t, &col(&|x| 0.5 * x.tau.iter().zip(&w.r).map(|(a, r)| r * a * a).sum::<f64>()));
         let tracking_term =
             integrate(&t, &col(&|x| 0.5 * x.error.iter().zip(&w.s).map(|(a, r)| r * a * a).sum::<f64>()));
+        let rate_term = integrate(&t, &col(&|x| 0.5 * x.qd.iter().zip(&w.v).map(|(a, v)| v * a * a).sum::<f64>()));
         let last = s.last().expect("samples");
         let terminal_term = self.terminal_cost(&last.q, &last.qd);
         let err2 = col(&|x| x.error.iter().map(|e| e * e).sum::<f64>());
         let duration = t[t.len() - 1] - t[0];
         RrodmMetrics {
-            objective: dci_term + torque_term + tracking_term + terminal_term,
+            objective: dci_term + torque_term + tracking_term + rate_term + terminal_term,
             dci_term,
             torque_term,
             tracking_term,
+            rate_term,
             terminal_term,
             track_rms: (integrate(&t, &err2) / duration).sqrt(),
             final_error: err2[err2.len() - 1].sqrt(),
@@ -1550,6 +1605,7 @@ impl RrodmProblem<'_> {
             dci_int: integrate(&t, &col(&|x| x.dci_identity)),
             cond_m_mean: integrate(&t, &col(&|x| x.cond_m)) / duration,
             cond_m_max: s.iter().map(|x| x.cond_m).fold(0.0, f64::max),
+            qdot_max: s.iter().flat_map(|x| x.qd.iter()).fold(0.0, |a: f64, b| a.max(b.abs())),
         }
     }
 }
