@@ -599,6 +599,10 @@ pub fn kinematic_guess(
     guess_from_motion(robot, weights, &qs, fine[1] - fine[0], substeps)
 }
 
+/// A joint rate (rad/s) beyond any industrial arm's rating: a direct method's motion that reaches
+/// it spins a joint the task leaves free, and the failure message suggests a joint-rate weight.
+const SPIN_RATE: f64 = 10.0;
+
 /// ω·t_f of the feedback that tracks the kinematic motion in the descent's first rollout
 /// ([`tracking_torques`](super::direct::tracking_torques)).
 const TRACKING_BANDWIDTH: f64 = 20.0;
@@ -1081,6 +1085,8 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
     // The closest any attempt came (its final scaled residual) and the fastest mode seen.
     let mut closest = f64::INFINITY;
     let mut rate: Option<f64> = None;
+    // The fastest joint of any descent's motion: (joint, rad/s).
+    let mut spin: Option<(usize, f64)> = None;
     let mut note = |e: &Error| {
         if let Error::NotConverged { residual, .. } = e
             && residual.is_finite()
@@ -1097,6 +1103,13 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
         let outcome =
             descent_guess(robot, path, q0, qd0, &opts.weights, seed, &times, opts.shooting.substeps, &opts.descent)
                 .and_then(|(nodes, d)| {
+                    for y in &d.states {
+                        for j in 0..n {
+                            if spin.is_none_or(|(_, w)| y[n + j].abs() > w) {
+                                spin = Some((j, y[n + j].abs()));
+                            }
+                        }
+                    }
                     // The grid the problem needs, from the eigenvalues along the descent's motion.
                     let grid = adapted_grid(&problem, &times, &nodes, opts.segments, opts.shooting.substeps)?;
                     rate = Some(grid.growth_rate);
@@ -1202,7 +1215,13 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
                 opts.shooting.max_iterations,
                 rate.map_or(String::new(), |g| format!(
                     ", or a larger R (the state–costate system's fastest mode grows at {g:.0}/s, as R^(-1/4))"
-                )),
+                )) + &spin
+                    .filter(|&(_, w)| w > SPIN_RATE && opts.weights.v.iter().all(|v| *v == 0.0))
+                    .map_or(String::new(), |(j, w)| format!(
+                        ", or a joint-rate weight ([rrodm] v, e.g. 0.1 × each joint's diagonal of M(q₀)): the direct \
+                         method's motion turns joint {} at {w:.0} rad/s, where the task leaves a light joint free it can spin as a gyroscope",
+                        j + 1
+                    )),
                 tried.iter().map(|(l, o)| format!("{l}: {o}")).collect::<Vec<_>>().join("; ")
             ),
         }),
