@@ -520,6 +520,38 @@ mod tests {
     use crate::trajectory::TaskPath;
     use nalgebra::{Matrix3, Vector3};
 
+    /// The RK4 step's Jacobian [A B] that the Riccati sweep uses, against central differences of
+    /// the step, on REDIESTRO (gravity, all couplings) at a random state and torque.
+    #[test]
+    fn the_step_jacobian_is_the_derivative_of_the_rk4_step() {
+        let robot = crate::robot::rediestro();
+        let q0 = robot.home.clone().unwrap();
+        let start = forward(&robot, &q0).tool;
+        let path = TaskPath::line(start.pos, start.pos + Vector3::new(0.1, 0.0, 0.0), start.rot, 1.0);
+        let weights = Weights::scalar(7, 6, 0.01, 0.02, 2000.0, 1500.0, 1500.0);
+        let p = RrodmProblem { robot: &robot, path: &path, weights, q0: q0.clone(), qd0: vec![0.0; 7] };
+        let mut rng = crate::util::SplitMix64::new(9);
+        let y = DVector::from_fn(14, |i, _| if i < 7 { q0[i] + 0.3 * rng.normal() } else { rng.normal() });
+        let tau = DVector::from_fn(7, |_, _| 10.0 * rng.normal());
+        let h = 0.01;
+        let jac = step_jacobian(&p, &y, &tau, h).unwrap();
+        let step = |y: &DVector<f64>, tau: &DVector<f64>| rk4_step(&p, y, tau, h).unwrap().end;
+        let d = 1e-6;
+        for k in 0..21 {
+            let (mut yp, mut ym, mut tp, mut tm) = (y.clone(), y.clone(), tau.clone(), tau.clone());
+            if k < 14 {
+                yp[k] += d;
+                ym[k] -= d;
+            } else {
+                tp[k - 14] += d;
+                tm[k - 14] -= d;
+            }
+            let fd = (step(&yp, &tp) - step(&ym, &tm)) / (2.0 * d);
+            let err = (jac.column(k) - &fd).amax();
+            assert!(err < 1e-7 * (1.0 + fd.amax()), "column {k}: {err:e}");
+        }
+    }
+
     /// The reverse-mode gradient of the discretized P against central differences, on planar3
     /// with every term of P active and random torques.
     #[test]
