@@ -514,7 +514,8 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
 }
 
 /// Arms nobody tuned for (issue 10): the Panda (line, pose and position task; circle, pose and
-/// position task with a joint-rate weight), the KUKA LBR iiwa 14 and the Kinova Gen3 (line, pose task), vendored public URDFs, REDIESTRO's weights: a certified minimum,
+/// position task with a joint-rate weight), the KUKA LBR iiwa 14 (line, pose task) and the Kinova
+/// Gen3 (line, pose task; position task with a joint-rate weight), vendored public URDFs, REDIESTRO's weights: a certified minimum,
 /// the torques re-simulated by an independent integrator, and O(ε²) perturbations.
 #[test]
 fn rrodm_converges_on_arms_nobody_tuned_for() {
@@ -527,6 +528,7 @@ fn rrodm_converges_on_arms_nobody_tuned_for() {
         "kinova_gen3/line_pose.toml",
         "panda/circle_pose.toml",
         "panda/circle_position.toml",
+        "kinova_gen3/line_position.toml",
     ] {
         let s = dexplore::scenario::load_scenario(dir.join(file).to_str().unwrap()).unwrap();
         let o = rrodm_options(&s, None).unwrap();
@@ -538,7 +540,7 @@ fn rrodm_converges_on_arms_nobody_tuned_for() {
         assert!(matches!(r.certificate, Certificate::LocalMinimum { .. }), "{file}: {:?}", r.certificate);
         // The pose circle's joint-rate weight keeps the joints near the Panda's ratings (2.175
         // to 2.61 rad/s in its URDF; 2.4 rad/s measured); without it the optimum spins joints 1
-        // and 3 at 45-54 rad/s. (The position circle's still turns the wrist at 17 rad/s.)
+        // and 3 at 45-54 rad/s. (The position circle's turns the wrist at up to 10 rad/s.)
         if file.contains("circle_pose") {
             assert!(r.metrics.qdot_max < 3.0, "{file}: a joint at {} rad/s", r.metrics.qdot_max);
         }
@@ -553,10 +555,15 @@ fn rrodm_converges_on_arms_nobody_tuned_for() {
         // lower. The motion within 1e-5 rad of the re-simulation: the Panda's position-task
         // optimum spins the flange joint at up to 5 rad/s, and its refined RK4 motion differs
         // from the independent integrator's by 2.6e-6 rad (measured; the built-ins by < 1e-6).
-        // The position circle's wrist turns at up to 17 rad/s and P is 1e12 ε² sensitive at
-        // ε = 3e-5 (measured ratios 2.8e12, 7.2e11, 1.3e11 from 3e-5 to 3e-6: higher orders
-        // still dominate), so its quadratic regime is probed 30 times lower again.
-        let eps = if file.contains("circle_position") { [1e-6, 3e-7, 1e-7] } else { [3e-5, 1e-5, 3e-6] };
+        // The position-task motions with a joint-rate weight turn the wrist at 10-12 rad/s, and P
+        // is so sensitive there that higher orders still dominate at ε = 3e-5 (measured on the
+        // Panda's circle with V = 0.1 diag M(q₀): ratios 2.8e12, 7.2e11, 1.3e11 from 3e-5 to
+        // 3e-6), so their quadratic regime is probed 30 times lower again.
+        let eps = if r.options.weights.v.iter().any(|v| *v > 0.0) && file.contains("position") {
+            [1e-6, 3e-7, 1e-7]
+        } else {
+            [3e-5, 1e-5, 3e-6]
+        };
         check_optimal_within(file, 1.0, &s, &r, eps, 1e-5);
     }
 }

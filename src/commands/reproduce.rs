@@ -817,7 +817,7 @@ fn rrodm_section(ctx: &Context) -> Result<String> {
     s += "\nOptimality is checked in `tests/rrodm.rs`: the returned τ(t), simulated forward by an independent RK4 at 40 \
           steps per output interval, reproduces q(t) to 1e-6 rad, and smooth random perturbations ε·δτ raise P by \
           O(ε²) ((P(ε) − P(0))/ε² stays bounded and positive as ε goes from 3e-3 to 3e-4, each joint's δτ on the scale of its own torque); \
-          the same checks, with ε from 3e-5 to 3e-6 and the motion within 1e-5 rad, pass for the Panda (line, pose and position task; circle, pose and position task with a joint-rate weight V), the KUKA iiwa 14 and the Kinova Gen3 (line, pose task) from `tests/data`. The right-hand side, the boundary \
+          the same checks, with ε from 3e-5 to 3e-6 and the motion within 1e-5 rad, pass for the Panda (line, pose and position task; circle, pose and position task with a joint-rate weight V), the KUKA iiwa 14 (line, pose task) and the Kinova Gen3 (line, pose task; position task with V) from `tests/data`. The right-hand side, the boundary \
           conditions and their Jacobians are checked against central differences of H and φ.\n";
     Ok(s)
 }
