@@ -1218,7 +1218,7 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
                 )) + &spin
                     .filter(|&(_, w)| w > SPIN_RATE && opts.weights.v.iter().all(|v| *v == 0.0))
                     .map_or(String::new(), |(j, w)| format!(
-                        ", or a joint-rate weight ([rrodm] v, e.g. 0.1 × each joint's diagonal of M(q₀)): the direct \
+                        ", or a joint-rate weight ([rrodm] v, e.g. 0.3 × each joint's diagonal of M(q₀)): the direct \
                          method's motion turns joint {} at {w:.0} rad/s, where the task leaves a light joint free it can spin as a gyroscope",
                         j + 1
                     )),
