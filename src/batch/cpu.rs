@@ -62,8 +62,8 @@ impl Evaluator for CpuEvaluator {
         format!("cpu: {} thread(s), f64", self.threads())
     }
 
-    fn kind(&self) -> &'static str {
-        "cpu"
+    fn kind(&self) -> super::Backend {
+        super::Backend::Cpu
     }
 
     fn evaluate(&self, robot: &Robot, qs: &[f64], outputs: Outputs) -> Result<Vec<Eval>> {

@@ -418,8 +418,8 @@ impl Evaluator for GpuEvaluator {
         format!("gpu: {}, {}", self.adapter, self.precision.name())
     }
 
-    fn kind(&self) -> &'static str {
-        "gpu"
+    fn kind(&self) -> super::Backend {
+        super::Backend::Gpu
     }
 
     fn evaluate(&self, robot: &Robot, qs: &[f64], outputs: Outputs) -> Result<Vec<Eval>> {

@@ -54,8 +54,8 @@ pub trait Evaluator: Send + Sync {
     /// What runs the batch, for logs and benchmarks (e.g. `gpu: llvmpipe (Vulkan, Cpu), f32`).
     fn describe(&self) -> String;
 
-    /// Short backend name: `cpu` or `gpu`.
-    fn kind(&self) -> &'static str;
+    /// The backend that runs the batch: [`Backend::Cpu`] or [`Backend::Gpu`].
+    fn kind(&self) -> Backend;
 
     /// Evaluates `qs` (N × n, row by row). Large batches are streamed in chunks internally.
     fn evaluate(&self, robot: &Robot, qs: &[f64], outputs: Outputs) -> Result<Vec<Eval>>;

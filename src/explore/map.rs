@@ -458,7 +458,7 @@ pub fn voxel_map(robot: &Robot, ev: &dyn Evaluator, opts: &VoxelMapOptions) -> R
             configuration(&ranges, &u, q);
         }
         let evals = ev.evaluate(robot, &qs, Outputs::ALL)?;
-        let positions: Vec<[f64; 3]> = if ev.kind() == "cpu" {
+        let positions: Vec<[f64; 3]> = if ev.kind() == crate::batch::Backend::Cpu {
             evals.iter().map(|e| e.position).collect()
         } else {
             use rayon::prelude::*;
