@@ -272,7 +272,16 @@ impl BatchArgs {
             "f64" => dexplore::batch::Precision::F64,
             p => bail!("--precision: `{p}` is not f32 or f64"),
         };
-        Ok(dexplore::batch::evaluator(backend, precision)?)
+        let (e, why) = dexplore::batch::evaluator(backend, precision)?;
+        eprintln!("batch backend: {} ({why})", e.describe());
+        Ok(e)
+    }
+
+    /// The rollout scorer for `--backend`, said on stderr.
+    fn scorer(&self) -> Result<Box<dyn dexplore::explore::rollout::RolloutScorer>> {
+        let (scorer, why) = dexplore::batch::rollout_scorer(dexplore::batch::Backend::parse(&self.backend)?)?;
+        eprintln!("rollouts: {why}");
+        Ok(scorer)
     }
 }
 
@@ -369,7 +378,7 @@ fn run(cli: Cli) -> Result<()> {
             dexplore::commands::rrodm_options(&s, q_scale)?;
             let ev = batch.for_scenario(&s)?;
             let scorer = if gpu_seeds {
-                Some(dexplore::batch::rollout_scorer(dexplore::batch::Backend::parse(&batch.backend)?)?)
+                Some(batch.scorer()?)
             } else {
                 None
             };
@@ -436,7 +445,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             let out = out.ok_or_else(|| anyhow::anyhow!("--out: needed unless --check"))?;
             let scorer = if gpu_seeds {
-                Some(dexplore::batch::rollout_scorer(dexplore::batch::Backend::parse(&batch.backend)?)?)
+                Some(batch.scorer()?)
             } else {
                 None
             };
@@ -464,7 +473,7 @@ fn run(cli: Cli) -> Result<()> {
             if problems == 0 {
                 bail!("--problems must be at least 1");
             }
-            let scorer = dexplore::batch::rollout_scorer(dexplore::batch::Backend::parse(&batch.backend)?)?;
+            let scorer = batch.scorer()?;
             let s = dexplore::commands::seeding_study(problems, seed, scorer.as_ref(), &output(&out, force, &[]))?;
             println!("{}", serde_json::to_string_pretty(&s)?);
         }

@@ -84,38 +84,28 @@ impl Backend {
     }
 }
 
-/// The rollout scorer for a backend (the GPU kernel, or the CPU twin), said on stderr.
-pub fn rollout_scorer(backend: Backend) -> Result<Box<dyn crate::explore::rollout::RolloutScorer>> {
+/// The rollout scorer for a backend (the GPU kernel, or the CPU twin), and why it is that one
+/// (for the caller to show).
+pub fn rollout_scorer(backend: Backend) -> Result<(Box<dyn crate::explore::rollout::RolloutScorer>, String)> {
     let cpu = || {
         let c = crate::explore::rollout::CpuRollouts;
         Box::new(c) as Box<dyn crate::explore::rollout::RolloutScorer>
     };
     match backend {
-        Backend::Cpu => Ok(cpu()),
-        Backend::Gpu => Ok(Box::new(GpuEvaluator::new(Precision::F32)?)),
+        Backend::Cpu => Ok((cpu(), "on the CPU twin (requested)".into())),
+        Backend::Gpu => Ok((Box::new(GpuEvaluator::new(Precision::F32)?), "on the GPU (requested)".into())),
         Backend::Auto => match GpuEvaluator::new(Precision::F32) {
-            Ok(g) => Ok(Box::new(g)),
-            Err(e) => {
-                eprintln!("rollouts: on the CPU twin ({e})");
-                Ok(cpu())
-            }
+            Ok(g) => Ok((Box::new(g), "on the GPU".into())),
+            Err(e) => Ok((cpu(), format!("on the CPU twin ({e})"))),
         },
     }
 }
 
-/// Builds the evaluator for a backend, saying on stderr which one was chosen and why.
-pub fn evaluator(backend: Backend, precision: Precision) -> Result<Box<dyn Evaluator>> {
+/// Builds the evaluator for a backend, and says why it is that one (for the caller to show).
+pub fn evaluator(backend: Backend, precision: Precision) -> Result<(Box<dyn Evaluator>, String)> {
     match backend {
-        Backend::Cpu => {
-            let e = CpuEvaluator::new();
-            eprintln!("batch backend: {} (requested)", e.describe());
-            Ok(Box::new(e))
-        }
-        Backend::Gpu => {
-            let e = GpuEvaluator::new(precision)?;
-            eprintln!("batch backend: {} (requested)", e.describe());
-            Ok(Box::new(e))
-        }
+        Backend::Cpu => Ok((Box::new(CpuEvaluator::new()), "requested".into())),
+        Backend::Gpu => Ok((Box::new(GpuEvaluator::new(precision)?), "requested".into())),
         Backend::Auto => match GpuEvaluator::new(precision) {
             Ok(e) => {
                 let why = if e.is_fallback() {
@@ -123,14 +113,9 @@ pub fn evaluator(backend: Backend, precision: Precision) -> Result<Box<dyn Evalu
                 } else {
                     "hardware GPU found"
                 };
-                eprintln!("batch backend: {} ({why})", e.describe());
-                Ok(Box::new(e))
+                Ok((Box::new(e), why.into()))
             }
-            Err(err) => {
-                let e = CpuEvaluator::new();
-                eprintln!("batch backend: {} ({err})", e.describe());
-                Ok(Box::new(e))
-            }
+            Err(err) => Ok((Box::new(CpuEvaluator::new()), err.to_string())),
         },
     }
 }

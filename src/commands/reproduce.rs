@@ -23,7 +23,8 @@ impl Context {
     /// The batch evaluator (`--backend`, default auto).
     pub fn evaluator(&self) -> Result<&dyn Evaluator> {
         if self.evaluator.get().is_none() {
-            let e = evaluator(self.backend, Precision::F32)?;
+            let (e, why) = evaluator(self.backend, Precision::F32)?;
+            eprintln!("batch backend: {} ({why})", e.describe());
             let _ = self.evaluator.set(e);
         }
         Ok(self.evaluator.get().expect("set").as_ref())
@@ -1052,7 +1053,8 @@ fn sweep_section(ctx: &Context) -> Result<String> {
         writeln!(s).ok();
         rows.push((tag, grid, "neighbours", sum, secs));
     }
-    let scorer = crate::batch::rollout_scorer(ctx.backend)?;
+    let (scorer, why) = crate::batch::rollout_scorer(ctx.backend)?;
+    eprintln!("rollouts: {why}");
     for (tag, scenario, _, small) in SWEEPS {
         for (mode, cont, seeds) in [("neighbours", true, false), ("none", false, false), ("GPU seeds", false, true)] {
             let rel = format!("sweep/throughput/{tag}_{}", mode.replace(' ', "_").to_lowercase());
