@@ -93,9 +93,16 @@ pub fn rollout_scorer(backend: Backend) -> Result<(Box<dyn crate::explore::rollo
     };
     match backend {
         Backend::Cpu => Ok((cpu(), "on the CPU twin (requested)".into())),
-        Backend::Gpu => Ok((Box::new(GpuEvaluator::new(Precision::F32)?), "on the GPU (requested)".into())),
+        Backend::Gpu => {
+            let g = GpuEvaluator::new(Precision::F32)?;
+            let why = format!("on the {} (requested)", g.describe());
+            Ok((Box::new(g), why))
+        }
         Backend::Auto => match GpuEvaluator::new(Precision::F32) {
-            Ok(g) => Ok((Box::new(g), "on the GPU".into())),
+            Ok(g) => {
+                let why = format!("on the {}", g.describe());
+                Ok((Box::new(g), why))
+            }
             Err(e) => Ok((cpu(), format!("on the CPU twin ({e})"))),
         },
     }
