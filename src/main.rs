@@ -377,11 +377,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             dexplore::commands::rrodm_options(&s, q_scale)?;
             let ev = batch.for_scenario(&s)?;
-            let scorer = if gpu_seeds {
-                Some(batch.scorer()?)
-            } else {
-                None
-            };
+            let scorer = if gpu_seeds { Some(batch.scorer()?) } else { None };
             let r = dexplore::commands::rrodm_command(&s, q_scale, ev.as_ref(), scorer.as_deref(), &output)?;
             eprintln!(
                 "rrodm {}: {} Newton iterations (continuation: {}), residual {:.1e}, P = {:.4} in {:.2} s wall (all attempts) → {}",
@@ -444,11 +440,7 @@ fn run(cli: Cli) -> Result<()> {
                 return Ok(());
             }
             let out = out.ok_or_else(|| anyhow::anyhow!("--out: needed unless --check"))?;
-            let scorer = if gpu_seeds {
-                Some(batch.scorer()?)
-            } else {
-                None
-            };
+            let scorer = if gpu_seeds { Some(batch.scorer()?) } else { None };
             let summary = dexplore::commands::sweep(&cfg, scorer.as_deref(), &out)?;
             eprintln!(
                 "sweep: {} points, {} converged, {} on the front, {:.2} points/s → {}",

@@ -169,14 +169,14 @@ fn rollout(
 pub fn tracking_torques(
     p: &RrodmProblem,
     times: &[f64],
-    reference: &[(DVector<f64>, DVector<f64>)],
+    (q_ref, v_ref): (&[DVector<f64>], &[DVector<f64>]),
     feedforward: &[DVector<f64>],
     omega: f64,
 ) -> Result<Vec<DVector<f64>>> {
     let n = p.robot.dof();
     let (_, _, taus) = rollout(p, times, |i, y| {
         let (q, v) = (y.rows(0, n), y.rows(n, n));
-        let (qr, vr) = &reference[i];
+        let (qr, vr) = (&q_ref[i], &v_ref[i]);
         let m = crate::dynamics::mass_matrix(p.robot, &y.as_slice()[..n]);
         &feedforward[i] + m * ((qr - q) * (omega * omega) + (vr - v) * (2.0 * omega))
     })?;

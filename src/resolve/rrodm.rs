@@ -46,8 +46,9 @@ pub struct Weights {
     /// V: n entries (joint rates, ½q̇ᵀVq̇ in L; not in the thesis, zero by default). Where the
     /// task leaves a joint free (the flange in a position task), nothing else in P bounds its
     /// rate, and the optimum can spin a light wrist as a gyroscope (measured on the Panda's
-    /// position circle with REDIESTRO's weights: the flange at 115 rad/s, P = 6.31 against 9.07
-    /// at 32 rad/s, the same with 8× finer integration, so not a discretization artefact).
+    /// position circle with REDIESTRO's weights: the direct method ends with the flange at
+    /// 115 rad/s and P = 6.31, down from 9.07 at an earlier iterate that turned it at 32 rad/s;
+    /// the same P with 8× finer integration, so not a discretization artefact).
     pub v: Vec<f64>,
 }
 
@@ -599,8 +600,9 @@ pub fn kinematic_guess(
     guess_from_motion(robot, weights, &qs, fine[1] - fine[0], substeps)
 }
 
-/// A joint rate (rad/s) beyond any industrial arm's rating: a direct method's motion that reaches
-/// it spins a joint the task leaves free, and the failure message suggests a joint-rate weight.
+/// A joint rate (rad/s) far beyond common arms' ratings (the Panda's: 2.175–2.61 rad/s): a
+/// direct method's motion that reaches it spins a joint the task leaves free, and the failure
+/// message suggests a joint-rate weight.
 const SPIN_RATE: f64 = 10.0;
 
 /// ω·t_f of the feedback that tracks the kinematic motion in the descent's first rollout
@@ -640,8 +642,7 @@ pub fn descent_guess(
     // of 1/20 of the motion: the open-loop rollout of its torques can drift without bound
     // (measured on the Panda's 2 s circle: 106 rad/s and P = 3.9e6 from a motion that tracks the
     // circle at P = 10.4 under feedback).
-    let reference: Vec<_> = q.iter().zip(&v).map(|(a, b)| (a.clone(), b.clone())).collect();
-    let start = super::direct::tracking_torques(&p, &fine, &reference, &mid, TRACKING_BANDWIDTH / path.duration)?;
+    let start = super::direct::tracking_torques(&p, &fine, (&q, &v), &mid, TRACKING_BANDWIDTH / path.duration)?;
     let d = super::direct::descend(&p, &fine, start, opts)?;
     Ok((super::direct::nodes(&d, substeps), d))
 }
@@ -1104,9 +1105,9 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
             descent_guess(robot, path, q0, qd0, &opts.weights, seed, &times, opts.shooting.substeps, &opts.descent)
                 .and_then(|(nodes, d)| {
                     for y in &d.states {
-                        for j in 0..n {
-                            if spin.is_none_or(|(_, w)| y[n + j].abs() > w) {
-                                spin = Some((j, y[n + j].abs()));
+                        for (j, w) in y.rows(n, n).iter().map(|x| x.abs()).enumerate() {
+                            if spin.is_none_or(|(_, most)| w > most) {
+                                spin = Some((j, w));
                             }
                         }
                     }
@@ -1228,10 +1229,6 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
     }
 }
 
-/// Newton with the natural monotonicity test, and if it stalls, again from the same guess with
-/// the residual test (measured: planar-rrodm converges in 17 iterations with the first and 36
-/// with the second from its kinematic guess; rediestro-rrodm stalls with the first and
-/// converges with the second).
 /// Newton from a descent's nodes (`nodes`: its states and adjoint costates on `times`); where it
 /// fails, from costates consistent with the descent's torques ([`torque_nodes`](super::direct::torque_nodes)).
 /// The solution and which costates it started from.
@@ -1254,6 +1251,10 @@ fn newton_from_descent(
     }
 }
 
+/// Newton with the natural monotonicity test, and if it stalls, again from the same guess with
+/// the residual test (measured: planar-rrodm converges in 17 iterations with the first and 36
+/// with the second from its kinematic guess; rediestro-rrodm stalls with the first and
+/// converges with the second).
 fn shoot_either(
     p: &RrodmProblem,
     times: &[f64],
