@@ -153,3 +153,34 @@ fn random_urdf_arm_agrees_with_pinocchio() {
         assert!((dqd - matrix(&s["dtau_dqd"])).amax() < 1e-9, "∂ID/∂q̇");
     }
 }
+
+/// `robot::to_urdf` read back by the URDF parser (a separate code path: urdf-rs, fixed-joint
+/// folding, rpy angles) gives the same operation-point frame, geometric Jacobian, mass matrix
+/// and bias torques at random states, on the DH-built arms and on the random URDF arm. The
+/// Python tests load the same text into Pinocchio.
+#[test]
+fn a_written_urdf_reads_back_as_the_same_arm() {
+    let mut rng = SplitMix64::new(17);
+    for robot in robots() {
+        let text = dexplore::robot::to_urdf(&robot);
+        let back = dexplore::robot::parse_robot(&text, std::path::Path::new("written.urdf"), &Default::default())
+            .unwrap_or_else(|e| panic!("{}: {e}\n{text}", robot.name));
+        assert_eq!(back.dof(), robot.dof());
+        assert_eq!(back.joint_ranges(), robot.joint_ranges(), "{}", robot.name);
+        for _ in 0..20 {
+            let (q, qd, _) = random_state(&robot, &mut rng);
+            let (a, b) = (forward(&robot, &q), forward(&back, &q));
+            assert!((a.tool.pos - b.tool.pos).amax() < 1e-13, "{}", robot.name);
+            assert!((a.tool.rot - b.tool.rot).amax() < 1e-13, "{}", robot.name);
+            let (ja, jb) = (a.geometric_jacobian(&robot), b.geometric_jacobian(&back));
+            assert!((&ja - &jb).amax() < 1e-12, "{}", robot.name);
+            let (ma, mb) = (mass_matrix(&robot, &q), mass_matrix(&back, &q));
+            assert!((&ma - &mb).amax() < 1e-12 * (1.0 + ma.amax()), "{}", robot.name);
+            // Gravity: a URDF has none, and its readers take (0, 0, −9.81).
+            let mut with_urdf_gravity = robot.clone();
+            with_urdf_gravity.gravity = back.gravity;
+            let (ba, bb) = (bias(&with_urdf_gravity, &q, &qd), bias(&back, &q, &qd));
+            assert!((&ba - &bb).amax() < 1e-11 * (1.0 + ba.amax()), "{}", robot.name);
+        }
+    }
+}

@@ -8,6 +8,7 @@ mod cpu;
 mod gpu;
 
 pub use cpu::CpuEvaluator;
+pub(crate) use cpu::check_batch;
 pub use gpu::{GpuEvaluator, GpuParams, MAX_CHUNK, Precision, RolloutParams, rollout_source, shader_source};
 
 use crate::error::{Error, Result};

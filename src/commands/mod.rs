@@ -11,7 +11,7 @@ mod sweep;
 
 pub use bench::{BenchRow, bench, bench_table, cpu_peak, flops_per_config};
 pub use map::{HomeVoxel, MapConfig, MapDetails, MapSummary, Polish, VoxelBest, map, write_map};
-pub use measures::{MeasuresReport, measures};
+pub use measures::{MeasureBatch, MeasureMatrices, MeasuresReport, measures, measures_batch};
 pub use motion::{
     Motion, MotionRows, MotionSummary, local_command, motion_rows, perturbation, rrokm_command, run_local, run_rrokm,
     start_configuration, write_motion,

@@ -239,7 +239,59 @@ fn bench_section(ctx: &Context) -> Result<String> {
           per core at the vector width of the CPU's widest ISA. lavapipe runs on the same two cores as the CPU \
           path, so parity is the most it can reach here; on the fallback adapter the fraction of peak is taken \
           against the f32 peak of those cores.\n";
+    s += &python_bench();
     Ok(s)
+}
+
+/// The last run of `benches/python_measures.py` (the JSON it writes).
+#[derive(serde::Deserialize)]
+struct PythonBench {
+    date: String,
+    machine: String,
+    configurations: usize,
+    python_seconds: f64,
+    rust_seconds: f64,
+    python_over_rust: f64,
+    python_us_per_config: f64,
+    pinocchio_us_per_config: Option<f64>,
+    pinocchio_configurations: Option<usize>,
+    pinocchio_version: Option<String>,
+}
+
+/// Batch measures through Python against the Rust API and Pinocchio (issue 15), read from
+/// `benches/python_measures.json` (not re-run here: it needs the Python package).
+fn python_bench() -> String {
+    let path = bench_file("python_measures.json");
+    let Some(b) = std::fs::read_to_string(&path).ok().and_then(|t| serde_json::from_str::<PythonBench>(&t).ok()) else {
+        return "\n**Through Python**: no `benches/python_measures.json`: run `python benches/python_measures.py`.\n"
+            .into();
+    };
+    let mut s = format!(
+        "\n**Through Python** (`benches/python_measures.json`, written by `benches/python_measures.py` on {}, {}; \
+         not re-run here). The full measure set with every matrix (position, rotation, both Jacobians, singular \
+         values, M1–M4, M, cond(M), DCI, g) of {} REDIESTRO configurations on one thread, median of interleaved \
+         runs: `Robot.measures` (numpy in and out) {:.3} s, the Rust API (`commands::measures_batch`, timed inside \
+         Rust on the same batch) {:.3} s: Python / Rust = {:.3} ({} the issue's 1.10). That is {:.2} µs per \
+         configuration",
+        b.date,
+        b.machine,
+        b.configurations,
+        b.python_seconds,
+        b.rust_seconds,
+        b.python_over_rust,
+        if b.python_over_rust <= 1.10 { "within" } else { "above" },
+        b.python_us_per_config,
+    );
+    match (b.pinocchio_us_per_config, b.pinocchio_configurations, b.pinocchio_version) {
+        (Some(us), Some(k), Some(v)) => writeln!(
+            s,
+            "; Pinocchio {v}'s per-configuration loop from Python (forward kinematics, frame Jacobian, CRBA and \
+             gravity only, none of the measures) takes {us:.2} µs per configuration over {k} of them."
+        ),
+        _ => writeln!(s, " (Pinocchio was not installed for that run)."),
+    }
+    .ok();
+    s
 }
 
 /// Runs RROKM on a built-in scenario with an objective and writes it under `runs/`.

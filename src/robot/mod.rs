@@ -17,6 +17,7 @@ mod urdf;
 pub use builtin::{builtin, builtin_names, planar3, rediestro};
 pub(crate) use dh::one_line;
 pub use dh::{DhConvention, DhFile, DhRow, InertiaReference, ProductsConvention, from_dh};
+pub use urdf::to_urdf;
 
 use crate::error::{Error, Result};
 use crate::spatial::Frame;

@@ -42,6 +42,74 @@ fn read_xml(text: &str) -> std::result::Result<urdf_rs::Robot, String> {
     }
 }
 
+/// The robot as URDF text: links `base_link`, `link_1` … `link_n` and `tool` (the operation
+/// point, massless, on a fixed joint), joint i moving about its frame's z axis with the
+/// transform from the previous frame as its `<origin>` (a revolute joint without limits is
+/// `continuous`), each link's inertial at its centre of mass in its joint's frame. What a file
+/// cannot say is left out: gravity (URDF readers take (0, 0, −9.81)), the characteristic
+/// length, the home configuration and the task. Numbers are written in shortest round-trip
+/// form, so [`parse_urdf`] of the text gives back the same chain.
+pub fn to_urdf(robot: &Robot) -> String {
+    use std::fmt::Write;
+    let origin = |f: &Frame<f64>| {
+        let (r, p, y) = Rotation3::from_matrix_unchecked(f.rot).euler_angles();
+        format!("<origin xyz=\"{:?} {:?} {:?}\" rpy=\"{r:?} {p:?} {y:?}\"/>", f.pos.x, f.pos.y, f.pos.z)
+    };
+    let mut s = format!(
+        "<?xml version=\"1.0\"?>\n<robot name=\"{}\">\n  <link name=\"base_link\"/>\n",
+        xml_escape(&robot.name)
+    );
+    let mut parent = "base_link".to_string();
+    let mut placement = robot.base;
+    for (i, j) in robot.joints.iter().enumerate() {
+        let child = format!("link_{}", i + 1);
+        let (kind, limit) = match (j.kind, j.limits) {
+            (JointKind::Revolute, None) => ("continuous", String::new()),
+            (JointKind::Revolute, Some([lo, hi])) => {
+                ("revolute", format!("\n    <limit lower=\"{lo:?}\" upper=\"{hi:?}\" effort=\"0\" velocity=\"0\"/>"))
+            }
+            (JointKind::Prismatic, lim) => {
+                let [lo, hi] = lim.unwrap_or([-1e9, 1e9]);
+                ("prismatic", format!("\n    <limit lower=\"{lo:?}\" upper=\"{hi:?}\" effort=\"0\" velocity=\"0\"/>"))
+            }
+        };
+        let _ = write!(
+            s,
+            "  <joint name=\"{}\" type=\"{kind}\">\n    <parent link=\"{parent}\"/>\n    <child link=\"{child}\"/>\n    {}\n    <axis xyz=\"0 0 1\"/>{limit}\n  </joint>\n",
+            xml_escape(&j.name),
+            origin(&placement)
+        );
+        let (c, m) = (j.inertial.com, j.inertial.inertia);
+        let _ = write!(
+            s,
+            "  <link name=\"{child}\">\n    <inertial>\n      <origin xyz=\"{:?} {:?} {:?}\" rpy=\"0 0 0\"/>\n      <mass value=\"{:?}\"/>\n      <inertia ixx=\"{:?}\" ixy=\"{:?}\" ixz=\"{:?}\" iyy=\"{:?}\" iyz=\"{:?}\" izz=\"{:?}\"/>\n    </inertial>\n  </link>\n",
+            c.x,
+            c.y,
+            c.z,
+            j.inertial.mass,
+            m[(0, 0)],
+            m[(0, 1)],
+            m[(0, 2)],
+            m[(1, 1)],
+            m[(1, 2)],
+            m[(2, 2)]
+        );
+        parent = child;
+        placement = j.next;
+    }
+    let _ = write!(
+        s,
+        "  <joint name=\"tool_joint\" type=\"fixed\">\n    <parent link=\"{parent}\"/>\n    <child link=\"tool\"/>\n    {}\n  </joint>\n  <link name=\"tool\"/>\n</robot>\n",
+        origin(&placement)
+    );
+    s
+}
+
+/// `text` with the five XML special characters escaped, for attribute values.
+fn xml_escape(text: &str) -> String {
+    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;").replace('\'', "&apos;")
+}
+
 /// Reads a URDF robot: the chain from the root to `tip` (default: the last link in the file).
 ///
 /// Revolute, continuous and prismatic joints move; fixed joints are folded into the transforms
