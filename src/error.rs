@@ -8,62 +8,142 @@ use std::path::PathBuf;
 pub enum Error {
     /// A robot name that is neither a built-in nor a file.
     #[error("unknown robot `{name}`: not a built-in ({builtins}) and no such file")]
-    UnknownRobot { name: String, builtins: String },
+    UnknownRobot {
+        /// The name given.
+        name: String,
+        /// The built-ins' names, comma-separated.
+        builtins: String,
+    },
 
     /// A robot description file that cannot be used.
     #[error("robot file {}: {reason}", path.display())]
-    RobotFile { path: PathBuf, reason: String },
+    RobotFile {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
 
     /// A robot model that is inconsistent (from a file or built in code).
     #[error("invalid robot `{robot}`: {reason}")]
-    InvalidRobot { robot: String, reason: String },
+    InvalidRobot {
+        /// The robot's name.
+        robot: String,
+        /// What is inconsistent.
+        reason: String,
+    },
 
     /// A vector with the wrong number of entries.
     #[error("{what}: expected {expected} values, got {got}")]
-    Dimension { what: String, expected: usize, got: usize },
+    Dimension {
+        /// The vector.
+        what: String,
+        /// Entries needed.
+        expected: usize,
+        /// Entries given.
+        got: usize,
+    },
 
     /// A value that is NaN or infinite, or outside its allowed range.
     #[error("{what}: {reason}")]
-    InvalidValue { what: String, reason: String },
+    InvalidValue {
+        /// The value (a flag, a file key, a quantity).
+        what: String,
+        /// Why it cannot be used, with the offending number.
+        reason: String,
+    },
 
     /// A matrix that should be symmetric positive definite is not.
     #[error("{what} is not positive definite (pivot {pivot} = {value:e})")]
-    NotPositiveDefinite { what: String, pivot: usize, value: f64 },
+    NotPositiveDefinite {
+        /// The matrix.
+        what: String,
+        /// The Cholesky pivot (1-based) that failed.
+        pivot: usize,
+        /// Its value.
+        value: f64,
+    },
 
     /// A configuration at which a requested quantity does not exist.
     #[error("{what} is singular at this configuration (smallest singular value {sigma_min:e})")]
-    Singular { what: String, sigma_min: f64 },
+    Singular {
+        /// The quantity.
+        what: String,
+        /// The smallest singular value found.
+        sigma_min: f64,
+    },
 
     /// A scenario file or built-in scenario that cannot be used.
     #[error("scenario {name}: {reason}")]
-    Scenario { name: String, reason: String },
+    Scenario {
+        /// The scenario's name or file.
+        name: String,
+        /// What is wrong with it.
+        reason: String,
+    },
 
     /// A desired path point that the robot cannot reach.
     #[error("path point out of reach at sample {sample} (t = {t:.4} s): {}", miss.describe())]
-    OutOfReach { sample: usize, t: f64, miss: Miss },
+    OutOfReach {
+        /// The sample (0-based).
+        sample: usize,
+        /// Its time (s).
+        t: f64,
+        /// How it was found out of reach.
+        miss: Miss,
+    },
 
     /// An iterative solver that stopped before reaching its tolerance.
     #[error(
         "{solver} did not converge after {iterations} iterations: residual {residual:.3e} > tolerance {tolerance:e}{context}"
     )]
-    NotConverged { solver: String, iterations: usize, residual: f64, tolerance: f64, context: String },
+    NotConverged {
+        /// The solver.
+        solver: String,
+        /// Iterations run.
+        iterations: usize,
+        /// The residual it reached.
+        residual: f64,
+        /// The residual it needed.
+        tolerance: f64,
+        /// Where and after what it failed, and what to change.
+        context: String,
+    },
 
     /// No usable GPU adapter for a job that requires one.
     #[error("no GPU adapter: {reason}")]
-    NoAdapter { reason: String },
+    NoAdapter {
+        /// Why none could be used, and the fallback.
+        reason: String,
+    },
 
     /// A failure inside the GPU backend (shader validation, device loss, mapping).
     #[error("GPU: {reason}")]
-    Gpu { reason: String },
+    Gpu {
+        /// What failed.
+        reason: String,
+    },
 
     /// A request that would need more memory than allowed.
     #[error("{what} would need {needed_bytes} bytes ({:.1} GiB), more than the limit of {limit_bytes} bytes", *needed_bytes as f64 / (1u64 << 30) as f64)]
-    TooLarge { what: String, needed_bytes: u64, limit_bytes: u64 },
+    TooLarge {
+        /// The request.
+        what: String,
+        /// Bytes it would need.
+        needed_bytes: u64,
+        /// Bytes allowed.
+        limit_bytes: u64,
+    },
 
     /// A file or folder that cannot be read or written (the OS error is part of the message,
     /// not a separate source, so that a chain printer does not repeat it).
     #[error("{}: {error}", path.display())]
-    Io { path: PathBuf, error: std::io::Error },
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The OS error.
+        error: std::io::Error,
+    },
 }
 
 /// Result with the library's [`Error`].

@@ -102,7 +102,7 @@ impl Scenario {
 pub const MAX_SAMPLES: usize = 1_000_000;
 /// The most shooting nodes of an RRODM scenario (the adapted grid's own limit, plus one).
 pub const MAX_NODES: usize = crate::resolve::rrodm::MAX_SEGMENTS + 1;
-/// The most RK4 steps per interval ([rrodm] substeps and refine_substeps, [local] substeps).
+/// The most RK4 steps per interval (`[rrodm] substeps` and `refine_substeps`, `[local] substeps`).
 pub const MAX_SUBSTEPS: usize = 10_000;
 /// `x` if it is finite, else an error naming the field and the value.
 fn finite(what: &str, x: f64) -> Result<f64> {

@@ -610,7 +610,7 @@ fn polish_one(robot: &Robot, k: [i32; 3], voxel: f64, q0: &[f64]) -> Option<Vec<
 }
 
 /// `--polish`: refines each voxel's best-M3 sample by SQP ascent of M3 over the configurations
-/// whose operation point stays in the voxel ([`InVoxel`]), on all threads. Local ascent from one
+/// whose operation point stays in the voxel (`InVoxel`), on all threads. Local ascent from one
 /// sample can end on a poor local maximum (on REDIESTRO the home voxel's best sample of 2·10⁵
 /// climbs only to cond(J) ≈ 3.6, while most starts reach ≈ 1.0001), so the optima then spread:
 /// in each further pass every voxel with a neighbour (of 26) that improved and now beats it starts

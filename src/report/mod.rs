@@ -64,7 +64,7 @@ pub fn remove_staging_on_signal() {
 /// that keeps its finished work on purpose (a sweep's points, for `--resume`).
 static SIGNAL_NOTE: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
 
-/// Sets the handler's message (see [`SIGNAL_NOTE`]).
+/// Sets the handler's message (see `SIGNAL_NOTE`).
 pub fn note_on_signal(note: impl Into<String>) {
     if let Ok(mut n) = SIGNAL_NOTE.lock() {
         *n = Some(note.into());

@@ -717,7 +717,7 @@ pub fn guess_from_motion(
 }
 
 /// Solves RRODM: Newton from the kinematic guess, and if that fails, continuation in Q, then in S
-/// (see [`solve_coarse`]).
+/// (see `solve_coarse`).
 pub fn rrodm(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &RrodmOptions) -> Result<RrodmRun> {
     rrodm_with(robot, path, q0, qd0, opts, &[], 1, true)
 }

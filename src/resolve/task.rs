@@ -102,7 +102,7 @@ pub fn project(robot: &Robot, q: &[f64], target: &Target, iterations: usize, tol
     }
 }
 
-/// The inverse of the left Jacobian of SO(3), J_l⁻¹(θ) = I − ½[θ]× + c(θ)[θ]×², which maps the
+/// The inverse of the left Jacobian of SO(3), J_l⁻¹(θ) = I − ½\[θ\]× + c(θ)\[θ\]×², which maps the
 /// spatial angular velocity of a rotation to the rate of its rotation vector.
 pub fn left_jacobian_inverse<T: Real>(th: &nalgebra::Vector3<T>) -> nalgebra::Matrix3<T> {
     let k = nalgebra::Matrix3::new(T::zero(), -th.z, th.y, th.z, T::zero(), -th.x, -th.y, th.x, T::zero());

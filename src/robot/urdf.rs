@@ -48,7 +48,7 @@ fn read_xml(text: &str) -> std::result::Result<urdf_rs::Robot, String> {
 /// `continuous`), each link's inertial at its centre of mass in its joint's frame. What a file
 /// cannot say is left out: gravity (URDF readers take (0, 0, −9.81)), the characteristic
 /// length, the home configuration and the task. Numbers are written in shortest round-trip
-/// form, so [`parse_urdf`] of the text gives back the same chain.
+/// form, so the URDF reader ([`crate::robot::parse_robot`]) of the text gives back the same chain.
 pub fn to_urdf(robot: &Robot) -> String {
     use std::fmt::Write;
     let origin = |f: &Frame<f64>| {
