@@ -110,6 +110,24 @@ pub enum Error {
         context: String,
     },
 
+    /// RRODM weights whose state–costate system has a mode too fast for any shooting grid
+    /// within the limits.
+    #[error(
+        "weights: too stiff for this arm: the state–costate system has a mode growing at {growth_rate:.0}/s, which \
+         needs {segments_needed} shooting segments (at most {max_segments}); raise R (the torque weight) at least \
+         {r_factor:.1}× (the rate scales as R^(-1/4)), or lower S, W1, W2"
+    )]
+    TooStiff {
+        /// The fastest growth rate of the linearized system (1/s).
+        growth_rate: f64,
+        /// Segments that rate needs.
+        segments_needed: usize,
+        /// Segments allowed.
+        max_segments: usize,
+        /// The factor on R that brings the need within the limit.
+        r_factor: f64,
+    },
+
     /// No usable GPU adapter for a job that requires one.
     #[error("no GPU adapter: {reason}")]
     NoAdapter {

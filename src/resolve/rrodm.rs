@@ -514,14 +514,12 @@ pub fn adapted_grid(
     let need = (growth * duration / MAX_SEGMENT_GROWTH_EXPONENT).ceil() as usize;
     if need > MAX_SEGMENTS {
         let factor = (need as f64 / MAX_SEGMENTS as f64).powi(4);
-        return Err(Error::invalid(
-            "weights",
-            format!(
-                "too stiff for this arm: the state–costate system has a mode growing at {growth:.0}/s, which \
-                 needs {need} shooting segments (at most {MAX_SEGMENTS}); raise R (the torque weight) at least \
-                 {factor:.1}× (the rate scales as R^(-1/4)), or lower S, W1, W2"
-            ),
-        ));
+        return Err(Error::TooStiff {
+            growth_rate: growth,
+            segments_needed: need,
+            max_segments: MAX_SEGMENTS,
+            r_factor: factor,
+        });
     }
     let segments = segments.max(need);
     let h = duration / segments as f64;
@@ -1020,11 +1018,6 @@ fn tracking_continuation(
     Err(last)
 }
 
-/// The error of [`adapted_grid`] for weights too stiff for the arm.
-fn too_stiff(e: &Error) -> bool {
-    matches!(e, Error::InvalidValue { what, .. } if what == "weights")
-}
-
 /// A converged run, its certificate and P.
 struct Candidate {
     run: RrodmRun,
@@ -1075,7 +1068,7 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
     // costates).
     let kinematic = kinematic_guess(robot, path, q0, &opts.weights, SeedKind::Pinv, &times, opts.shooting.substeps)?;
     if let Err(e) = adapted_grid(&problem, &times, &kinematic, opts.segments, opts.shooting.substeps)
-        && too_stiff(&e)
+        && matches!(e, Error::TooStiff { .. })
     {
         return Err(e);
     }
