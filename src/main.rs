@@ -254,32 +254,32 @@ struct BatchArgs {
 }
 
 impl BatchArgs {
-    /// The evaluator a scenario needs: the chosen backend to screen an optimal start, else none
-    /// is used (the CPU stands in, silently).
+    /// The evaluator a scenario's start needs (said on stderr where it screens the start).
     fn for_scenario(&self, s: &dexplore::scenario::Scenario) -> Result<Box<dyn dexplore::batch::Evaluator>> {
-        s.check()?;
-        if matches!(s.initial, dexplore::scenario::Initial::Optimal) {
-            self.evaluator()
-        } else {
-            Ok(Box::new(dexplore::batch::CpuEvaluator::new()))
+        let (e, why) = dexplore::commands::start_evaluator(s, self.backend()?, self.precision()?)?;
+        if let Some(why) = why {
+            eprintln!("batch backend: {} ({why})", e.describe());
         }
+        Ok(e)
+    }
+
+    fn backend(&self) -> Result<dexplore::batch::Backend> {
+        Ok(dexplore::batch::Backend::parse(&self.backend)?)
+    }
+
+    fn precision(&self) -> Result<dexplore::batch::Precision> {
+        Ok(dexplore::batch::Precision::parse(&self.precision)?)
     }
 
     fn evaluator(&self) -> Result<Box<dyn dexplore::batch::Evaluator>> {
-        let backend = dexplore::batch::Backend::parse(&self.backend)?;
-        let precision = match self.precision.as_str() {
-            "f32" => dexplore::batch::Precision::F32,
-            "f64" => dexplore::batch::Precision::F64,
-            p => bail!("--precision: `{p}` is not f32 or f64"),
-        };
-        let (e, why) = dexplore::batch::evaluator(backend, precision)?;
+        let (e, why) = dexplore::batch::evaluator(self.backend()?, self.precision()?)?;
         eprintln!("batch backend: {} ({why})", e.describe());
         Ok(e)
     }
 
     /// The rollout scorer for `--backend`, said on stderr.
     fn scorer(&self) -> Result<Box<dyn dexplore::explore::rollout::RolloutScorer>> {
-        let (scorer, why) = dexplore::batch::rollout_scorer(dexplore::batch::Backend::parse(&self.backend)?)?;
+        let (scorer, why) = dexplore::batch::rollout_scorer(self.backend()?)?;
         eprintln!("rollouts: {why}");
         Ok(scorer)
     }

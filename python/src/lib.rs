@@ -98,11 +98,7 @@ fn backend(name: &str) -> PyResult<Backend> {
 }
 
 fn precision(name: &str) -> PyResult<Precision> {
-    match name {
-        "f32" => Ok(Precision::F32),
-        "f64" => Ok(Precision::F64),
-        p => Err(PyValueError::new_err(format!("precision: `{p}` is not f32 or f64"))),
-    }
+    Precision::parse(name).map_err(py_err)
 }
 
 /// A serial arm: a built-in, a URDF file or a DH table.
@@ -407,12 +403,7 @@ impl PyScenario {
 
 /// The evaluator that finds a scenario's start configuration, as the command line chooses it.
 fn start_evaluator(s: &Scenario, backend: Backend) -> PyResult<Box<dyn dexplore::batch::Evaluator>> {
-    s.check().map_err(py_err)?;
-    if matches!(s.initial, dexplore::scenario::Initial::Optimal) {
-        Ok(dexplore::batch::evaluator(backend, Precision::F32).map_err(py_err)?.0)
-    } else {
-        Ok(Box::new(dexplore::batch::CpuEvaluator::new()))
-    }
+    Ok(dexplore::commands::start_evaluator(s, backend, Precision::F32).map_err(py_err)?.0)
 }
 
 /// A kinematic motion (RROKM or a local method) with its per-sample measures.

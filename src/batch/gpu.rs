@@ -47,6 +47,15 @@ impl Precision {
         }
     }
 
+    /// Parses `f32` or `f64` (`--precision`).
+    pub fn parse(s: &str) -> crate::Result<Precision> {
+        match s {
+            "f32" => Ok(Precision::F32),
+            "f64" => Ok(Precision::F64),
+            _ => Err(crate::Error::invalid("--precision", format!("`{s}` is not f32 or f64"))),
+        }
+    }
+
     /// `f32` or `f64`.
     pub fn name(self) -> &'static str {
         match self {

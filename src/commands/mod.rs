@@ -14,7 +14,7 @@ pub use map::{HomeVoxel, MapConfig, MapDetails, MapSummary, Polish, VoxelBest, m
 pub use measures::{MeasureBatch, MeasureMatrices, MeasuresReport, measures, measures_batch};
 pub use motion::{
     Motion, MotionRows, MotionSummary, local_command, motion_rows, perturbation, rrokm_command, run_local, run_rrokm,
-    start_configuration, write_motion,
+    start_configuration, start_evaluator, write_motion,
 };
 pub use reproduce::{Experiment, reproduce};
 pub use rrodm::{

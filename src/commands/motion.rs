@@ -38,6 +38,24 @@ pub struct Motion {
     pub seconds: f64,
 }
 
+/// The batch evaluator a scenario's start needs: `backend`'s (at `precision`) to screen the
+/// self-motion set for an optimal start, with why it is that one (for the caller to show); else
+/// the CPU and no reason, as it evaluates nothing of note (a given start is used as it is, a
+/// start near a configuration is polished by SQP alone).
+pub fn start_evaluator(
+    s: &Scenario,
+    backend: crate::batch::Backend,
+    precision: crate::batch::Precision,
+) -> Result<(Box<dyn Evaluator>, Option<String>)> {
+    s.check()?;
+    if matches!(s.initial, Initial::Optimal) {
+        let (ev, why) = crate::batch::evaluator(backend, precision)?;
+        Ok((ev, Some(why)))
+    } else {
+        Ok((Box::new(crate::batch::CpuEvaluator::new()), None))
+    }
+}
+
 /// The starting configuration of a scenario: given, or the optimum of the self-motion set.
 pub fn start_configuration(
     s: &Scenario,
