@@ -7,6 +7,10 @@ use dexplore::batch::{CpuEvaluator, Evaluator, GpuEvaluator, Outputs, Precision}
 use dexplore::robot::{planar3, rediestro};
 use dexplore::util::SplitMix64;
 
+/// The allocator the binary uses (src/main.rs), so that the figures are the ones a user gets.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn configs(robot: &dexplore::Robot, count: usize) -> Vec<f64> {
     let mut rng = SplitMix64::new(7);
     let ranges = robot.joint_ranges();

@@ -7,6 +7,10 @@ use dexplore::batch::CpuEvaluator;
 use dexplore::commands::{rrodm_options, solve_rrodm};
 use dexplore::scenario::builtin_scenario;
 
+/// The allocator the binary uses (src/main.rs), so that the figures are the ones a user gets.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn bench(c: &mut Criterion) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let mut g = c.benchmark_group("rrodm");

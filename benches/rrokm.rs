@@ -7,6 +7,10 @@ use dexplore::commands::start_configuration;
 use dexplore::resolve::rrokm::{RrokmOptions, rrokm};
 use dexplore::scenario::{Method, builtin_scenario, builtin_scenario_names};
 
+/// The allocator the binary uses (src/main.rs), so that the figures are the ones a user gets.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("rrokm");
     g.sample_size(20);

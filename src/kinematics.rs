@@ -55,6 +55,51 @@ impl<T: Real> Chain<T> {
     }
 }
 
+/// The operation-point frame moved along joint k to first order, as a dual-number frame: the
+/// derivative parts are ∂p/∂q_k = z_k × (p − o_k) and ∂R/∂q_k = [z_k]× R for a revolute joint,
+/// z_k and 0 for a prismatic one (the k-th column of the geometric Jacobian (5.1) acting on the
+/// frame). The tool frame of [`forward`] at q seeded on k, from the f64 frames alone.
+pub fn tool_along(robot: &Robot, chain: &Chain<f64>, k: usize) -> Frame<num_dual::Dual64> {
+    let (dp, dr) = tool_derivative(robot, chain, k);
+    let (p, r) = (chain.tool.pos, chain.tool.rot);
+    Frame {
+        rot: Matrix3::from_fn(|a, b| num_dual::Dual64::new(r[(a, b)], dr[(a, b)])),
+        pos: Vector3::from_fn(|a, _| num_dual::Dual64::new(p[a], dp[a])),
+    }
+}
+
+/// The operation-point frame moved along joints i and j to second order, as a hyper-dual frame
+/// (ε₁ along i, ε₂ along j): for the earlier joint a = min(i, j) and the later b, with
+/// revolute joints ∂²p/∂q_a∂q_b = z_a × (z_b × (p − o_b)) and ∂²R/∂q_a∂q_b = [z_a]×[z_b]× R; a
+/// prismatic b after a revolute a gives z_a × z_b and 0; a prismatic a gives 0 (a translation
+/// moves p and every later axis alike). The tool frame of [`forward`] at q seeded on i and j.
+pub fn tool_along2(robot: &Robot, chain: &Chain<f64>, i: usize, j: usize) -> Frame<num_dual::HyperDual64> {
+    let (a, b) = (i.min(j), i.max(j));
+    let ((dpi, dri), (dpj, drj)) = (tool_derivative(robot, chain, i), tool_derivative(robot, chain, j));
+    let (p, r) = (chain.tool.pos, chain.tool.rot);
+    let (za, zb) = (chain.joint[a].rot.column(2).into_owned(), chain.joint[b].rot.column(2).into_owned());
+    let (ddp, ddr) = match (robot.joints[a].kind, robot.joints[b].kind) {
+        (JointKind::Revolute, JointKind::Revolute) => {
+            (za.cross(&zb.cross(&(p - chain.joint[b].pos))), za.cross_matrix() * zb.cross_matrix() * r)
+        }
+        (JointKind::Revolute, JointKind::Prismatic) => (za.cross(&zb), Matrix3::zeros()),
+        (JointKind::Prismatic, _) => (Vector3::zeros(), Matrix3::zeros()),
+    };
+    Frame {
+        rot: Matrix3::from_fn(|x, y| num_dual::HyperDual64::new(r[(x, y)], dri[(x, y)], drj[(x, y)], ddr[(x, y)])),
+        pos: Vector3::from_fn(|x, _| num_dual::HyperDual64::new(p[x], dpi[x], dpj[x], ddp[x])),
+    }
+}
+
+/// ∂p/∂q_k and ∂R/∂q_k of the operation-point frame.
+fn tool_derivative(robot: &Robot, chain: &Chain<f64>, k: usize) -> (Vector3<f64>, Matrix3<f64>) {
+    let z = chain.joint[k].rot.column(2).into_owned();
+    match robot.joints[k].kind {
+        JointKind::Revolute => (z.cross(&(chain.tool.pos - chain.joint[k].pos)), z.cross_matrix() * chain.tool.rot),
+        JointKind::Prismatic => (z, Matrix3::zeros()),
+    }
+}
+
 /// The task Jacobian that the dexterity measures use (§2, §5.3): 2 × n (planar), 3 × n
 /// (position) or the normalized 6 × n `J_N = [(eᵢ × rᵢ)/L ; eᵢ]` (pose; L = 1 without a
 /// characteristic length).

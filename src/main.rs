@@ -6,6 +6,12 @@ use dexplore::robot::{LoadOptions, Task, load};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// mimalloc: the solvers allocate many small vectors and matrices; measured with callgrind on
+/// `rrodm --scenario planar-rrodm`, it runs 11 % fewer instructions than the system allocator,
+/// and REDIESTRO's solve took 1.71–2.00 s against 2.31–2.46 s (interleaved runs, one thread).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[derive(Parser)]
 #[command(
     name = "dexplore",

@@ -233,3 +233,41 @@ fn mass_matrix_derivatives_match_finite_differences_and_dual_numbers() {
         }
     }
 }
+
+/// The analytic first and second derivatives of the operation-point frame
+/// (`kinematics::tool_along`, `tool_along2`) against central differences of forward kinematics
+/// (first: of the frame; second: of the first derivative), on every robot including prismatic
+/// joints, every pair of joints.
+#[test]
+fn tool_frame_derivatives_match_finite_differences() {
+    use dexplore::kinematics::{tool_along, tool_along2};
+    let mut rng = SplitMix64::new(29);
+    let h = 1e-5;
+    for robot in robots() {
+        let n = robot.dof();
+        for _ in 0..20 {
+            let (q, _, _) = random_state(&robot, &mut rng);
+            let c = forward(&robot, &q);
+            for i in 0..n {
+                let (fp, fm) = (forward(&robot, &bump(&q, i, h)), forward(&robot, &bump(&q, i, -h)));
+                let d = tool_along(&robot, &c, i);
+                let fd_p = (fp.tool.pos - fm.tool.pos) / (2.0 * h);
+                let fd_r = (fp.tool.rot - fm.tool.rot) / (2.0 * h);
+                assert!((d.pos.map(|x| x.eps) - fd_p).amax() < 1e-8, "{} ∂p/∂q{i}", robot.name);
+                assert!((d.rot.map(|x| x.eps) - fd_r).amax() < 1e-8, "{} ∂R/∂q{i}", robot.name);
+                for j in 0..n {
+                    // ∂²/∂q_i∂q_j as the central difference along q_i of ∂/∂q_j.
+                    let (gp, gm) = (tool_along(&robot, &fp, j), tool_along(&robot, &fm, j));
+                    let fd2_p = (gp.pos.map(|x| x.eps) - gm.pos.map(|x| x.eps)) / (2.0 * h);
+                    let fd2_r = (gp.rot.map(|x| x.eps) - gm.rot.map(|x| x.eps)) / (2.0 * h);
+                    let d2 = tool_along2(&robot, &c, i, j);
+                    assert!((d2.pos.map(|x| x.eps1eps2) - fd2_p).amax() < 1e-7, "{} ∂²p/∂q{i}∂q{j}", robot.name);
+                    assert!((d2.rot.map(|x| x.eps1eps2) - fd2_r).amax() < 1e-7, "{} ∂²R/∂q{i}∂q{j}", robot.name);
+                    // The first-order parts are the two directions' own derivatives.
+                    assert_eq!(d2.pos.map(|x| x.eps1), d.pos.map(|x| x.eps));
+                    assert_eq!(d2.rot.map(|x| x.eps2), tool_along(&robot, &c, j).rot.map(|x| x.eps));
+                }
+            }
+        }
+    }
+}

@@ -12,6 +12,10 @@ use pyo3::types::{PyDict, PyList};
 use std::path::PathBuf;
 use std::sync::Arc;
 
+/// The allocator of the command line (src/main.rs), for the Rust side of every call.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 pyo3::create_exception!(
     dexplore,
     SolverError,

@@ -15,12 +15,12 @@
 //! direct method's guess Newton converges in 2–3 iterations on the thesis's runs.
 
 use super::rrodm::RrodmProblem;
-use super::task::task_error;
+use super::task::{task_error, task_error_at};
 use crate::dynamics::{
     inverse_dynamics_with, mass_matrix_derivatives_with, mass_matrix_with, power_gradient, seeded, world_inertias,
 };
 use crate::error::{Error, Result};
-use crate::kinematics::forward;
+use crate::kinematics::{forward, tool_along};
 use crate::linalg::Cholesky;
 use crate::measures::{DciWeights, dci};
 use nalgebra::{DMatrix, DVector};
@@ -244,9 +244,10 @@ fn state_terms(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> Quadratic {
     let rows = m + if with_dci { n * (n + 1) / 2 } else { 0 };
     let mut res = DVector::zeros(rows);
     let mut jr = DMatrix::zeros(rows, n);
-    // √S e and its Jacobian, one dual chain per joint angle.
+    // √S e and its Jacobian, the operation point moved along each joint.
+    let chain = forward(p.robot, q);
     for k in 0..n {
-        let e = task_error(p.robot, &forward(p.robot, &seeded(q, k)), &target);
+        let e = task_error_at(p.robot, &tool_along(p.robot, &chain, k), &target);
         for (i, x) in e.iter().enumerate() {
             res[i] = x.re * w.s[i].sqrt();
             jr[(i, k)] = x.eps * w.s[i].sqrt();
@@ -254,7 +255,6 @@ fn state_terms(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> Quadratic {
     }
     // √Q η and its Jacobian from the closed-form ∂M/∂q_k.
     if with_dci {
-        let chain = forward(p.robot, q);
         let bodies = world_inertias(p.robot, &chain);
         let mass = mass_matrix_with(p.robot, &chain, &bodies);
         let dm = mass_matrix_derivatives_with(p.robot, &chain, &bodies);

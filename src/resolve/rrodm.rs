@@ -14,13 +14,13 @@
 //! joint angle and per joint rate) for ∂ID/∂(q, q̇), ∂(Mν)/∂q and the Hessian of ψ; ∇μ and ∂e/∂q
 //! by dual numbers, the Hessians of μ and e by hyper-dual numbers.
 
-use super::task::{task_error, task_rate};
+use super::task::{task_error, task_error_at, task_rate};
 use crate::dynamics::{
     inverse_dynamics_at, inverse_dynamics_with, mass_matrix_at, mass_matrix_derivatives_with, mass_matrix_with,
     power_gradient, world_inertias,
 };
 use crate::error::{Error, Result};
-use crate::kinematics::{Chain, forward};
+use crate::kinematics::{Chain, forward, tool_along, tool_along2};
 use crate::linalg::Cholesky;
 use crate::measures::{DciWeights, dci, dci_gradient_from};
 use crate::robot::Robot;
@@ -229,11 +229,11 @@ impl RrodmProblem<'_> {
         let mut je = DMatrix::zeros(e.len(), n);
         let (vd, ad, nud): (Vec<Dual64>, Vec<Dual64>, Vec<Dual64>) = (lift(v), lift(a.as_slice()), lift(nu.as_slice()));
         for k in 0..n {
-            let ck = forward(robot, &seeded_dual(q, Some(k)));
-            je.set_column(k, &task_error(robot, &ck, &target).map(|x| x.eps));
+            je.set_column(k, &task_error_at(robot, &tool_along(robot, &chain, k), &target).map(|x| x.eps));
             if !want_jac {
                 continue;
             }
+            let ck = forward(robot, &seeded_dual(q, Some(k)));
             dm_nu.set_column(k, &(&dm[k] * &nu));
             let bk = world_inertias(robot, &ck);
             let p = power_gradient(robot, &ck, &bk, &vd, &ad, &nud);
@@ -278,9 +278,11 @@ impl RrodmProblem<'_> {
         if with_tracking {
             for i in 0..n {
                 for j in i..n {
-                    let c = forward(robot, &hyper(q, Some(i), Some(j)));
-                    let he: f64 =
-                        task_error(robot, &c, &target).iter().zip(se.iter()).map(|(x, s)| x.eps1eps2 * s).sum();
+                    let he: f64 = task_error_at(robot, &tool_along2(robot, &chain, i, j), &target)
+                        .iter()
+                        .zip(se.iter())
+                        .map(|(x, s)| x.eps1eps2 * s)
+                        .sum();
                     hess_e[(i, j)] = he;
                     hess_e[(j, i)] = he;
                 }
@@ -592,8 +594,7 @@ pub fn kinematic_guess(
     times: &[f64],
     substeps: usize,
 ) -> Result<Vec<DVector<f64>>> {
-    let k = times.len() - 1;
-    let fine: Vec<f64> = (0..=k * substeps).map(|i| path.duration * i as f64 / (k * substeps) as f64).collect();
+    let fine = fine_grid(path, times, substeps);
     let qs = kinematic_motion(robot, path, q0, seed, &fine)?;
     guess_from_motion(robot, weights, &qs, fine[1] - fine[0], substeps)
 }
@@ -607,11 +608,17 @@ const SPIN_RATE: f64 = 10.0;
 /// ([`tracking_torques`](super::direct::tracking_torques)).
 const TRACKING_BANDWIDTH: f64 = 20.0;
 
-/// A guess from the direct method ([`super::direct::descend`]): the torques of the kinematic
-/// motion of `seed` (inverse dynamics at the midpoint of every RK4 step of the shooting grid,
-/// with feedback that keeps the rollout on the motion)
-/// lowered by iterative LQR on the discretized P ([`descend`](super::direct::descend)); the states and
-/// discrete costates at the nodes.
+/// The RK4 grid of `substeps` steps in each interval of `times` (uniform over the path).
+fn fine_grid(path: &TaskPath, times: &[f64], substeps: usize) -> Vec<f64> {
+    let k = times.len() - 1;
+    (0..=k * substeps).map(|i| path.duration * i as f64 / (k * substeps) as f64).collect()
+}
+
+/// A guess from the direct method ([`super::direct::descend`]): the torques of a kinematic
+/// motion `qs` ([`kinematic_motion`] on the RK4 grid of `times` with `substeps` steps per
+/// interval; inverse dynamics at the midpoint of every step, with feedback that keeps the
+/// rollout on the motion) lowered by iterative LQR on the discretized P
+/// ([`descend`](super::direct::descend)); the states and discrete costates at the nodes.
 #[allow(clippy::too_many_arguments)]
 pub fn descent_guess(
     robot: &Robot,
@@ -619,14 +626,15 @@ pub fn descent_guess(
     q0: &[f64],
     qd0: &[f64],
     weights: &Weights,
-    seed: SeedKind,
+    qs: &[Vec<f64>],
     times: &[f64],
     substeps: usize,
     opts: &super::direct::DescentOptions,
 ) -> Result<(Vec<DVector<f64>>, super::direct::Descent)> {
-    let k = times.len() - 1;
-    let fine: Vec<f64> = (0..=k * substeps).map(|i| path.duration * i as f64 / (k * substeps) as f64).collect();
-    let qs = kinematic_motion(robot, path, q0, seed, &fine)?;
+    let fine = fine_grid(path, times, substeps);
+    if qs.len() != fine.len() {
+        return Err(Error::Dimension { what: "kinematic motion".into(), expected: fine.len(), got: qs.len() });
+    }
     let h = fine[1] - fine[0];
     let q: Vec<DVector<f64>> = qs.iter().map(|x| DVector::from_column_slice(x)).collect();
     let v = derivative(&q, h);
@@ -1066,7 +1074,9 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
     // Weights too stiff for any grid within the limits, told before any solve: the fastest mode
     // along the pseudoinverse guess (the eigenvalues depend on the state far more than on the
     // costates).
-    let kinematic = kinematic_guess(robot, path, q0, &opts.weights, SeedKind::Pinv, &times, opts.shooting.substeps)?;
+    let fine = fine_grid(path, &times, opts.shooting.substeps);
+    let pinv_motion = kinematic_motion(robot, path, q0, SeedKind::Pinv, &fine)?;
+    let kinematic = guess_from_motion(robot, &opts.weights, &pinv_motion, fine[1] - fine[0], opts.shooting.substeps)?;
     if let Err(e) = adapted_grid(&problem, &times, &kinematic, opts.segments, opts.shooting.substeps)
         && matches!(e, Error::TooStiff { .. })
     {
@@ -1094,49 +1104,56 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
         }
         let label = format!("direct (iLQR) from the {} motion", format!("{seed:?}").to_lowercase());
         let t = std::time::Instant::now();
-        let outcome =
-            descent_guess(robot, path, q0, qd0, &opts.weights, seed, &times, opts.shooting.substeps, &opts.descent)
-                .and_then(|(nodes, d)| {
-                    for y in &d.states {
-                        for (j, w) in y.rows(n, n).iter().map(|x| x.abs()).enumerate() {
-                            if spin.is_none_or(|(_, most)| w > most) {
-                                spin = Some((j, w));
-                            }
+        // The pseudoinverse motion is the one the stiffness check above computed.
+        let motion = if seed == SeedKind::Pinv {
+            Ok(pinv_motion.clone())
+        } else {
+            kinematic_motion(robot, path, q0, seed, &fine)
+        };
+        let outcome = motion
+            .and_then(|qs| {
+                descent_guess(robot, path, q0, qd0, &opts.weights, &qs, &times, opts.shooting.substeps, &opts.descent)
+            })
+            .and_then(|(nodes, d)| {
+                for y in &d.states {
+                    for (j, w) in y.rows(n, n).iter().map(|x| x.abs()).enumerate() {
+                        if spin.is_none_or(|(_, most)| w > most) {
+                            spin = Some((j, w));
                         }
                     }
-                    // The grid the problem needs, from the eigenvalues along the descent's motion.
-                    let grid = adapted_grid(&problem, &times, &nodes, opts.segments, opts.shooting.substeps)?;
-                    rate = Some(grid.growth_rate);
-                    let (times, nodes, d) = if (grid.segments, grid.substeps) == (opts.segments, opts.shooting.substeps)
-                    {
-                        (times.clone(), nodes, d)
-                    } else {
-                        let (nodes, d2) = refine_descent(&problem, &d, grid.segments, grid.substeps, &opts.descent)?;
-                        let t: Vec<f64> =
-                            (0..=grid.segments).map(|i| path.duration * i as f64 / grid.segments as f64).collect();
-                        (t, nodes, super::direct::Descent { iterations: d.iterations + d2.iterations, ..d2 })
-                    };
-                    let seconds = t.elapsed().as_secs_f64();
-                    let shooting = crate::solver::ShootingOptions { substeps: grid.substeps, ..opts.shooting.clone() };
-                    let (solution, costates) = newton_from_descent(&problem, &times, &d, nodes, &shooting)?;
-                    Ok(RrodmRun {
-                        coarse_report: solution.report.clone(),
-                        total_iterations: solution.report.iterations,
-                        solution,
-                        times,
-                        continuation: Vec::new(),
-                        seed_seconds: seconds,
-                        refinement: None,
-                        guess: format!("{label}, {} iterations, {costates}", d.iterations),
-                        tried: Vec::new(),
-                        descent_iterations: d.iterations,
-                        substeps: grid.substeps,
-                        grid: Some(grid),
-                        certificate: None,
-                        certificate_seconds: 0.0,
-                    })
+                }
+                // The grid the problem needs, from the eigenvalues along the descent's motion.
+                let grid = adapted_grid(&problem, &times, &nodes, opts.segments, opts.shooting.substeps)?;
+                rate = Some(grid.growth_rate);
+                let (times, nodes, d) = if (grid.segments, grid.substeps) == (opts.segments, opts.shooting.substeps) {
+                    (times.clone(), nodes, d)
+                } else {
+                    let (nodes, d2) = refine_descent(&problem, &d, grid.segments, grid.substeps, &opts.descent)?;
+                    let t: Vec<f64> =
+                        (0..=grid.segments).map(|i| path.duration * i as f64 / grid.segments as f64).collect();
+                    (t, nodes, super::direct::Descent { iterations: d.iterations + d2.iterations, ..d2 })
+                };
+                let seconds = t.elapsed().as_secs_f64();
+                let shooting = crate::solver::ShootingOptions { substeps: grid.substeps, ..opts.shooting.clone() };
+                let (solution, costates) = newton_from_descent(&problem, &times, &d, nodes, &shooting)?;
+                Ok(RrodmRun {
+                    coarse_report: solution.report.clone(),
+                    total_iterations: solution.report.iterations,
+                    solution,
+                    times,
+                    continuation: Vec::new(),
+                    seed_seconds: seconds,
+                    refinement: None,
+                    guess: format!("{label}, {} iterations, {costates}", d.iterations),
+                    tried: Vec::new(),
+                    descent_iterations: d.iterations,
+                    substeps: grid.substeps,
+                    grid: Some(grid),
+                    certificate: None,
+                    certificate_seconds: 0.0,
                 })
-                .and_then(|run| Candidate::of(&problem, opts, run));
+            })
+            .and_then(|run| Candidate::of(&problem, opts, run));
         spent += t.elapsed().as_secs_f64();
         match outcome {
             Ok(c) => {

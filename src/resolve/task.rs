@@ -10,13 +10,18 @@ use nalgebra::{DMatrix, DVector};
 
 /// e = x(q) − x_d: m entries, all lengths (m).
 pub fn task_error<T: Real>(robot: &Robot, chain: &Chain<T>, target: &Target) -> DVector<T> {
-    let p = chain.tool.pos;
+    task_error_at(robot, &chain.tool, target)
+}
+
+/// [`task_error`] of an operation-point frame.
+pub fn task_error_at<T: Real>(robot: &Robot, tool: &crate::spatial::Frame<T>, target: &Target) -> DVector<T> {
+    let p = tool.pos;
     let pd = target.p.map(lift::<T>);
     match robot.task {
         Task::Planar => DVector::from_vec(vec![p.x - pd.x, p.y - pd.y]),
         Task::Position => DVector::from_vec(vec![p.x - pd.x, p.y - pd.y, p.z - pd.z]),
         Task::Pose => {
-            let th = rotation_vector(&(chain.tool.rot * target.r.transpose().map(lift::<T>)));
+            let th = rotation_vector(&(tool.rot * target.r.transpose().map(lift::<T>)));
             let l = lift::<T>(robot.length_scale());
             DVector::from_vec(vec![p.x - pd.x, p.y - pd.y, p.z - pd.z, th.x * l, th.y * l, th.z * l])
         }
