@@ -18,7 +18,7 @@ PHASES = [  # outermost match wins (frames read from the root down)
     ("kinematic motions", r"kinematic_motion|kinematic_guess|start_configuration|rrokm"),
     ("output (plots; files)", r"report::plot|write_rrodm|plotters|png::"),
 ]
-ALLOC = r"malloc|free|calloc|realloc|_int_|memmove|memcpy|memset|consolidate|alloc::raw_vec|finish_grow"
+ALLOC = r"malloc|free|calloc|realloc|_int_|memmove|memcpy|memset|consolidate|alloc::raw_vec|finish_grow|^_?mi_|mimalloc"
 LINALG = r"matrixmultiply|Cholesky|cholesky|linalg::|lu::|LU<|QR|qr::|SymmetricEigen|eigen|schur|banded|BandLu|svd|determinant|Riccati"
 KERNELS = r"dynamics::|kinematics::|measures::|task::|spatial::|pieces|state_terms|terminal_terms|terminal_cost|task_rate|num_dual|sincos|rotated_z|\bdci\b"
 

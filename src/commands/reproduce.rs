@@ -936,16 +936,25 @@ fn solve_times() -> Result<String> {
                     .find(|r| r.len() == 4 && r[0] == label && r[1] == table && r[2] == cat)
                     .and_then(|r| r[3].parse::<f64>().ok())
             };
-            let (b, a) = ("before_35438f1", "after_70f3492");
+            // One column per profiled commit, in the file's order (labels `<when>_<commit>`).
+            let mut labels: Vec<&String> = Vec::new();
+            for r in rows.iter().filter(|r| r.len() == 4) {
+                if !labels.contains(&&r[0]) {
+                    labels.push(&r[0]);
+                }
+            }
+            let commit = |l: &str| l.rsplit('_').next().unwrap_or(l).to_string();
             let secs = |l: &str| value(l, "seconds", "total").map_or("?".into(), |x| format!("{x:.2} s"));
             writeln!(
                 s,
                 "\nWhere the time of one `dexplore rrodm --scenario rediestro-rrodm` goes (one thread, perf samples \
-                 attributed by call stack with `benches/profile.py`, read from `benches/profile_rrodm.csv`): before \
-                 (commit 35438f1, {} wall) and after (commit 70f3492, {} wall; the same solver as this code). Shares of \
-                 each run's own time.\n",
-                secs(b),
-                secs(a)
+                 attributed by call stack with `benches/profile.py`, read from `benches/profile_rrodm.csv`), at {} \
+                 (the last is this solver). Shares of each run's own time.\n",
+                labels
+                    .iter()
+                    .map(|l| format!("commit {} ({} wall)", commit(l), secs(l)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )
             .ok();
             for table in ["phase", "kind"] {
@@ -955,10 +964,11 @@ fn solve_times() -> Result<String> {
                         cats.push(&r[2]);
                     }
                 }
-                writeln!(s, "| {table} | before | after |\n|---|---|---|").ok();
+                let heads: Vec<String> = labels.iter().map(|l| commit(l)).collect();
+                writeln!(s, "| {table} | {} |\n|---|{}", heads.join(" | "), "---|".repeat(heads.len())).ok();
                 for c in cats {
                     let f = |l: &str| value(l, table, c).map_or("—".into(), |x| format!("{:.1} %", 100.0 * x));
-                    writeln!(s, "| {c} | {} | {} |", f(b), f(a)).ok();
+                    writeln!(s, "| {c} | {} |", labels.iter().map(|l| f(l)).collect::<Vec<_>>().join(" | ")).ok();
                 }
                 s.push('\n');
             }

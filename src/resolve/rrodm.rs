@@ -11,8 +11,10 @@
 //!
 //! The right-hand side's Jacobian is exact: the costate's dynamic terms are the gradient of the
 //! power ψ = νᵀID ([`power_gradient`], one sweep), differentiated by dual numbers (one pass per
-//! joint angle and per joint rate) for ∂ID/∂(q, q̇), ∂(Mν)/∂q and the Hessian of ψ; ∇μ and ∂e/∂q
-//! by dual numbers, the Hessians of μ and e by hyper-dual numbers.
+//! joint angle and per joint rate) for ∂ID/∂(q, q̇), ∂(Mν)/∂q and the Hessian of ψ; the Hessian of
+//! μ by dual numbers through the closed-form ∇μ; ∂e/∂q and the Hessian of e from the operation
+//! point's first and second derivatives in closed form ([`tool_along`], [`tool_along2`]) carried
+//! through the task error by dual and hyper-dual numbers.
 
 use super::task::{task_error, task_error_at, task_rate};
 use crate::dynamics::{
@@ -218,7 +220,7 @@ impl RrodmProblem<'_> {
         // ∂M/∂q_k in closed form: ∇μ and, for the Jacobian, ∂(Mν)/∂q.
         let dm = if with_dci || want_jac { mass_matrix_derivatives_with(robot, &chain, &bodies) } else { Vec::new() };
         let grad_mu = if with_dci { DVector::from_vec(dci_gradient_from(&m, &dm, &qw)) } else { DVector::zeros(n) };
-        // One dual chain per joint angle: ∂e/∂q and, for the Jacobian, the q-columns of ∂ID/∂q,
+        // Per joint angle: ∂e/∂q and, for the Jacobian, by one dual chain the q-columns of ∂ID/∂q,
         // of the Hessian of ψ = νᵀID (the power gradient differentiated) and of ∇²μ (the
         // closed-form ∇μ differentiated).
         let mut did_dq = DMatrix::zeros(n, n);
@@ -273,7 +275,8 @@ impl RrodmProblem<'_> {
             }
         }
 
-        // Second derivatives of e over q by hyper-dual numbers.
+        // Second derivatives of e over q: the operation point's, in closed form, through the task
+        // error by hyper-dual numbers.
         let mut hess_e = DMatrix::zeros(n, n);
         if with_tracking {
             for i in 0..n {
