@@ -43,8 +43,14 @@ impl<T: Real> Cholesky<T> {
 
     /// Solves A·x = b.
     pub fn solve(&self, b: &DVector<T>) -> DVector<T> {
-        let n = self.l.nrows();
         let mut x = b.clone();
+        self.solve_in_place(x.as_mut_slice());
+        x
+    }
+
+    /// Solves A·x = b in place (`x` holds b on entry): forward then back substitution.
+    fn solve_in_place(&self, x: &mut [T]) {
+        let n = self.l.nrows();
         for i in 0..n {
             let mut s = x[i];
             for k in 0..i {
@@ -59,15 +65,14 @@ impl<T: Real> Cholesky<T> {
             }
             x[i] = s / self.l[(i, i)];
         }
-        x
     }
 
     /// Solves A·X = B column by column.
     pub fn solve_matrix(&self, b: &DMatrix<T>) -> DMatrix<T> {
         let mut x = b.clone();
-        for c in 0..b.ncols() {
-            let col = self.solve(&b.column(c).into_owned());
-            x.set_column(c, &col);
+        let n = x.nrows();
+        for col in x.as_mut_slice().chunks_exact_mut(n.max(1)) {
+            self.solve_in_place(col);
         }
         x
     }
