@@ -56,7 +56,7 @@ impl<T: Real> Chain<T> {
 }
 
 /// The operation-point frame moved along joint k to first order, as a dual-number frame: the
-/// derivative parts are ∂p/∂q_k = z_k × (p − o_k) and ∂R/∂q_k = [z_k]× R for a revolute joint,
+/// derivative parts are ∂p/∂q_k = z_k × (p − o_k) and ∂R/∂q_k = \[z_k\]× R for a revolute joint,
 /// z_k and 0 for a prismatic one (the k-th column of the geometric Jacobian (5.1) acting on the
 /// frame). The tool frame of [`forward`] at q seeded on k, from the f64 frames alone.
 pub fn tool_along(robot: &Robot, chain: &Chain<f64>, k: usize) -> Frame<num_dual::Dual64> {
@@ -70,7 +70,7 @@ pub fn tool_along(robot: &Robot, chain: &Chain<f64>, k: usize) -> Frame<num_dual
 
 /// The operation-point frame moved along joints i and j to second order, as a hyper-dual frame
 /// (ε₁ along i, ε₂ along j): for the earlier joint a = min(i, j) and the later b, with
-/// revolute joints ∂²p/∂q_a∂q_b = z_a × (z_b × (p − o_b)) and ∂²R/∂q_a∂q_b = [z_a]×[z_b]× R; a
+/// revolute joints ∂²p/∂q_a∂q_b = z_a × (z_b × (p − o_b)) and ∂²R/∂q_a∂q_b = \[z_a\]×\[z_b\]× R; a
 /// prismatic b after a revolute a gives z_a × z_b and 0; a prismatic a gives 0 (a translation
 /// moves p and every later axis alike). The tool frame of [`forward`] at q seeded on i and j.
 pub fn tool_along2(robot: &Robot, chain: &Chain<f64>, i: usize, j: usize) -> Frame<num_dual::HyperDual64> {
