@@ -37,7 +37,8 @@ pub struct DescentOptions {
 impl Default for DescentOptions {
     /// 1e-10. Measured: 1e-8 saves 20 % on planar-rrodm and 5 % on REDIESTRO, but leaves the
     /// Panda's position-task line (tests/data/panda/line_position.toml) with a motion from which
-    /// Newton stalls.
+    /// Newton stalls. The default solve tries Newton earlier, at
+    /// [`HANDOFF_DECREASE`](super::rrodm::HANDOFF_DECREASE), and goes on to this where that fails.
     fn default() -> Self {
         Self { max_iterations: 1000, relative_decrease: 1e-10 }
     }

@@ -1056,6 +1056,25 @@ impl Candidate {
     }
 }
 
+/// The relative decrease of P per iteration at which the direct method first hands over to
+/// Newton, before it goes on to [`DescentOptions::relative_decrease`](super::direct::DescentOptions):
+/// the descent's tail converges linearly (P's decrease shrinks ≈ 0.4× per iteration on
+/// planar-rrodm) where Newton converges quadratically. Measured (callgrind, instructions of the
+/// whole `dexplore rrodm` command, one thread, hand-over at 1e-10 (none) / 1e-6 / 1e-7 / 1e-8):
+/// planar-rrodm 2.040 / 1.852 / 1.709 / 1.843 e9 (19 iLQR + 3 Newton iterations without,
+/// 11 + 4 at 1e-7), its Q = 0 run 1.485 / 1.382 / 1.401 / 1.401 e9, rediestro-rrodm
+/// 10.94 / 11.88 / 10.34 / 10.61 e9, each with the same P and a certified minimum.
+pub const HANDOFF_DECREASE: f64 = 1e-7;
+
+/// Newton iterations of the early attempt at [`HANDOFF_DECREASE`]: from a guess in its basin
+/// Newton converges in under 10 (2–4 on the built-in runs); where it does not, the descent goes on.
+const HANDOFF_ITERATIONS: usize = 12;
+
+/// How much higher than the descent's discretized P the early attempt's P may be (quadrature and
+/// integrator differences are ≈ 1e-5 relative on the built-in grids); above it the attempt is
+/// taken to have found another stationary point.
+const HANDOFF_OBJECTIVE: f64 = 1e-3;
+
 /// The default solve: the direct method ([`descent_guess`]) from the configured seed's kinematic
 /// motion and Newton from its states and discrete costates; where that gives no certified
 /// minimum, the same from the other seed's motion; where neither does, the older chain
@@ -1113,50 +1132,96 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
         } else {
             kinematic_motion(robot, path, q0, seed, &fine)
         };
-        let outcome = motion
-            .and_then(|qs| {
-                descent_guess(robot, path, q0, qd0, &opts.weights, &qs, &times, opts.shooting.substeps, &opts.descent)
-            })
-            .and_then(|(nodes, d)| {
-                for y in &d.states {
-                    for (j, w) in y.rows(n, n).iter().map(|x| x.abs()).enumerate() {
-                        if spin.is_none_or(|(_, most)| w > most) {
-                            spin = Some((j, w));
-                        }
+        // Newton from a descent's nodes on the grid its motion needs: the certified candidate.
+        let finish = |nodes: Vec<DVector<f64>>,
+                      d: super::direct::Descent,
+                      shooting: &crate::solver::ShootingOptions,
+                      handoff: Option<f64>,
+                      rate: &mut Option<f64>|
+         -> Result<Candidate> {
+            // The grid the problem needs, from the eigenvalues along the descent's motion.
+            let grid = adapted_grid(&problem, &times, &nodes, opts.segments, opts.shooting.substeps)?;
+            *rate = Some(grid.growth_rate);
+            let descent = super::direct::DescentOptions {
+                relative_decrease: handoff.unwrap_or(opts.descent.relative_decrease),
+                ..opts.descent.clone()
+            };
+            let (times, nodes, d) = if (grid.segments, grid.substeps) == (opts.segments, opts.shooting.substeps) {
+                (times.clone(), nodes, d)
+            } else {
+                let (nodes, d2) = refine_descent(&problem, &d, grid.segments, grid.substeps, &descent)?;
+                let t: Vec<f64> =
+                    (0..=grid.segments).map(|i| path.duration * i as f64 / grid.segments as f64).collect();
+                (t, nodes, super::direct::Descent { iterations: d.iterations + d2.iterations, ..d2 })
+            };
+            let seconds = t.elapsed().as_secs_f64();
+            let shooting = crate::solver::ShootingOptions { substeps: grid.substeps, ..shooting.clone() };
+            let (solution, costates) = match handoff {
+                // The early attempt: one Newton run, its iterations capped.
+                Some(_) => (crate::solver::shoot(&problem, &problem, &times, nodes, &shooting)?, "adjoint costates"),
+                None => newton_from_descent(&problem, &times, &d, nodes, &shooting)?,
+            };
+            let stop = handoff.map_or(String::new(), |r| format!(" (to a relative decrease of {r:.0e})"));
+            let run = RrodmRun {
+                coarse_report: solution.report.clone(),
+                total_iterations: solution.report.iterations,
+                solution,
+                times,
+                continuation: Vec::new(),
+                seed_seconds: seconds,
+                refinement: None,
+                guess: format!("{label}, {} iterations{stop}, {costates}", d.iterations),
+                tried: Vec::new(),
+                descent_iterations: d.iterations,
+                substeps: grid.substeps,
+                grid: Some(grid),
+                certificate: None,
+                certificate_seconds: 0.0,
+            };
+            Candidate::of(&problem, opts, run)
+        };
+        let outcome = motion.and_then(|qs| {
+            let handoff = HANDOFF_DECREASE.max(opts.descent.relative_decrease);
+            let loose = super::direct::DescentOptions { relative_decrease: handoff, ..opts.descent.clone() };
+            let (mut nodes, mut d) =
+                descent_guess(robot, path, q0, qd0, &opts.weights, &qs, &times, opts.shooting.substeps, &loose)?;
+            if handoff > opts.descent.relative_decrease && d.iterations < loose.max_iterations {
+                let early = crate::solver::ShootingOptions {
+                    max_iterations: HANDOFF_ITERATIONS.min(opts.shooting.max_iterations),
+                    damping: crate::solver::Damping::Natural,
+                    ..opts.shooting.clone()
+                };
+                // Accepted only as a certified minimum no higher than the descent reached: Newton
+                // from a less converged motion must not land on another stationary point.
+                match finish(nodes.clone(), d.clone(), &early, Some(handoff), &mut rate) {
+                    Ok(c) if c.certified && c.objective <= d.objective * (1.0 + HANDOFF_OBJECTIVE) => return Ok(c),
+                    Ok(c) => tried.push((
+                        c.run.guess.clone(),
+                        format!(
+                            "not taken: P = {:.6} against the descent's {:.6}{}",
+                            c.objective,
+                            d.objective,
+                            if c.certified { "" } else { ", not a minimum" }
+                        ),
+                    )),
+                    Err(e) => tried
+                        .push((format!("{label} (to a relative decrease of {handoff:.0e})"), format!("failed: {e}"))),
+                }
+                // The descent goes on from where it stopped.
+                let fine = fine_grid(path, &times, opts.shooting.substeps);
+                let d2 = super::direct::descend(&problem, &fine, d.torques.clone(), &opts.descent)?;
+                d = super::direct::Descent { iterations: d.iterations + d2.iterations, ..d2 };
+                nodes = super::direct::nodes(&d, opts.shooting.substeps);
+            }
+            for y in &d.states {
+                for (j, w) in y.rows(n, n).iter().map(|x| x.abs()).enumerate() {
+                    if spin.is_none_or(|(_, most)| w > most) {
+                        spin = Some((j, w));
                     }
                 }
-                // The grid the problem needs, from the eigenvalues along the descent's motion.
-                let grid = adapted_grid(&problem, &times, &nodes, opts.segments, opts.shooting.substeps)?;
-                rate = Some(grid.growth_rate);
-                let (times, nodes, d) = if (grid.segments, grid.substeps) == (opts.segments, opts.shooting.substeps) {
-                    (times.clone(), nodes, d)
-                } else {
-                    let (nodes, d2) = refine_descent(&problem, &d, grid.segments, grid.substeps, &opts.descent)?;
-                    let t: Vec<f64> =
-                        (0..=grid.segments).map(|i| path.duration * i as f64 / grid.segments as f64).collect();
-                    (t, nodes, super::direct::Descent { iterations: d.iterations + d2.iterations, ..d2 })
-                };
-                let seconds = t.elapsed().as_secs_f64();
-                let shooting = crate::solver::ShootingOptions { substeps: grid.substeps, ..opts.shooting.clone() };
-                let (solution, costates) = newton_from_descent(&problem, &times, &d, nodes, &shooting)?;
-                Ok(RrodmRun {
-                    coarse_report: solution.report.clone(),
-                    total_iterations: solution.report.iterations,
-                    solution,
-                    times,
-                    continuation: Vec::new(),
-                    seed_seconds: seconds,
-                    refinement: None,
-                    guess: format!("{label}, {} iterations, {costates}", d.iterations),
-                    tried: Vec::new(),
-                    descent_iterations: d.iterations,
-                    substeps: grid.substeps,
-                    grid: Some(grid),
-                    certificate: None,
-                    certificate_seconds: 0.0,
-                })
-            })
-            .and_then(|run| Candidate::of(&problem, opts, run));
+            }
+            finish(nodes, d, &opts.shooting, None, &mut rate)
+        });
         spent += t.elapsed().as_secs_f64();
         match outcome {
             Ok(c) => {
