@@ -1207,8 +1207,7 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
                     Err(e) => tried
                         .push((format!("{label} (to a relative decrease of {handoff:.0e})"), format!("failed: {e}"))),
                 }
-                // The descent goes on from where it stopped.
-                let fine = fine_grid(path, &times, opts.shooting.substeps);
+                // The descent goes on from where it stopped, on the same RK4 grid.
                 let d2 = super::direct::descend(&problem, &fine, d.torques.clone(), &opts.descent)?;
                 d = super::direct::Descent { iterations: d.iterations + d2.iterations, ..d2 };
                 nodes = super::direct::nodes(&d, opts.shooting.substeps);
