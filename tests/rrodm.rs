@@ -517,53 +517,78 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
 /// position task with a joint-rate weight), the KUKA LBR iiwa 14 (line, pose task) and the Kinova
 /// Gen3 (line, pose task; position task with a joint-rate weight), vendored public URDFs, REDIESTRO's weights: a certified minimum,
 /// the torques re-simulated by an independent integrator, and O(ε²) perturbations.
-#[test]
-fn rrodm_converges_on_arms_nobody_tuned_for() {
+/// One test per arm and task, so that the test harness runs them side by side.
+fn converges_on(file: &str) {
     use dexplore::solver::Certificate;
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
-    for file in [
-        "panda/line_pose.toml",
-        "iiwa14/line_pose.toml",
-        "panda/line_position.toml",
-        "kinova_gen3/line_pose.toml",
-        "panda/circle_pose.toml",
-        "panda/circle_position.toml",
-        "kinova_gen3/line_position.toml",
-    ] {
-        let s = dexplore::scenario::load_scenario(dir.join(file).to_str().unwrap()).unwrap();
-        let o = rrodm_options(&s, None).unwrap();
-        let r = solve_rrodm(&s, o, &CpuEvaluator::new()).unwrap_or_else(|e| panic!("{file}: {e}"));
-        eprintln!(
-            "{file}: P = {:.4} in {:.1} s, {} ({:?}), grid {:?}",
-            r.metrics.objective, r.seconds_total, r.run.guess, r.certificate, r.run.grid
-        );
-        assert!(matches!(r.certificate, Certificate::LocalMinimum { .. }), "{file}: {:?}", r.certificate);
-        // The pose circle's joint-rate weight keeps the joints near the Panda's ratings (2.175
-        // to 2.61 rad/s in its URDF; 2.4 rad/s measured); without it the optimum spins joints 1
-        // and 3 at 45-54 rad/s. (The position circle's turns the wrist at up to 10 rad/s.)
-        if file.contains("circle_pose") {
-            assert!(r.metrics.qdot_max < 3.0, "{file}: a joint at {} rad/s", r.metrics.qdot_max);
-        }
-        // The second algorithm agrees: the accessory problem's form is positive definite.
-        let p = r.problem(&s);
-        let clock = std::time::Instant::now();
-        let d = dexplore::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, 2 * r.run.substeps)
-            .unwrap();
-        eprintln!("{file}: least second variation {:e} ({:.1} s)", d.second_variation, clock.elapsed().as_secs_f64());
-        assert!(d.second_variation > 0.0, "{file}: certified, yet δ²P = {}", d.second_variation);
-        // Light wrists: P grows tenfold already at ε = 1e-3, so the quadratic regime is probed
-        // lower. The motion within 1e-5 rad of the re-simulation: the Panda's position-task
-        // optimum spins the flange joint at up to 5 rad/s, and its refined RK4 motion differs
-        // from the independent integrator's by 2.6e-6 rad (measured; the built-ins by < 1e-6).
-        // The position-task motions with a joint-rate weight turn the wrist at 10-12 rad/s, and P
-        // is so sensitive there that higher orders still dominate at ε = 3e-5 (measured on the
-        // Panda's circle with V = 0.1 diag M(q₀): ratios 2.8e12, 7.2e11, 1.3e11 from 3e-5 to
-        // 3e-6), so their quadratic regime is probed 30 times lower again.
-        let eps = if r.options.weights.v.iter().any(|v| *v > 0.0) && file.contains("position") {
-            [1e-6, 3e-7, 1e-7]
-        } else {
-            [3e-5, 1e-5, 3e-6]
-        };
-        check_optimal_within(file, 1.0, &s, &r, eps, 1e-5);
+    let s = dexplore::scenario::load_scenario(dir.join(file).to_str().unwrap()).unwrap();
+    let o = rrodm_options(&s, None).unwrap();
+    let r = solve_rrodm(&s, o, &CpuEvaluator::new()).unwrap_or_else(|e| panic!("{file}: {e}"));
+    eprintln!(
+        "{file}: P = {:.4} in {:.1} s, {} ({:?}), grid {:?}",
+        r.metrics.objective, r.seconds_total, r.run.guess, r.certificate, r.run.grid
+    );
+    assert!(matches!(r.certificate, Certificate::LocalMinimum { .. }), "{file}: {:?}", r.certificate);
+    // The pose circle's joint-rate weight keeps the joints near the Panda's ratings (2.175
+    // to 2.61 rad/s in its URDF; 2.4 rad/s measured); without it the optimum spins joints 1
+    // and 3 at 45-54 rad/s. (The position circle's turns the wrist at up to 10 rad/s.)
+    if file.contains("circle_pose") {
+        assert!(r.metrics.qdot_max < 3.0, "{file}: a joint at {} rad/s", r.metrics.qdot_max);
     }
+    // The second algorithm agrees: the accessory problem's form is positive definite.
+    let p = r.problem(&s);
+    let clock = std::time::Instant::now();
+    let d =
+        dexplore::solver::negative_curvature(&p, &p, &r.run.times, &r.run.solution.nodes, 2 * r.run.substeps).unwrap();
+    eprintln!("{file}: least second variation {:e} ({:.1} s)", d.second_variation, clock.elapsed().as_secs_f64());
+    assert!(d.second_variation > 0.0, "{file}: certified, yet δ²P = {}", d.second_variation);
+    // Light wrists: P grows tenfold already at ε = 1e-3, so the quadratic regime is probed
+    // lower. The motion within 1e-5 rad of the re-simulation: the Panda's position-task
+    // optimum spins the flange joint at up to 5 rad/s, and its refined RK4 motion differs
+    // from the independent integrator's by 2.6e-6 rad (measured; the built-ins by < 1e-6).
+    // The position-task motions with a joint-rate weight turn the wrist at 10-12 rad/s, and P
+    // is so sensitive there that higher orders still dominate at ε = 3e-5 (measured on the
+    // Panda's circle with V = 0.1 diag M(q₀): ratios 2.8e12, 7.2e11, 1.3e11 from 3e-5 to
+    // 3e-6), so their quadratic regime is probed 30 times lower again.
+    let eps = if r.options.weights.v.iter().any(|v| *v > 0.0) && file.contains("position") {
+        [1e-6, 3e-7, 1e-7]
+    } else {
+        [3e-5, 1e-5, 3e-6]
+    };
+    check_optimal_within(file, 1.0, &s, &r, eps, 1e-5);
+}
+
+#[test]
+fn rrodm_converges_on_the_panda_line_pose_task() {
+    converges_on("panda/line_pose.toml");
+}
+
+#[test]
+fn rrodm_converges_on_the_iiwa14_line_pose_task() {
+    converges_on("iiwa14/line_pose.toml");
+}
+
+#[test]
+fn rrodm_converges_on_the_panda_line_position_task() {
+    converges_on("panda/line_position.toml");
+}
+
+#[test]
+fn rrodm_converges_on_the_kinova_gen3_line_pose_task() {
+    converges_on("kinova_gen3/line_pose.toml");
+}
+
+#[test]
+fn rrodm_converges_on_the_panda_circle_pose_task() {
+    converges_on("panda/circle_pose.toml");
+}
+
+#[test]
+fn rrodm_converges_on_the_panda_circle_position_task() {
+    converges_on("panda/circle_position.toml");
+}
+
+#[test]
+fn rrodm_converges_on_the_kinova_gen3_line_position_task() {
+    converges_on("kinova_gen3/line_position.toml");
 }

@@ -215,7 +215,7 @@ pub fn shoot(
         let mut alpha = (2.0 * previous).min(1.0);
         let accepted = loop {
             let trial = trial_at(alpha);
-            if let Ok(e) = evaluate(rhs, bc, times, &trial, opts.substeps, false, false) {
+            if let Ok(e) = evaluate(rhs, bc, times, &trial, opts.substeps, false, true) {
                 // The simplified-Newton correction at the trial, ‖J⁻¹F(s + αΔ)‖.
                 let bar = lu.solve(&e.residual.iter().map(|x| -x).collect::<Vec<_>>());
                 let bar = bar.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -257,7 +257,7 @@ pub fn shoot(
             }
         };
     }
-    let trajectory = trajectory(rhs, bc, times, &s, opts.substeps)?;
+    let trajectory = trajectory(rhs, bc, times, &s, opts.substeps, ev)?;
     report.seconds = start.elapsed().as_secs_f64();
     Ok(ShootingSolution { nodes: s, trajectory, report, newton: matrix.map(|m| m.0).or(last) })
 }
@@ -291,15 +291,21 @@ fn newton_matrix(ev: &Eval, n: usize, k: usize) -> BandMatrix {
     a
 }
 
-/// (t, z) at every RK4 step of every segment from the nodes `s`.
+/// (t, z) at every RK4 step of every segment from the nodes `s`: the samples of `at`, the
+/// evaluation at `s`, where it recorded them (the accepted trial steps do), else integrated again.
 fn trajectory(
     rhs: &dyn Rhs,
     bc: &dyn Boundary,
     times: &[f64],
     s: &[DVector<f64>],
     substeps: usize,
+    at: Eval,
 ) -> Result<Vec<(f64, DVector<f64>)>> {
-    let fine = evaluate(rhs, bc, times, s, substeps, false, true)?;
+    let fine = if at.segments.iter().all(|g| !g.samples.is_empty()) {
+        at
+    } else {
+        evaluate(rhs, bc, times, s, substeps, false, true)?
+    };
     let mut trajectory = Vec::new();
     for (i, seg) in fine.segments.into_iter().enumerate() {
         let skip = if i == 0 { 0 } else { 1 };
@@ -351,7 +357,7 @@ pub fn refine_chord(
         }
     };
     let mut s = s;
-    let mut ev = evaluate(rhs, bc, times, &s, opts.substeps, false, false)?;
+    let mut ev = evaluate(rhs, bc, times, &s, opts.substeps, false, true)?;
     let matrices = usize::from(matrix.is_none());
     let mut report =
         ShootingReport { iterations: 0, residuals: vec![ev.scaled], damping: Vec::new(), matrices, seconds: 0.0 };
@@ -361,7 +367,7 @@ pub fn refine_chord(
         let step = delta.iter().map(|x| x * x).sum::<f64>().sqrt();
         let trial: Vec<DVector<f64>> =
             (0..=k).map(|i| &s[i] + DVector::from_column_slice(&delta[n * i..n * (i + 1)])).collect();
-        let next = evaluate(rhs, bc, times, &trial, opts.substeps, false, false).ok().filter(|e| e.scaled < ev.scaled);
+        let next = evaluate(rhs, bc, times, &trial, opts.substeps, false, true).ok().filter(|e| e.scaled < ev.scaled);
         let contracting = step.is_finite() && step <= 0.5 * last_step;
         match next {
             Some(e) if contracting && report.iterations < opts.max_iterations => {
@@ -386,7 +392,7 @@ pub fn refine_chord(
             }
         }
     }
-    let trajectory = trajectory(rhs, bc, times, &s, opts.substeps)?;
+    let trajectory = trajectory(rhs, bc, times, &s, opts.substeps, ev)?;
     report.seconds = start.elapsed().as_secs_f64();
     Ok(ShootingSolution { nodes: s, trajectory, report, newton: None })
 }
