@@ -1157,9 +1157,13 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
             let seconds = t.elapsed().as_secs_f64();
             let shooting = crate::solver::ShootingOptions { substeps: grid.substeps, ..shooting.clone() };
             let (solution, costates) = match handoff {
-                // The early attempt: one Newton run, its iterations capped.
+                // The early attempt: one Newton run from the adjoint costates, its iterations
+                // capped (from the torques' it fails as well where these do, measured on the
+                // Kinova Gen3's pose line: 12 iterations to a residual of 1.3e2).
                 Some(_) => (crate::solver::shoot(&problem, &problem, &times, nodes, &shooting)?, "adjoint costates"),
-                None => newton_from_descent(&problem, &times, &d, nodes, &shooting)?,
+                None => newton_from_descent(&problem, &times, &d, nodes, shooting.substeps, |g| {
+                    shoot_either(&problem, &times, g, &shooting)
+                })?,
             };
             let stop = handoff.map_or(String::new(), |r| format!(" (to a relative decrease of {r:.0e})"));
             let run = RrodmRun {
@@ -1306,24 +1310,34 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
     }
 }
 
-/// Newton from a descent's nodes (`nodes`: its states and adjoint costates on `times`); where it
-/// fails, from costates consistent with the descent's torques ([`torque_nodes`](super::direct::torque_nodes)).
-/// The solution and which costates it started from.
+/// Newton (`newton`) from a descent's states with two guesses of the costates: the adjoints
+/// (`nodes`, on `times`) and those its torques imply ([`torque_nodes`](super::direct::torque_nodes),
+/// λ₂ = −MRτ), the one whose multiple-shooting residual is smaller first, the other where that
+/// fails. Short of convergence the two differ by the descent's gradient ∂P/∂τ, and a stiff
+/// state–costate system amplifies that: measured on the Kinova Gen3's pose line
+/// (tests/data/kinova_gen3/line_pose.toml, 136 segments, growth 812/s), at a relative decrease
+/// of 1e-7 the adjoints' scaled residual is 1.4e9 and Newton stalls at once, where the torques'
+/// converges. The solution and which costates it started from.
 fn newton_from_descent(
     problem: &RrodmProblem,
     times: &[f64],
     descent: &super::direct::Descent,
     nodes: Vec<DVector<f64>>,
-    shooting: &crate::solver::ShootingOptions,
+    substeps: usize,
+    newton: impl Fn(Vec<DVector<f64>>) -> Result<crate::solver::ShootingSolution>,
 ) -> Result<(crate::solver::ShootingSolution, &'static str)> {
-    match shoot_either(problem, times, nodes, shooting) {
-        Ok(s) => Ok((s, "adjoint costates")),
-        Err(e @ Error::NotConverged { .. }) => {
-            let alt = super::direct::torque_nodes(problem, descent, shooting.substeps);
-            shoot_either(problem, times, alt, shooting)
-                .map(|s| (s, "costates from its torques"))
-                .map_err(|e2| e2.with_context(format!("; and from the adjoint costates: {e}")))
-        }
+    let torques = super::direct::torque_nodes(problem, descent, substeps);
+    let residual = |g: &[DVector<f64>]| crate::solver::scaled_residual(problem, problem, times, g, substeps);
+    let mut guesses = [(nodes, "adjoint costates"), (torques, "costates from its torques")];
+    if residual(&guesses[1].0) < residual(&guesses[0].0) {
+        guesses.swap(0, 1);
+    }
+    let [(first, first_label), (second, second_label)] = guesses;
+    match newton(first) {
+        Ok(s) => Ok((s, first_label)),
+        Err(e @ Error::NotConverged { .. }) => newton(second)
+            .map(|s| (s, second_label))
+            .map_err(|e2| e2.with_context(format!(" (from the {second_label}); and from the {first_label}: {e}"))),
         Err(e) => Err(e),
     }
 }
@@ -1391,7 +1405,9 @@ pub fn escape_saddle(
                 .collect::<Result<Vec<_>>>()?;
             let descent = super::direct::descend(problem, &fine, tau, &opts.descent)?;
             let nodes = super::direct::nodes(&descent, substeps);
-            let (solution, _) = newton_from_descent(problem, times, &descent, nodes, &shooting)?;
+            let (solution, _) = newton_from_descent(problem, times, &descent, nodes, substeps, |g| {
+                shoot_either(problem, times, g, &shooting)
+            })?;
             let run = RrodmRun {
                 coarse_report: solution.report.clone(),
                 total_iterations: solution.report.iterations,

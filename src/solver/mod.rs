@@ -7,6 +7,8 @@ pub mod sqp;
 pub mod variation;
 
 pub use ode::{Rhs, Segment, rk4};
-pub use shooting::{Boundary, Damping, ShootingOptions, ShootingReport, ShootingSolution, refine_chord, shoot};
+pub use shooting::{
+    Boundary, Damping, ShootingOptions, ShootingReport, ShootingSolution, refine_chord, scaled_residual, shoot,
+};
 pub use sqp::{Nlp, NlpPoint, SqpOptions, SqpReport, sqp};
 pub use variation::{Certificate, CurvatureDirection, conjugate_point_test, negative_curvature};

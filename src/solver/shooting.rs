@@ -139,6 +139,13 @@ fn evaluate(
     Ok(Eval { residual, scaled, segments, r0, rf })
 }
 
+/// The scaled residual max |Fᵢ|/(1 + |zᵢ|) of the multiple-shooting equations at the nodes `s`
+/// (the measure [`shoot`]'s convergence test uses), from one integration without sensitivities;
+/// +∞ where the integration fails.
+pub fn scaled_residual(rhs: &dyn Rhs, bc: &dyn Boundary, times: &[f64], s: &[DVector<f64>], substeps: usize) -> f64 {
+    evaluate(rhs, bc, times, s, substeps, false, false).map_or(f64::INFINITY, |e| e.scaled)
+}
+
 /// Solves the TPBVP by damped Newton on the multiple-shooting equations from the node guess `s`
 /// (one state per node time). Fails with [`Error::NotConverged`] and the residual reached.
 pub fn shoot(
