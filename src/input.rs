@@ -1,7 +1,8 @@
 //! Reading a user's input: files (the kind and size checked before any byte is read) and the
-//! command line's number lists.
+//! command line's number lists and joint vectors.
 
 use crate::error::{Error, Result};
+use crate::robot::{JointKind, Robot};
 use std::path::Path;
 
 /// The largest scenario, robot or waypoint file read (bytes).
@@ -37,4 +38,51 @@ pub fn parse_numbers(text: &str, flag: &str) -> Result<Vec<f64>> {
         v.push(x);
     }
     Ok(v)
+}
+
+/// The unit a user gave a joint vector's revolute entries in; prismatic entries are in metres
+/// either way.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AngleUnit {
+    /// Degrees, converted to radians.
+    Degrees,
+    /// Radians, as given.
+    Radians,
+}
+
+/// A joint vector from a command-line list `a,b,c` (`flag` names it in errors) in SI units: the
+/// revolute entries converted from `unit` to radians, the prismatic ones (m) as given; one finite
+/// value per joint of `robot`.
+pub fn joint_values(robot: &Robot, text: &str, flag: &str, unit: AngleUnit) -> Result<Vec<f64>> {
+    let mut q = parse_numbers(text, flag)?;
+    robot.check_q(flag, &q)?;
+    if unit == AngleUnit::Degrees {
+        for (x, j) in q.iter_mut().zip(&robot.joints) {
+            if j.kind == JointKind::Revolute {
+                *x = x.to_radians();
+            }
+        }
+    }
+    Ok(q)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Degrees become radians on revolute joints only (π/2 = 1.5707963267948966 exactly as
+    /// `f64::consts::FRAC_PI_2`); metres stay metres; a wrong count or a NaN names the flag.
+    #[test]
+    fn joint_values_convert_revolute_degrees_only() {
+        let mut robot = crate::robot::planar3();
+        robot.joints[1].kind = JointKind::Prismatic;
+        let q = joint_values(&robot, "90, 0.25, -180", "--q-deg", AngleUnit::Degrees).unwrap();
+        assert_eq!(q, vec![std::f64::consts::FRAC_PI_2, 0.25, -std::f64::consts::PI]);
+        let q = joint_values(&robot, "1.5,0.25,-3", "--q-rad", AngleUnit::Radians).unwrap();
+        assert_eq!(q, vec![1.5, 0.25, -3.0]);
+        let e = joint_values(&robot, "1,2", "--q-deg", AngleUnit::Degrees).unwrap_err().to_string();
+        assert!(e.contains("--q-deg") && e.contains("expected 3 values, got 2"), "{e}");
+        let e = joint_values(&robot, "1,nan,2", "--q-rad", AngleUnit::Radians).unwrap_err().to_string();
+        assert!(e.contains("--q-rad") && e.contains("entry 2"), "{e}");
+    }
 }

@@ -304,21 +304,12 @@ struct JointArgs {
 impl JointArgs {
     /// The joint vector in SI units, or an error naming what is wrong.
     fn values(&self, robot: &dexplore::Robot) -> Result<Vec<f64>> {
-        let (text, flag, deg) = match (&self.q_deg, &self.q_rad) {
-            (Some(t), None) => (t, "--q-deg", true),
-            (None, Some(t)) => (t, "--q-rad", false),
+        use dexplore::input::{AngleUnit, joint_values};
+        Ok(match (&self.q_deg, &self.q_rad) {
+            (Some(t), None) => joint_values(robot, t, "--q-deg", AngleUnit::Degrees)?,
+            (None, Some(t)) => joint_values(robot, t, "--q-rad", AngleUnit::Radians)?,
             _ => bail!("give the joint values with --q-deg or --q-rad"),
-        };
-        let mut q = dexplore::input::parse_numbers(text, flag)?;
-        if deg {
-            for (x, j) in q.iter_mut().zip(&robot.joints) {
-                if j.kind == dexplore::robot::JointKind::Revolute {
-                    *x = x.to_radians();
-                }
-            }
-        }
-        robot.check_q(flag, &q)?;
-        Ok(q)
+        })
     }
 }
 
