@@ -1059,8 +1059,9 @@ impl Candidate {
 /// The relative decrease of P per iteration at which the direct method first hands over to
 /// Newton, before it goes on to [`DescentOptions::relative_decrease`](super::direct::DescentOptions):
 /// the descent's tail converges linearly (P's decrease shrinks ≈ 0.4× per iteration on
-/// planar-rrodm) where Newton converges quadratically. Measured (callgrind, instructions of the
-/// whole `dexplore rrodm` command, one thread, hand-over at 1e-10 (none) / 1e-6 / 1e-7 / 1e-8):
+/// planar-rrodm) where Newton converges quadratically. Measured at f61026a (callgrind,
+/// instructions of the whole `dexplore rrodm` command, one thread, hand-over at 1e-10 (none) /
+/// 1e-6 / 1e-7 / 1e-8):
 /// planar-rrodm 2.040 / 1.852 / 1.709 / 1.843 e9 (19 iLQR + 3 Newton iterations without,
 /// 11 + 4 at 1e-7), its Q = 0 run 1.485 / 1.382 / 1.401 / 1.401 e9, rediestro-rrodm
 /// 10.94 / 11.88 / 10.34 / 10.61 e9, each with the same P and a certified minimum.
@@ -1315,9 +1316,10 @@ fn solve_coarse(robot: &Robot, path: &TaskPath, q0: &[f64], qd0: &[f64], opts: &
 /// λ₂ = −MRτ), the one whose multiple-shooting residual is smaller first, the other where that
 /// fails. Short of convergence the two differ by the descent's gradient ∂P/∂τ, and a stiff
 /// state–costate system amplifies that: measured on the Kinova Gen3's pose line
-/// (tests/data/kinova_gen3/line_pose.toml, 136 segments, growth 812/s), at a relative decrease
-/// of 1e-7 the adjoints' scaled residual is 1.4e9 and Newton stalls at once, where the torques'
-/// converges. The solution and which costates it started from.
+/// (tests/data/kinova_gen3/line_pose.toml, 136 segments, growth 812/s), after the full descent
+/// Newton from the adjoints fails and from the torques' converges; starting from the smaller
+/// residual skips the failed run (the whole solve 82.6 s → 52.0 s, one thread). The solution
+/// and which costates it started from.
 fn newton_from_descent(
     problem: &RrodmProblem,
     times: &[f64],
