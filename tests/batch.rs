@@ -293,3 +293,63 @@ fn f64_kernel_matches_cpu_to_rounding_where_the_adapter_supports_it() {
         assert!(rel(y.cond_m, x.cond_m) < 1e-11 * x.cond_m);
     }
 }
+
+/// The CPU kernel (SIMD lanes, fused multiply–add, the symmetric Jacobi update) against the
+/// core's f64 reference one configuration at a time (`batch::reference`: the kinematics, CRBA
+/// and measures the solvers use), on 10⁵ random configurations of four robots (the 16-joint arm
+/// with prismatic joints and the 4-joint pose arm, whose Jacobian is taller than wide, on fewer),
+/// with exactly singular and nearly singular configurations at every lane position of planar3's
+/// batch and a batch length that is no multiple of a lane count. The bound is 1e-12 of each
+/// quantity's scale: σ_max for the singular values (so 1e-12·cond J relative for M1–M4: the
+/// accuracy of σ_min itself), ‖M‖ for the DCI and cond M.
+#[test]
+fn cpu_kernel_matches_the_f64_reference_to_1e_12() {
+    let cpu = CpuEvaluator::new();
+    let mut short_pose = random_dh_arm(4, 9);
+    short_pose.name = "random4-pose".into();
+    for (robot, count) in [
+        (planar3(), 100_003),
+        (rediestro(), 100_003),
+        (random_arm(), 100_003),
+        (random_dh_arm(16, 5), 20_003),
+        (short_pose, 20_003),
+    ] {
+        let n = robot.dof();
+        let mut qs = random_configs(&robot, count, 46);
+        if robot.name == "planar3" {
+            // Group g holds, at lane g (of 8), q = 0 (σ₂ = 0 exactly); the next lane is 1e-9 off it.
+            for g in 0..8 {
+                qs[(9 * g) * n..(9 * g + 1) * n].copy_from_slice(&[0.0, 0.0, 0.0]);
+                qs[(9 * g + 1) * n..(9 * g + 2) * n].copy_from_slice(&[0.3, 1e-9, 0.0]);
+            }
+        }
+        let got = cpu.evaluate(&robot, &qs, Outputs::ALL).unwrap();
+        let mut worst = [0.0f64; 4];
+        for (i, (q, e)) in qs.chunks(n).zip(&got).enumerate() {
+            let r = dexplore::batch::reference(&robot, q, Outputs::ALL);
+            let what = || format!("{} configuration {i} {q:?}:\n kernel    {e:?}\n reference {r:?}", robot.name);
+            assert!(e.m.iter().chain([&e.dci, &e.cond_m]).all(|x| !x.is_nan()), "NaN: {}", what());
+            let p = amax((0..3).map(|k| e.position[k] - r.position[k])) / (1.0 + robot.reach_bound());
+            if r.m[1] == f64::INFINITY {
+                assert!(e.m[1] == f64::INFINITY && e.m[0] == 0.0 && e.m[2] == 0.0 && e.m[3] == 0.0, "{}", what());
+            }
+            // σ_max = M4·M2 where finite; at a singularity M1, M3, M4 are compared absolutely.
+            let smax = if r.m[1].is_finite() { r.m[3] * r.m[1] } else { 1.0 };
+            let cond_j = if r.m[1].is_finite() { r.m[1] } else { 1.0 };
+            let sv = (rel(e.m[0], r.m[0]).min((e.m[0] - r.m[0]).abs()) / cond_j)
+                .max(if r.m[1].is_finite() { rel(e.m[1], r.m[1]) / cond_j } else { 0.0 })
+                .max(rel(e.m[2], r.m[2]).min((e.m[2] - r.m[2]).abs()) / cond_j)
+                .max((e.m[3] - r.m[3]).abs() / smax);
+            let dci = rel(e.dci, r.dci);
+            let cm = rel(e.cond_m, r.cond_m) / r.cond_m;
+            for (w, x) in worst.iter_mut().zip([p, sv, dci, cm]) {
+                *w = w.max(x);
+            }
+            assert!(p <= 1e-12 && sv <= 1e-12 && dci <= 1e-12 && cm <= 1e-12, "{}", what());
+        }
+        eprintln!(
+            "{} ({count}): worst position {:.1e}, singular values {:.1e}, DCI {:.1e}, cond M {:.1e} (of 1e-12)",
+            robot.name, worst[0], worst[1], worst[2], worst[3]
+        );
+    }
+}

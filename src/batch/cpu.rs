@@ -1,12 +1,14 @@
-//! The CPU backend: the core's f64 kinematics, dynamics and measures, in parallel on rayon.
+//! The CPU backend: the SIMD batch kernel ([`super::kernel`], f64, several configurations per
+//! instruction) in parallel on rayon.
 
+use super::kernel::{Plan, evaluate_into, lane_set};
 use super::{Eval, Evaluator, Outputs};
-use crate::dynamics::mass_matrix_at;
 use crate::error::Result;
-use crate::kinematics::{forward, measure_jacobian};
-use crate::measures::{DciWeights, KinematicMeasures, condition_number_spd, dci};
 use crate::robot::Robot;
 use rayon::prelude::*;
+
+/// Configurations per rayon task.
+const CHUNK: usize = 256;
 
 /// Evaluates batches with the f64 reference code on a rayon thread pool.
 pub struct CpuEvaluator {
@@ -39,27 +41,10 @@ impl Default for CpuEvaluator {
     }
 }
 
-/// The measures of one configuration, in f64.
-pub fn evaluate_one(robot: &Robot, q: &[f64], outputs: Outputs) -> Eval {
-    let chain = forward(robot, q);
-    let p = chain.tool.pos;
-    let mut e = Eval::empty();
-    e.position = [p.x, p.y, p.z];
-    if outputs.kinematic {
-        let km = KinematicMeasures::of(&measure_jacobian(robot, &chain));
-        e.m = [km.m1, km.m2, km.m3, km.m4];
-    }
-    if outputs.dynamic {
-        let m = mass_matrix_at(robot, &chain);
-        e.dci = dci(&m, &DciWeights::identity());
-        e.cond_m = condition_number_spd(&m);
-    }
-    e
-}
-
 impl Evaluator for CpuEvaluator {
     fn describe(&self) -> String {
-        format!("cpu: {} thread(s), f64", self.threads())
+        let (isa, lanes) = lane_set();
+        format!("cpu: {} thread(s), f64, {isa} ({lanes} lanes)", self.threads())
     }
 
     fn kind(&self) -> super::Backend {
@@ -69,11 +54,19 @@ impl Evaluator for CpuEvaluator {
     fn evaluate(&self, robot: &Robot, qs: &[f64], outputs: Outputs) -> Result<Vec<Eval>> {
         let n = robot.dof();
         check_batch(robot, qs)?;
-        let run = || qs.par_chunks(n).map(|q| evaluate_one(robot, q, outputs)).collect();
-        Ok(match &self.pool {
-            Some(p) => p.install(run),
-            None => run(),
-        })
+        let plan = Plan::new(robot);
+        let mut out = vec![Eval::empty(); qs.len() / n];
+        // Chunks of 256 configurations: whole lane groups, enough work per rayon task.
+        let run = |out: &mut [Eval]| {
+            qs.par_chunks(n * CHUNK)
+                .zip(out.par_chunks_mut(CHUNK))
+                .for_each(|(q, o)| evaluate_into(&plan, q, outputs, o))
+        };
+        match &self.pool {
+            Some(p) => p.install(|| run(&mut out)),
+            None => run(&mut out),
+        }
+        Ok(out)
     }
 }
 
@@ -94,4 +87,26 @@ pub(crate) fn check_batch(robot: &Robot, qs: &[f64]) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// The measures of one configuration by the core's f64 reference code — the kinematics, the
+/// CRBA and the measures that the solvers use, with their Jacobi singular values and
+/// eigenvalues — one configuration at a time, with allocation. The batch kernel is held to it
+/// (tests/batch.rs); nothing else should call it.
+pub fn reference(robot: &Robot, q: &[f64], outputs: Outputs) -> Eval {
+    use crate::measures::{DciWeights, KinematicMeasures, condition_number_spd, dci};
+    let chain = crate::kinematics::forward(robot, q);
+    let p = chain.tool.pos;
+    let mut e = Eval::empty();
+    e.position = [p.x, p.y, p.z];
+    if outputs.kinematic {
+        let km = KinematicMeasures::of(&crate::kinematics::measure_jacobian(robot, &chain));
+        e.m = [km.m1, km.m2, km.m3, km.m4];
+    }
+    if outputs.dynamic {
+        let m = crate::dynamics::mass_matrix_at(robot, &chain);
+        e.dci = dci(&m, &DciWeights::identity());
+        e.cond_m = condition_number_spd(&m);
+    }
+    e
 }

@@ -1,13 +1,16 @@
 //! Batch evaluation of the measures over many configurations: one interface, two backends.
 //!
-//! The CPU backend ([`CpuEvaluator`]) runs the core's f64 code on rayon and is the reference; the
+//! The CPU backend ([`CpuEvaluator`]) runs an f64 SIMD kernel on rayon, held to the core's f64
+//! reference code (kinematics, dynamics, measures) at 1e-12; the
 //! GPU backend ([`GpuEvaluator`]) runs `shaders/measures.wgsl` through wgpu in f32 (or f64 where the
 //! adapter has `SHADER_F64` and the caller asks). Both return the same [`Eval`] records.
 
 mod cpu;
 mod gpu;
+mod kernel;
+mod lanes;
 
-pub use cpu::CpuEvaluator;
+pub use cpu::{CpuEvaluator, reference};
 pub(crate) use cpu::check_batch;
 pub use gpu::{GpuEvaluator, GpuParams, MAX_CHUNK, Precision, RolloutParams, rollout_source, shader_source};
 

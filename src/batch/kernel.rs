@@ -1,0 +1,646 @@
+//! The CPU batch kernel: the full measure set of `W` configurations at once, one configuration
+//! per SIMD lane ([`Lanes`]), without allocation.
+//!
+//! The same generic code runs one configuration (`W = 1`) and a lane group; the entry point
+//! [`evaluate_into`] picks the widest instruction set the CPU has at run time (AVX-512: 8 lanes,
+//! AVX2 + FMA: 4, else 2) and pads a batch whose length is not a multiple of the lane count with
+//! copies of its last configuration. It computes what the f64 reference does —
+//! [`crate::kinematics::forward`], [`crate::kinematics::measure_jacobian`],
+//! [`crate::measures::KinematicMeasures`], [`crate::dynamics::mass_matrix_at`],
+//! [`crate::measures::dci`], [`crate::measures::condition_number_spd`] — by the same algorithms
+//! (one-sided Jacobi on the rows of J, cyclic Jacobi on M), with three changes that only round
+//! differently: the mass matrix from the joint twists (Mᵢⱼ = ωᵢ·n + vᵢ·f of the composite's
+//! momentum), the symmetric Jacobi update (a_pp − t·a_pq, a_qq + t·a_pq and one rotation of the
+//! other rows and columns, instead of two full rotations) and the rotation tangent written
+//! without overflow, t = 2γ·sgn(d) / (|d| + √(d² + 4γ²)). A lane whose rotations have converged
+//! is rotated by the identity (t = 0) while the others go on, so every lane ends where it would
+//! alone. tests/batch.rs holds the two to 1e-12 on 10⁵ configurations of four robots, at and
+//! next to singularities inside lane groups.
+
+use super::lanes::{Lanes, V3, add, by3, cross, dot, scale, sub};
+use super::{Eval, Outputs};
+use crate::robot::{JointKind, MAX_DOF, Robot, Task};
+
+/// A rotation matrix by columns.
+type Rot<const W: usize> = [V3<W>; 3];
+
+/// The robot's constants in the layout the kernel reads.
+pub(crate) struct Plan {
+    n: usize,
+    task: Task,
+    /// 1/L, the pose Jacobian's normalization of its linear rows.
+    inv_l: f64,
+    revolute: [bool; MAX_DOF],
+    base_rot: [[f64; 3]; 3],
+    base_pos: [f64; 3],
+    /// Joint j's fixed transform to the next frame: rotation by columns, translation.
+    next_rot: [[[f64; 3]; 3]; MAX_DOF],
+    next_pos: [[f64; 3]; MAX_DOF],
+    mass: [f64; MAX_DOF],
+    /// Σ_{i ≥ j} mᵢ: the composite mass of links j…n.
+    composite_mass: [f64; MAX_DOF],
+    /// Centre of mass and inertia about it, in the joint's moving frame.
+    com: [[f64; 3]; MAX_DOF],
+    inertia: [[[f64; 3]; 3]; MAX_DOF],
+    /// Jacobi orders: over the rows of J (min(m, n)) and over the n joints.
+    svd_rounds: Rounds,
+    eig_rounds: Rounds,
+}
+
+impl Plan {
+    /// The plan of a validated robot (at most [`MAX_DOF`] joints).
+    pub(crate) fn new(robot: &Robot) -> Plan {
+        let n = robot.dof();
+        assert!(n <= MAX_DOF, "a validated robot has at most {MAX_DOF} joints");
+        let cols = |m: &nalgebra::Matrix3<f64>| [0, 1, 2].map(|c| [m[(0, c)], m[(1, c)], m[(2, c)]]);
+        let mut p = Plan {
+            n,
+            task: robot.task,
+            inv_l: 1.0 / robot.length_scale(),
+            revolute: [false; MAX_DOF],
+            base_rot: cols(&robot.base.rot),
+            base_pos: robot.base.pos.into(),
+            next_rot: [[[0.0; 3]; 3]; MAX_DOF],
+            next_pos: [[0.0; 3]; MAX_DOF],
+            mass: [0.0; MAX_DOF],
+            composite_mass: [0.0; MAX_DOF],
+            com: [[0.0; 3]; MAX_DOF],
+            inertia: [[[0.0; 3]; 3]; MAX_DOF],
+            svd_rounds: Rounds::new(robot.task_dim().min(n)),
+            eig_rounds: Rounds::new(n),
+        };
+        for (j, joint) in robot.joints.iter().enumerate() {
+            p.revolute[j] = joint.kind == JointKind::Revolute;
+            p.next_rot[j] = cols(&joint.next.rot);
+            p.next_pos[j] = joint.next.pos.into();
+            p.mass[j] = joint.inertial.mass;
+            p.com[j] = joint.inertial.com.into();
+            p.inertia[j] = cols(&joint.inertial.inertia);
+        }
+        let mut total = 0.0;
+        for j in (0..n).rev() {
+            total += p.mass[j];
+            p.composite_mass[j] = total;
+        }
+        p
+    }
+
+    /// Rows of the task Jacobian.
+    fn task_rows(&self) -> usize {
+        self.task.dim()
+    }
+}
+
+/// Evaluates `qs` (whole configurations of `plan.n` joints, row by row) into `out`, one record
+/// per configuration, on the widest lanes this CPU has.
+pub(crate) fn evaluate_into(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU has the features the function is compiled for.
+            return unsafe { evaluate_avx512(plan, qs, outputs, out) };
+        }
+        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+            // SAFETY: as above.
+            return unsafe { evaluate_avx2(plan, qs, outputs, out) };
+        }
+    }
+    evaluate_lanes::<2>(plan, qs, outputs, out)
+}
+
+/// The instruction set and lane count [`evaluate_into`] uses on this CPU (for the benchmark).
+pub fn lane_set() -> (&'static str, usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("fma") {
+            return ("AVX-512", 8);
+        }
+        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+            return ("AVX2+FMA", 4);
+        }
+    }
+    ("portable", 2)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,fma")]
+fn evaluate_avx512(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) {
+    evaluate_lanes::<8>(plan, qs, outputs, out)
+}
+
+const AVX2_LANES: usize = 4;
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn evaluate_avx2(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) {
+    evaluate_lanes::<{ AVX2_LANES }>(plan, qs, outputs, out)
+}
+
+/// The most lanes a group may have.
+const MAX_LANES: usize = 16;
+
+/// [`evaluate_into`] on `W` lanes, whatever the CPU (the tests run every width through it).
+#[inline(always)]
+pub(crate) fn evaluate_lanes<const W: usize>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) {
+    let n = plan.n;
+    debug_assert_eq!(qs.len(), n * out.len());
+    let mut groups = qs.chunks_exact(n * W);
+    let mut outs = out.chunks_exact_mut(W);
+    let mut scratch = Scratch::<W>::new();
+    for (q, o) in (&mut groups).zip(&mut outs) {
+        group::<W>(plan, q, outputs, o, &mut scratch);
+    }
+    let (rest, rest_out) = (groups.remainder(), outs.into_remainder());
+    if !rest.is_empty() {
+        // Pad the last group with copies of its last configuration.
+        assert!(W <= MAX_LANES, "at most {MAX_LANES} lanes");
+        let mut q = [0.0; MAX_DOF * MAX_LANES];
+        let q = &mut q[..n * W];
+        for (l, row) in q.chunks_exact_mut(n).enumerate() {
+            let src = l.min(rest_out.len() - 1);
+            row.copy_from_slice(&rest[src * n..(src + 1) * n]);
+        }
+        let mut o = [Eval::empty(); MAX_LANES];
+        group::<W>(plan, q, outputs, &mut o[..W], &mut scratch);
+        rest_out.copy_from_slice(&o[..rest_out.len()]);
+    }
+}
+
+/// The kernel's working arrays, made once per batch and reused by every lane group (each group
+/// writes every entry it reads), so that nothing is allocated or cleared per configuration.
+struct Scratch<const W: usize> {
+    q: [Lanes<W>; MAX_DOF],
+    frames: Frames<W>,
+    /// Columns of the task Jacobian.
+    columns: [[Lanes<W>; 6]; MAX_DOF],
+    /// The rows (or columns) that one-sided Jacobi rotates.
+    rows: [[Lanes<W>; MAX_DOF]; 6],
+    /// Each joint's unit twist (ω, v).
+    twist: [[V3<W>; 2]; MAX_DOF],
+    mass: [[Lanes<W>; MAX_DOF]; MAX_DOF],
+}
+
+impl<const W: usize> Scratch<W> {
+    #[inline(always)]
+    fn new() -> Self {
+        let z = Lanes::zero();
+        Scratch {
+            q: [z; MAX_DOF],
+            frames: Frames { rot: [[[z; 3]; 3]; MAX_DOF], origin: [[z; 3]; MAX_DOF], tool_pos: [z; 3] },
+            columns: [[z; 6]; MAX_DOF],
+            rows: [[z; MAX_DOF]; 6],
+            twist: [[[z; 3]; 2]; MAX_DOF],
+            mass: [[z; MAX_DOF]; MAX_DOF],
+        }
+    }
+}
+
+/// The measures of `W` configurations (`q`: W rows of n joints) into `out` (W records).
+#[inline(always)]
+fn group<const W: usize>(plan: &Plan, q: &[f64], outputs: Outputs, out: &mut [Eval], s: &mut Scratch<W>) {
+    let n = plan.n;
+    for (j, v) in s.q[..n].iter_mut().enumerate() {
+        for l in 0..W {
+            v.0[l] = q[l * n + j];
+        }
+    }
+    s.frames.forward(plan, &s.q);
+    let chain = &s.frames;
+    let tool = chain.tool_pos;
+    for (l, e) in out.iter_mut().enumerate() {
+        *e = Eval::empty();
+        e.position = [tool[0].0[l], tool[1].0[l], tool[2].0[l]];
+    }
+    if outputs.kinematic {
+        let m = kinematic_measures(plan, chain, &mut s.columns, &mut s.rows);
+        for (l, e) in out.iter_mut().enumerate() {
+            e.m = [m[0].0[l], m[1].0[l], m[2].0[l], m[3].0[l]];
+        }
+    }
+    if outputs.dynamic {
+        mass_matrix(plan, chain, &mut s.twist, &mut s.mass);
+        let dci = dci(&s.mass, n);
+        let (lo, hi) = eigenvalue_range(&mut s.mass, n, &plan.eig_rounds);
+        let cond = lo.gt(Lanes::zero()).select(hi / lo, Lanes::splat(f64::INFINITY));
+        for (l, e) in out.iter_mut().enumerate() {
+            e.dci = dci.0[l];
+            e.cond_m = cond.0[l];
+        }
+    }
+}
+
+/// Forward kinematics (2.1) of a lane group: each joint's axis z and origin o, the twist of a
+/// unit joint rate (ω, v at the base origin), the tool position.
+struct Frames<const W: usize> {
+    rot: [Rot<W>; MAX_DOF],
+    origin: [V3<W>; MAX_DOF],
+    tool_pos: V3<W>,
+}
+
+impl<const W: usize> Frames<W> {
+    #[inline(always)]
+    fn forward(&mut self, plan: &Plan, q: &[Lanes<W>; MAX_DOF]) {
+        let mut rot: Rot<W> = by3!(|c| by3!(|a| Lanes::splat(plan.base_rot[c][a])));
+        let mut pos = by3!(|a| Lanes::splat(plan.base_pos[a]));
+        for j in 0..plan.n {
+            if plan.revolute[j] {
+                // R·Rz(q): the first two columns turn by q.
+                let (s, c) = q[j].sin_cos();
+                let (x, y) = (rot[0], rot[1]);
+                rot[0] = by3!(|a| y[a].mul_add(s, x[a] * c));
+                rot[1] = by3!(|a| (-x[a]).mul_add(s, y[a] * c));
+            } else {
+                pos = add(&pos, &scale(&rot[2], q[j]));
+            }
+            self.rot[j] = rot;
+            self.origin[j] = pos;
+            // Compose with the fixed transform to the next frame.
+            let (nr, np) = (&plan.next_rot[j], &plan.next_pos[j]);
+            pos = add(&rotate(&rot, np), &pos);
+            rot = by3!(|c| rotate(&rot, &nr[c]));
+        }
+        self.tool_pos = pos;
+    }
+}
+
+/// R·v for a constant v.
+#[inline(always)]
+fn rotate<const W: usize>(r: &Rot<W>, v: &[f64; 3]) -> V3<W> {
+    by3!(|a| r[2][a].mul_add(Lanes::splat(v[2]), r[1][a].mul_add(Lanes::splat(v[1]), r[0][a] * v[0])))
+}
+
+
+/// M1–M4 (3.7, 3.9–3.11) of the task Jacobian, from its singular values by one-sided Jacobi.
+#[inline(always)]
+fn kinematic_measures<const W: usize>(
+    plan: &Plan,
+    f: &Frames<W>,
+    col: &mut [[Lanes<W>; 6]; MAX_DOF],
+    a: &mut [[Lanes<W>; MAX_DOF]; 6],
+) -> [Lanes<W>; 4] {
+    let (n, m) = (plan.n, plan.task_rows());
+    // Columns of the task Jacobian (5.1): (z × (p − o), z) revolute, (z, 0) prismatic.
+    for j in 0..n {
+        let z = f.rot[j][2];
+        let lin = if plan.revolute[j] { cross(&z, &sub(&f.tool_pos, &f.origin[j])) } else { z };
+        match plan.task {
+            Task::Planar => col[j][..2].copy_from_slice(&lin[..2]),
+            Task::Position => col[j][..3].copy_from_slice(&lin),
+            Task::Pose => {
+                col[j][..3].copy_from_slice(&scale(&lin, Lanes::splat(plan.inv_l)));
+                col[j][3..].copy_from_slice(&if plan.revolute[j] { z } else { [Lanes::zero(); 3] });
+            }
+        }
+    }
+    // Rotate the shorter side: the m rows of J (m ≤ n), or its n columns.
+    let (k, len) = if m <= n { (m, n) } else { (n, m) };
+    for i in 0..k {
+        for x in 0..len {
+            a[i][x] = if m <= n { col[x][i] } else { col[i][x] };
+        }
+    }
+    let sv = singular_values(a, k, len, &plan.svd_rounds);
+    let (mut smax, mut smin, mut prod, mut sum2) = (sv[0], sv[0], sv[0], sv[0] * sv[0]);
+    for s in &sv[1..k] {
+        smax = smax.max(*s);
+        smin = smin.min(*s);
+        prod = prod * *s;
+        sum2 = s.mul_add(*s, sum2);
+    }
+    let zero = Lanes::zero();
+    let m2 = smin.gt(zero).select(smax / smin, Lanes::splat(f64::INFINITY));
+    // Kim–Khosla (3.10): (Π σᵢ)^(2/k) / (Σ σᵢ²/k), through logarithms where Π σᵢ would underflow.
+    let mut m3 = zero;
+    for l in 0..W {
+        let (p, s2, lo) = (prod.0[l], sum2.0[l], smin.0[l]);
+        m3.0[l] = if lo <= 0.0 || s2 <= 0.0 {
+            0.0
+        } else if p >= 1e-250 && p.is_finite() {
+            p.powf(2.0 / k as f64) / (s2 / k as f64)
+        } else {
+            let logs: f64 = sv[..k].iter().map(|s| s.0[l].ln()).sum();
+            (2.0 / k as f64 * logs).exp() / (s2 / k as f64)
+        };
+    }
+    [prod, m2, m3, smin]
+}
+
+/// Σ a[x]·b[x] over the first `len` entries.
+#[inline(always)]
+fn row_dot<const W: usize>(a: &[Lanes<W>; MAX_DOF], b: &[Lanes<W>; MAX_DOF], len: usize) -> Lanes<W> {
+    let mut s = Lanes::zero();
+    for x in 0..len {
+        s = a[x].mul_add(b[x], s);
+    }
+    s
+}
+
+/// The rotation tangent t = sgn(d)·2γ / (|d| + √(d² + 4γ²)), the smaller root of
+/// t² + (d/γ)·t − 1 = 0 (sgn 0 = +1); 0 in the lanes that `skip`.
+#[inline(always)]
+fn tangent<const W: usize>(d: Lanes<W>, g: Lanes<W>, skip: super::lanes::Mask<W>) -> Lanes<W> {
+    let g2 = g * 2.0;
+    let t = (g2 * d.sign_or_one()) / (d.abs() + d.mul_add(d, g2 * g2).sqrt());
+    skip.select(Lanes::zero(), t)
+}
+
+/// The pairs of one parallel Jacobi sweep over k indices, by the round-robin (circle) method:
+/// k − 1 rounds (k even; k rounds for odd k) of disjoint pairs, each pair once. The rotations of
+/// a round touch disjoint rows, so their tangents are computed side by side — instructions the
+/// CPU overlaps, where the cyclic order (0,1), (0,2), … waits for each rotation in turn.
+pub(crate) struct Rounds {
+    pairs: Vec<(usize, usize)>,
+    /// Round r is `pairs[starts[r]..starts[r + 1]]`.
+    starts: Vec<usize>,
+}
+
+impl Rounds {
+    fn new(k: usize) -> Rounds {
+        let big = k + k % 2;
+        let mut ring: Vec<usize> = (1..big).collect();
+        let (mut pairs, mut starts) = (Vec::new(), vec![0]);
+        for _ in 1..big {
+            let at = |i: usize| if i == 0 { 0 } else { ring[i - 1] };
+            for i in 0..big / 2 {
+                let (a, b) = (at(i), at(big - 1 - i));
+                if a < k && b < k {
+                    pairs.push((a.min(b), a.max(b)));
+                }
+            }
+            ring.rotate_right(1);
+            starts.push(pairs.len());
+        }
+        Rounds { pairs, starts }
+    }
+
+    /// The rounds in order.
+    fn iter(&self) -> impl Iterator<Item = &[(usize, usize)]> {
+        self.starts.windows(2).map(|w| &self.pairs[w[0]..w[1]])
+    }
+}
+
+/// Most pairs in one round (⌈MAX_DOF / 2⌉).
+const MAX_PAIRS: usize = MAX_DOF / 2;
+
+/// A plane rotation of one round: tangent t, cosine c, sine s, and what it annihilates.
+#[derive(Clone, Copy)]
+struct Rotation<const W: usize> {
+    t: Lanes<W>,
+    c: Lanes<W>,
+    s: Lanes<W>,
+    g: Lanes<W>,
+    /// False where every lane skips (nothing to apply).
+    live: bool,
+}
+
+impl<const W: usize> Rotation<W> {
+    /// The rotation that annihilates g against the difference d, or the identity in the lanes
+    /// that `skip`.
+    #[inline(always)]
+    fn new(d: Lanes<W>, g: Lanes<W>, skip: super::lanes::Mask<W>) -> Self {
+        let t = tangent(d, g, skip);
+        let c = Lanes::splat(1.0) / t.mul_add(t, Lanes::splat(1.0)).sqrt();
+        Rotation { t, c, s: c * t, g, live: skip.not().any() }
+    }
+
+    #[inline(always)]
+    fn idle() -> Self {
+        let z = Lanes::zero();
+        Rotation { t: z, c: z, s: z, g: z, live: false }
+    }
+}
+
+/// Singular values of the `k` rows `a` (each `len` long) by one-sided Jacobi rotations
+/// (Hestenes), the algorithm of [`crate::linalg::singular_values`] in round-robin order; `a`
+/// is overwritten.
+#[inline(always)]
+fn singular_values<const W: usize>(
+    a: &mut [[Lanes<W>; MAX_DOF]; 6],
+    k: usize,
+    len: usize,
+    rounds: &Rounds,
+) -> [Lanes<W>; 6] {
+    let zero = Lanes::<W>::zero();
+    let mut norms = [zero; 6];
+    for _sweep in 0..60 {
+        for i in 0..k {
+            norms[i] = row_dot(&a[i], &a[i], len);
+        }
+        let mut rotated = false;
+        for round in rounds.iter() {
+            let mut rot = [Rotation::idle(); 3];
+            for (r, &(p, q)) in rot.iter_mut().zip(round) {
+                let (alpha, beta) = (norms[p], norms[q]);
+                let g = row_dot(&a[p], &a[q], len);
+                // |γ| ≤ 1e-15 √(αβ), squared.
+                let skip = (g * g).le(alpha * beta * 1e-30).or(g.eq(zero));
+                *r = Rotation::new(beta - alpha, g, skip);
+            }
+            for (r, &(p, q)) in rot.iter().zip(round) {
+                if !r.live {
+                    continue;
+                }
+                rotated = true;
+                let (c, s) = (r.c, r.s);
+                let (lo, hi) = a.split_at_mut(q);
+                for (x, y) in lo[p][..len].iter_mut().zip(hi[0][..len].iter_mut()) {
+                    let (xp, yq) = (*x, *y);
+                    *x = c.mul_add(xp, -(s * yq));
+                    *y = s.mul_add(xp, c * yq);
+                }
+                norms[p] = (-r.t).mul_add(r.g, norms[p]);
+                norms[q] = r.t.mul_add(r.g, norms[q]);
+            }
+        }
+        if !rotated {
+            break;
+        }
+    }
+    let mut sv = [zero; 6];
+    for i in 0..k {
+        sv[i] = row_dot(&a[i], &a[i], len).sqrt();
+    }
+    sv
+}
+
+/// The mass matrix by the composite-rigid-body algorithm, as [`crate::dynamics::mass_matrix_with`]:
+/// for each joint j from the tip, the momentum (f, n about the base origin) of the composite of
+/// links j…n moving with joint j's unit twist (ω_j, v_j), projected on every joint i ≤ j:
+/// Mᵢⱼ = ωᵢ·n + vᵢ·f, with (ω, v) = (z, o × z) revolute and (0, z) prismatic.
+#[inline(always)]
+fn mass_matrix<const W: usize>(
+    plan: &Plan,
+    fr: &Frames<W>,
+    twist: &mut [[V3<W>; 2]; MAX_DOF],
+    m: &mut [[Lanes<W>; MAX_DOF]; MAX_DOF],
+) {
+    let n = plan.n;
+    let zero = Lanes::<W>::zero();
+    for j in 0..n {
+        let z = fr.rot[j][2];
+        twist[j] = if plan.revolute[j] { [z, cross(&fr.origin[j], &z)] } else { [[zero; 3], z] };
+    }
+    // Composite first moment h = Σ m c and inertia about the base origin (xx, yy, zz, xy, xz, yz).
+    let mut h = [zero; 3];
+    let mut io = [zero; 6];
+    for j in (0..n).rev() {
+        let r = &fr.rot[j];
+        let mass = plan.mass[j];
+        let c = add(&rotate(r, &plan.com[j]), &fr.origin[j]);
+        h = add(&h, &scale(&c, Lanes::splat(mass)));
+        // R·I·Rᵀ, upper triangle, plus the parallel-axis term m(|c|² 1 − c cᵀ).
+        let ri: Rot<W> = by3!(|col| rotate(r, &plan.inertia[j][col]));
+        let mc = scale(&c, Lanes::splat(mass));
+        let c2 = dot(&c, &c) * mass;
+        io[0] = io[0] + world(&ri, r, 0, 0) + (c2 - mc[0] * c[0]);
+        io[1] = io[1] + world(&ri, r, 1, 1) + (c2 - mc[1] * c[1]);
+        io[2] = io[2] + world(&ri, r, 2, 2) + (c2 - mc[2] * c[2]);
+        io[3] = io[3] + world(&ri, r, 0, 1) - mc[0] * c[1];
+        io[4] = io[4] + world(&ri, r, 0, 2) - mc[0] * c[2];
+        io[5] = io[5] + world(&ri, r, 1, 2) - mc[1] * c[2];
+        let [w, v] = twist[j];
+        let f = add(&scale(&v, Lanes::splat(plan.composite_mass[j])), &cross(&w, &h));
+        let iw = [
+            io[4].mul_add(w[2], io[3].mul_add(w[1], io[0] * w[0])),
+            io[5].mul_add(w[2], io[1].mul_add(w[1], io[3] * w[0])),
+            io[2].mul_add(w[2], io[5].mul_add(w[1], io[4] * w[0])),
+        ];
+        let nm = add(&iw, &cross(&h, &v));
+        for i in 0..=j {
+            let [wi, vi] = &twist[i];
+            let mij = if plan.revolute[i] { dot(wi, &nm) + dot(vi, &f) } else { dot(vi, &f) };
+            m[i][j] = mij;
+            m[j][i] = mij;
+        }
+    }
+}
+
+/// Entry (a, b) of (R·I)·Rᵀ from R·I and R.
+#[inline(always)]
+fn world<const W: usize>(ri: &Rot<W>, r: &Rot<W>, a: usize, b: usize) -> Lanes<W> {
+    ri[2][a].mul_add(r[2][b], ri[1][a].mul_add(r[1][b], ri[0][a] * r[0][b]))
+}
+
+/// The DCI with Q = I (4.9–4.12): ½ Σ_{i≤j} Eᵢⱼ², E = M − (tr M / n) I.
+#[inline(always)]
+fn dci<const W: usize>(m: &[[Lanes<W>; MAX_DOF]; MAX_DOF], n: usize) -> Lanes<W> {
+    let mut tr = Lanes::zero();
+    for i in 0..n {
+        tr = tr + m[i][i];
+    }
+    let eps = tr / n as f64;
+    let mut s = Lanes::zero();
+    for i in 0..n {
+        let e = m[i][i] - eps;
+        s = e.mul_add(e, s);
+        for j in i + 1..n {
+            s = m[i][j].mul_add(m[i][j], s);
+        }
+    }
+    s * 0.5
+}
+
+/// The smallest and largest eigenvalue of the symmetric `m` by cyclic Jacobi rotations, the
+/// algorithm of [`crate::linalg::symmetric_eigenvalues`] in round-robin order; `m` is
+/// overwritten.
+#[inline(always)]
+fn eigenvalue_range<const W: usize>(
+    m: &mut [[Lanes<W>; MAX_DOF]; MAX_DOF],
+    n: usize,
+    rounds: &Rounds,
+) -> (Lanes<W>, Lanes<W>) {
+    let zero = Lanes::<W>::zero();
+    for _sweep in 0..60 {
+        let (mut off, mut diag) = (zero, zero);
+        for i in 0..n {
+            diag = m[i][i].mul_add(m[i][i], diag);
+            for j in i + 1..n {
+                off = m[i][j].mul_add(m[i][j], off);
+            }
+        }
+        let done = (off * 2.0).le(diag * 1e-30).or(off.eq(zero));
+        if !done.not().any() {
+            break;
+        }
+        for round in rounds.iter() {
+            let mut rot = [Rotation::idle(); MAX_PAIRS];
+            for (r, &(p, q)) in rot.iter_mut().zip(round) {
+                let (app, aqq, apq) = (m[p][p], m[q][q], m[p][q]);
+                // |a_pq| ≤ 1e-16 √|a_pp a_qq|, squared.
+                let skip = done.or((apq * apq).le((app * aqq).abs() * 1e-32));
+                *r = Rotation::new(aqq - app, apq, skip);
+            }
+            for (r, &(p, q)) in rot.iter().zip(round) {
+                if !r.live {
+                    continue;
+                }
+                let (app, aqq, apq) = (m[p][p], m[q][q], m[p][q]);
+                let (c, s) = (r.c, r.s);
+                for k in 0..n {
+                    let (mkp, mkq) = (m[k][p], m[k][q]);
+                    let (xp, xq) = (c.mul_add(mkp, -(s * mkq)), s.mul_add(mkp, c * mkq));
+                    m[k][p] = xp;
+                    m[p][k] = xp;
+                    m[k][q] = xq;
+                    m[q][k] = xq;
+                }
+                m[p][p] = (-r.t).mul_add(apq, app);
+                m[q][q] = r.t.mul_add(apq, aqq);
+                // Zero where rotated, unchanged where the lane skipped (t = 0 there).
+                let pq = r.t.eq(Lanes::zero()).select(apq, Lanes::zero());
+                m[p][q] = pq;
+                m[q][p] = pq;
+            }
+        }
+    }
+    let (mut lo, mut hi) = (m[0][0], m[0][0]);
+    for i in 1..n {
+        lo = lo.min(m[i][i]);
+        hi = hi.max(m[i][i]);
+    }
+    (lo, hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::{planar3, rediestro};
+    use crate::util::SplitMix64;
+
+    fn run<const W: usize>(robot: &Robot, qs: &[f64]) -> Vec<Eval> {
+        let mut out = vec![Eval::empty(); qs.len() / robot.dof()];
+        evaluate_lanes::<W>(&Plan::new(robot), qs, Outputs::ALL, &mut out);
+        out
+    }
+
+    /// Every lane width gives every configuration the same bits as one lane does: the lanes
+    /// never mix, and a converged lane's identity rotations change nothing. The batches hold
+    /// exactly singular configurations at every lane position and end in a partial group.
+    #[test]
+    fn every_lane_width_gives_the_same_bits() {
+        let mut rng = SplitMix64::new(11);
+        for robot in [planar3(), rediestro()] {
+            let n = robot.dof();
+            let ranges = robot.joint_ranges();
+            let mut qs = Vec::new();
+            for i in 0..8 * 8 + 3 {
+                let singular = i % 9 == 0 && robot.name == "planar3";
+                for [lo, hi] in &ranges {
+                    qs.push(if singular { 0.0 } else { rng.range(*lo, *hi) });
+                }
+            }
+            let one = run::<1>(&robot, &qs);
+            for (name, other) in [("2", run::<2>(&robot, &qs)), ("4", run::<4>(&robot, &qs)), ("8", run::<8>(&robot, &qs))] {
+                for (i, (a, b)) in one.iter().zip(&other).enumerate() {
+                    let bits = |e: &Eval| {
+                        e.position.iter().chain(&e.m).chain([&e.dci, &e.cond_m]).map(|x| x.to_bits()).collect::<Vec<_>>()
+                    };
+                    assert_eq!(bits(a), bits(b), "{}: configuration {i} ({:?}) on {name} lanes", robot.name, &qs[i * n..(i + 1) * n]);
+                }
+            }
+            if robot.name == "planar3" {
+                assert!(one[0].m[1] == f64::INFINITY && one[0].m[0] == 0.0 && one[0].m[2] == 0.0 && one[0].m[3] == 0.0);
+            }
+        }
+    }
+}
