@@ -8,7 +8,7 @@ use crate::robot::Robot;
 use rayon::prelude::*;
 
 /// Configurations per rayon task.
-const CHUNK: usize = 256;
+const CHUNK: usize = 1024;
 
 /// Evaluates batches with the f64 reference code on a rayon thread pool.
 pub struct CpuEvaluator {
@@ -56,7 +56,7 @@ impl Evaluator for CpuEvaluator {
         check_batch(robot, qs)?;
         let plan = Plan::new(robot);
         let mut out = vec![Eval::empty(); qs.len() / n];
-        // Chunks of 256 configurations: whole lane groups, enough work per rayon task.
+        // Chunks of 1024 configurations: whole lane groups, enough work per rayon task.
         let run = |out: &mut [Eval]| {
             qs.par_chunks(n * CHUNK)
                 .zip(out.par_chunks_mut(CHUNK))

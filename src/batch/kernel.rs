@@ -133,7 +133,13 @@ const AVX2_LANES: usize = 4;
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn evaluate_avx2(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) {
-    evaluate_lanes::<{ AVX2_LANES }>(plan, qs, outputs, out)
+    evaluate_avx2_lanes::<{ AVX2_LANES }>(plan, qs, outputs, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn evaluate_avx2_lanes<const W: usize>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) {
+    evaluate_lanes::<W>(plan, qs, outputs, out)
 }
 
 /// The most lanes a group may have.
@@ -310,13 +316,26 @@ fn kinematic_measures<const W: usize>(
     let zero = Lanes::zero();
     let m2 = smin.gt(zero).select(smax / smin, Lanes::splat(f64::INFINITY));
     // Kim–Khosla (3.10): (Π σᵢ)^(2/k) / (Σ σᵢ²/k), through logarithms where Π σᵢ would underflow.
+    // (Π σᵢ)^(2/k): exact vector operations where the power allows (k = 1, 2, 4), else per lane.
+    let geo = match k {
+        1 => prod * prod,
+        2 => prod,
+        4 => prod.sqrt(),
+        _ => zero,
+    };
     let mut m3 = zero;
     for l in 0..W {
         let (p, s2, lo) = (prod.0[l], sum2.0[l], smin.0[l]);
         m3.0[l] = if lo <= 0.0 || s2 <= 0.0 {
             0.0
         } else if p >= 1e-250 && p.is_finite() {
-            p.powf(2.0 / k as f64) / (s2 / k as f64)
+            let g = match k {
+                1 | 2 | 4 => geo.0[l],
+                3 => p.cbrt() * p.cbrt(),
+                6 => p.cbrt(),
+                _ => p.powf(2.0 / k as f64),
+            };
+            g / (s2 / k as f64)
         } else {
             let logs: f64 = sv[..k].iter().map(|s| s.0[l].ln()).sum();
             (2.0 / k as f64 * logs).exp() / (s2 / k as f64)
@@ -333,15 +352,6 @@ fn row_dot<const W: usize>(a: &[Lanes<W>; MAX_DOF], b: &[Lanes<W>; MAX_DOF], len
         s = a[x].mul_add(b[x], s);
     }
     s
-}
-
-/// The rotation tangent t = sgn(d)·2γ / (|d| + √(d² + 4γ²)), the smaller root of
-/// t² + (d/γ)·t − 1 = 0 (sgn 0 = +1); 0 in the lanes that `skip`.
-#[inline(always)]
-fn tangent<const W: usize>(d: Lanes<W>, g: Lanes<W>, skip: super::lanes::Mask<W>) -> Lanes<W> {
-    let g2 = g * 2.0;
-    let t = (g2 * d.sign_or_one()) / (d.abs() + d.mul_add(d, g2 * g2).sqrt());
-    skip.select(Lanes::zero(), t)
 }
 
 /// The pairs of one parallel Jacobi sweep over k indices, by the round-robin (circle) method:
@@ -394,13 +404,29 @@ struct Rotation<const W: usize> {
 }
 
 impl<const W: usize> Rotation<W> {
-    /// The rotation that annihilates g against the difference d, or the identity in the lanes
-    /// that `skip`.
+    /// The rotation that annihilates g against the difference d (β − α or a_qq − a_pp), or the
+    /// identity in the lanes that `skip`.
     #[inline(always)]
     fn new(d: Lanes<W>, g: Lanes<W>, skip: super::lanes::Mask<W>) -> Self {
-        let t = tangent(d, g, skip);
-        let c = Lanes::splat(1.0) / t.mul_add(t, Lanes::splat(1.0)).sqrt();
-        Rotation { t, c, s: c * t, g, live: skip.not().any() }
+        if !skip.not().any() {
+            return Rotation::idle();
+        }
+        // With h = sgn(d)·2γ, r = √(d² + h²), e = |d| + r and u = √(e² + h²): the tangent
+        // t = h/e (the smaller root of t² + (d/γ)·t − 1 = 0, sgn 0 = +1), c = 1/√(1 + t²) = e/u,
+        // s = c·t = h/u — one division for all three, 1/(e·u).
+        let h = g * 2.0 * d.sign_or_one();
+        let e = d.abs() + d.mul_add(d, h * h).sqrt();
+        let u = e.mul_add(e, h * h).sqrt();
+        let inv = Lanes::splat(1.0) / (e * u);
+        let hi = h * inv;
+        let (one, zero) = (Lanes::splat(1.0), Lanes::zero());
+        Rotation {
+            t: skip.select(zero, hi * u),
+            c: skip.select(one, e * e * inv),
+            s: skip.select(zero, hi * e),
+            g,
+            live: true,
+        }
     }
 
     #[inline(always)]
@@ -604,6 +630,40 @@ fn eigenvalue_range<const W: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Lane widths on AVX2, interleaved in one process (this machine's speed drifts):
+    /// `cargo test --release --lib lane_widths -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    #[cfg(target_arch = "x86_64")]
+    fn lane_widths() {
+        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
+            return;
+        }
+        for robot in [planar3(), rediestro()] {
+            let mut rng = SplitMix64::new(7);
+            let count = 1 << 15;
+            let qs: Vec<f64> = (0..count).flat_map(|_| robot.joint_ranges().iter().map(|[lo, hi]| rng.range(*lo, *hi)).collect::<Vec<_>>()).collect();
+            let plan = Plan::new(&robot);
+            let mut out = vec![Eval::empty(); count];
+            let mut best = [f64::INFINITY; 3];
+            for _ in 0..7 {
+                for (b, w) in best.iter_mut().zip([4, 8, 16]) {
+                    let t = std::time::Instant::now();
+                    // SAFETY: AVX2 and FMA were detected above.
+                    unsafe {
+                        match w {
+                            4 => evaluate_avx2_lanes::<4>(&plan, &qs, Outputs::ALL, &mut out),
+                            8 => evaluate_avx2_lanes::<8>(&plan, &qs, Outputs::ALL, &mut out),
+                            _ => evaluate_avx2_lanes::<16>(&plan, &qs, Outputs::ALL, &mut out),
+                        }
+                    }
+                    *b = b.min(t.elapsed().as_secs_f64() / count as f64 * 1e6);
+                }
+            }
+            eprintln!("{}: us per configuration at 4, 8, 16 lanes: {best:.3?}", robot.name);
+        }
+    }
     use crate::robot::{planar3, rediestro};
     use crate::util::SplitMix64;
 

@@ -12,9 +12,10 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 #[repr(transparent)]
 pub(crate) struct Lanes<const W: usize>(pub [f64; W]);
 
-/// One flag per lane (the result of a comparison).
+/// One flag per lane (the result of a comparison): all ones or all zeros, as a vector
+/// comparison leaves it, so that tests and blends stay in vector registers.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Mask<const W: usize>([bool; W]);
+pub(crate) struct Mask<const W: usize>([i64; W]);
 
 impl<const W: usize> Lanes<W> {
     /// Every lane `x`.
@@ -49,9 +50,9 @@ impl<const W: usize> Lanes<W> {
 
     #[inline(always)]
     fn test(self, o: Self, f: impl Fn(f64, f64) -> bool) -> Mask<W> {
-        let mut m = [false; W];
+        let mut m = [0; W];
         for i in 0..W {
-            m[i] = f(self.0[i], o.0[i]);
+            m[i] = -(f(self.0[i], o.0[i]) as i64);
         }
         Mask(m)
     }
@@ -187,7 +188,11 @@ impl<const W: usize> Mask<W> {
     /// True if any lane holds.
     #[inline(always)]
     pub fn any(self) -> bool {
-        self.0.iter().any(|&x| x)
+        let mut acc = 0;
+        for x in self.0 {
+            acc |= x;
+        }
+        acc != 0
     }
 
     /// `a` where the mask holds, `b` elsewhere.
@@ -195,9 +200,8 @@ impl<const W: usize> Mask<W> {
     pub fn select(self, a: Lanes<W>, b: Lanes<W>) -> Lanes<W> {
         let mut r = b.0;
         for i in 0..W {
-            if self.0[i] {
-                r[i] = a.0[i];
-            }
+            let bits = (a.0[i].to_bits() & self.0[i] as u64) | (r[i].to_bits() & !self.0[i] as u64);
+            r[i] = f64::from_bits(bits);
         }
         Lanes(r)
     }
