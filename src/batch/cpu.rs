@@ -1,7 +1,7 @@
 //! The CPU backend: the SIMD batch kernel ([`super::kernel`], f64, several configurations per
 //! instruction) in parallel on rayon.
 
-use super::kernel::{Plan, evaluate_into, lane_set};
+use super::kernel::{Plan, Work, evaluate_into, lane_set};
 use super::{Eval, Evaluator, Outputs};
 use crate::error::Result;
 use crate::robot::Robot;
@@ -60,7 +60,9 @@ impl Evaluator for CpuEvaluator {
         let run = |out: &mut [Eval]| {
             qs.par_chunks(n * CHUNK)
                 .zip(out.par_chunks_mut(CHUNK))
-                .for_each(|(q, o)| evaluate_into(&plan, q, outputs, o))
+                .for_each(|(q, o)| {
+                    evaluate_into(&plan, q, outputs, o);
+                })
         };
         match &self.pool {
             Some(p) => p.install(|| run(&mut out)),
@@ -87,6 +89,14 @@ pub(crate) fn check_batch(robot: &Robot, qs: &[f64]) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// The kernel's Jacobi sweeps and rotations on `qs` (one thread, the full measure set), for its
+/// operation count ([`Work::flops_per_config`]).
+pub fn kernel_work(robot: &Robot, qs: &[f64]) -> Result<Work> {
+    check_batch(robot, qs)?;
+    let mut out = vec![Eval::empty(); qs.len() / robot.dof()];
+    Ok(evaluate_into(&Plan::new(robot), qs, Outputs::ALL, &mut out))
 }
 
 /// The measures of one configuration by the core's f64 reference code — the kinematics, the

@@ -91,9 +91,77 @@ impl Plan {
     }
 }
 
+/// What the kernel did, counted lane by lane (a padded lane counts as a configuration): the
+/// Jacobi sweeps and rotations that vary with the configuration, from which
+/// [`Work::flops_per_config`] counts the arithmetic.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Work {
+    /// Lanes evaluated.
+    pub lanes: u64,
+    /// One-sided Jacobi sweeps over the rows of J, the last (rotation-free) one included.
+    pub svd_sweeps: u64,
+    /// Rotations of rows of J (pairs whose lane rotated).
+    pub svd_rotations: u64,
+    /// Jacobi sweeps over M that rotate (the convergence test that ends them is counted apart).
+    pub eig_sweeps: u64,
+    /// Rotations of M.
+    pub eig_rotations: u64,
+}
+
+impl Work {
+    /// The sum of two counts.
+    pub fn add(self, o: Work) -> Work {
+        Work {
+            lanes: self.lanes + o.lanes,
+            svd_sweeps: self.svd_sweeps + o.svd_sweeps,
+            svd_rotations: self.svd_rotations + o.svd_rotations,
+            eig_sweeps: self.eig_sweeps + o.eig_sweeps,
+            eig_rotations: self.eig_rotations + o.eig_rotations,
+        }
+    }
+
+    /// Floating-point operations per configuration of the full measure set as this kernel runs
+    /// it (add, multiply, divide, square root each 1, a fused multiply–add 2), from the sweep and
+    /// rotation counts; the vector sine and cosine are not counted (they stand in for a library
+    /// call), nor the comparisons and blends.
+    pub fn flops_per_config(&self, robot: &Robot) -> f64 {
+        let per = |x: u64| x as f64 / self.lanes.max(1) as f64;
+        let n = robot.dof() as f64;
+        let m = robot.task_dim() as f64;
+        let (k, len) = (m.min(n), m.max(n));
+        let revolute: Vec<bool> = robot.joints.iter().map(|j| j.kind == JointKind::Revolute).collect();
+        let nr = revolute.iter().filter(|&&r| r).count() as f64;
+        let pose = if robot.task == Task::Pose { 3.0 * n } else { 0.0 };
+        // FK: R·Rz(q) 18 or p + z·q 6, the fixed transform 63; J: z × (p − o) 12, the pose's 1/L.
+        let fk = 18.0 * nr + 6.0 * (n - nr) + 63.0 * n;
+        let jac = 12.0 * nr + pose;
+        // SVD: per sweep the k squared norms and, per pair, γ and the skip test; per rotation
+        // 18 for (t, c, s), 6 per entry of the two rows, 4 for the norms; then k norms, √, M1–M4.
+        let pairs = k * (k - 1.0) / 2.0;
+        let svd = per(self.svd_sweeps) * (2.0 * k * len + pairs * (2.0 * len + 3.0))
+            + per(self.svd_rotations) * (6.0 * len + 22.0)
+            + k * (2.0 * len + 1.0)
+            + 4.0 * k
+            + 4.0;
+        // CRBA: per link 171 (world centre of mass and inertia, the composite, its momentum),
+        // 9 for a revolute twist, and per pair i ≤ j 11 (ωᵢ·n + vᵢ·f) or 5 (prismatic i).
+        let pairs_ij: f64 = (0..revolute.len()).map(|i| if revolute[i] { 11.0 } else { 5.0 } * (revolute.len() - i) as f64).sum();
+        let crba = 171.0 * n + 9.0 * nr + pairs_ij;
+        let dci = n * n + 4.0 * n + 2.0;
+        // Eigenvalues: per sweep (and once more for the test that ends them) the off-diagonal and
+        // diagonal sums, per pair the skip test; per rotation 18 + 6n + 4; cond = λmax/λmin.
+        let epairs = n * (n - 1.0) / 2.0;
+        let eig = (per(self.eig_sweeps) + 1.0) * (n * n + n + 2.0)
+            + per(self.eig_sweeps) * epairs * 3.0
+            + per(self.eig_rotations) * (6.0 * n + 22.0)
+            + 1.0;
+        fk + jac + svd + crba + dci + eig
+    }
+}
+
 /// Evaluates `qs` (whole configurations of `plan.n` joints, row by row) into `out`, one record
 /// per configuration, on the widest lanes this CPU has.
-pub(crate) fn evaluate_into(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) {
+pub(crate) fn evaluate_into(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
     #[cfg(target_arch = "x86_64")]
     {
         if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("fma") {
@@ -124,7 +192,7 @@ pub fn lane_set() -> (&'static str, usize) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
-fn evaluate_avx512(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) {
+fn evaluate_avx512(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
     evaluate_lanes::<8>(plan, qs, outputs, out)
 }
 
@@ -132,13 +200,13 @@ const AVX2_LANES: usize = 4;
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn evaluate_avx2(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) {
+fn evaluate_avx2(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
     evaluate_avx2_lanes::<{ AVX2_LANES }>(plan, qs, outputs, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn evaluate_avx2_lanes<const W: usize>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) {
+fn evaluate_avx2_lanes<const W: usize>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
     evaluate_lanes::<W>(plan, qs, outputs, out)
 }
 
@@ -147,7 +215,7 @@ const MAX_LANES: usize = 16;
 
 /// [`evaluate_into`] on `W` lanes, whatever the CPU (the tests run every width through it).
 #[inline(always)]
-pub(crate) fn evaluate_lanes<const W: usize>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) {
+pub(crate) fn evaluate_lanes<const W: usize>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
     let n = plan.n;
     debug_assert_eq!(qs.len(), n * out.len());
     let mut groups = qs.chunks_exact(n * W);
@@ -170,6 +238,7 @@ pub(crate) fn evaluate_lanes<const W: usize>(plan: &Plan, qs: &[f64], outputs: O
         group::<W>(plan, q, outputs, &mut o[..W], &mut scratch);
         rest_out.copy_from_slice(&o[..rest_out.len()]);
     }
+    scratch.work
 }
 
 /// The kernel's working arrays, made once per batch and reused by every lane group (each group
@@ -184,6 +253,7 @@ struct Scratch<const W: usize> {
     /// Each joint's unit twist (ω, v).
     twist: [[V3<W>; 2]; MAX_DOF],
     mass: [[Lanes<W>; MAX_DOF]; MAX_DOF],
+    work: Work,
 }
 
 impl<const W: usize> Scratch<W> {
@@ -197,6 +267,7 @@ impl<const W: usize> Scratch<W> {
             rows: [[z; MAX_DOF]; 6],
             twist: [[[z; 3]; 2]; MAX_DOF],
             mass: [[z; MAX_DOF]; MAX_DOF],
+            work: Work::default(),
         }
     }
 }
@@ -205,6 +276,7 @@ impl<const W: usize> Scratch<W> {
 #[inline(always)]
 fn group<const W: usize>(plan: &Plan, q: &[f64], outputs: Outputs, out: &mut [Eval], s: &mut Scratch<W>) {
     let n = plan.n;
+    s.work.lanes += W as u64;
     for (j, v) in s.q[..n].iter_mut().enumerate() {
         for l in 0..W {
             v.0[l] = q[l * n + j];
@@ -218,7 +290,7 @@ fn group<const W: usize>(plan: &Plan, q: &[f64], outputs: Outputs, out: &mut [Ev
         e.position = [tool[0].0[l], tool[1].0[l], tool[2].0[l]];
     }
     if outputs.kinematic {
-        let m = kinematic_measures(plan, chain, &mut s.columns, &mut s.rows);
+        let m = kinematic_measures(plan, chain, &mut s.columns, &mut s.rows, &mut s.work);
         for (l, e) in out.iter_mut().enumerate() {
             e.m = [m[0].0[l], m[1].0[l], m[2].0[l], m[3].0[l]];
         }
@@ -226,7 +298,7 @@ fn group<const W: usize>(plan: &Plan, q: &[f64], outputs: Outputs, out: &mut [Ev
     if outputs.dynamic {
         mass_matrix(plan, chain, &mut s.twist, &mut s.mass);
         let dci = dci(&s.mass, n);
-        let (lo, hi) = eigenvalue_range(&mut s.mass, n, &plan.eig_rounds);
+        let (lo, hi) = eigenvalue_range(&mut s.mass, n, &plan.eig_rounds, &mut s.work);
         let cond = lo.gt(Lanes::zero()).select(hi / lo, Lanes::splat(f64::INFINITY));
         for (l, e) in out.iter_mut().enumerate() {
             e.dci = dci.0[l];
@@ -283,6 +355,7 @@ fn kinematic_measures<const W: usize>(
     f: &Frames<W>,
     col: &mut [[Lanes<W>; 6]; MAX_DOF],
     a: &mut [[Lanes<W>; MAX_DOF]; 6],
+    work: &mut Work,
 ) -> [Lanes<W>; 4] {
     let (n, m) = (plan.n, plan.task_rows());
     // Columns of the task Jacobian (5.1): (z × (p − o), z) revolute, (z, 0) prismatic.
@@ -305,7 +378,7 @@ fn kinematic_measures<const W: usize>(
             a[i][x] = if m <= n { col[x][i] } else { col[i][x] };
         }
     }
-    let sv = singular_values(a, k, len, &plan.svd_rounds);
+    let sv = singular_values(a, k, len, &plan.svd_rounds, work);
     let (mut smax, mut smin, mut prod, mut sum2) = (sv[0], sv[0], sv[0], sv[0] * sv[0]);
     for s in &sv[1..k] {
         smax = smax.max(*s);
@@ -445,13 +518,18 @@ fn singular_values<const W: usize>(
     k: usize,
     len: usize,
     rounds: &Rounds,
+    work: &mut Work,
 ) -> [Lanes<W>; 6] {
     let zero = Lanes::<W>::zero();
     let mut norms = [zero; 6];
+    // Lanes that have not yet had a sweep without rotations.
+    let mut running = super::lanes::Mask::all(true);
     for _sweep in 0..60 {
         for i in 0..k {
             norms[i] = row_dot(&a[i], &a[i], len);
         }
+        work.svd_sweeps += running.count();
+        let mut turned = super::lanes::Mask::all(false);
         let mut rotated = false;
         for round in rounds.iter() {
             let mut rot = [Rotation::idle(); 3];
@@ -460,6 +538,8 @@ fn singular_values<const W: usize>(
                 let g = row_dot(&a[p], &a[q], len);
                 // |γ| ≤ 1e-15 √(αβ), squared.
                 let skip = (g * g).le(alpha * beta * 1e-30).or(g.eq(zero));
+                work.svd_rotations += skip.not().count();
+                turned = turned.or(skip.not());
                 *r = Rotation::new(beta - alpha, g, skip);
             }
             for (r, &(p, q)) in rot.iter().zip(round) {
@@ -478,6 +558,7 @@ fn singular_values<const W: usize>(
                 norms[q] = r.t.mul_add(r.g, norms[q]);
             }
         }
+        running = running.and(turned);
         if !rotated {
             break;
         }
@@ -574,6 +655,7 @@ fn eigenvalue_range<const W: usize>(
     m: &mut [[Lanes<W>; MAX_DOF]; MAX_DOF],
     n: usize,
     rounds: &Rounds,
+    work: &mut Work,
 ) -> (Lanes<W>, Lanes<W>) {
     let zero = Lanes::<W>::zero();
     for _sweep in 0..60 {
@@ -588,12 +670,14 @@ fn eigenvalue_range<const W: usize>(
         if !done.not().any() {
             break;
         }
+        work.eig_sweeps += done.not().count();
         for round in rounds.iter() {
             let mut rot = [Rotation::idle(); MAX_PAIRS];
             for (r, &(p, q)) in rot.iter_mut().zip(round) {
                 let (app, aqq, apq) = (m[p][p], m[q][q], m[p][q]);
                 // |a_pq| ≤ 1e-16 √|a_pp a_qq|, squared.
                 let skip = done.or((apq * apq).le((app * aqq).abs() * 1e-32));
+                work.eig_rotations += skip.not().count();
                 *r = Rotation::new(aqq - app, apq, skip);
             }
             for (r, &(p, q)) in rot.iter().zip(round) {
@@ -656,7 +740,7 @@ mod tests {
                             4 => evaluate_avx2_lanes::<4>(&plan, &qs, Outputs::ALL, &mut out),
                             8 => evaluate_avx2_lanes::<8>(&plan, &qs, Outputs::ALL, &mut out),
                             _ => evaluate_avx2_lanes::<16>(&plan, &qs, Outputs::ALL, &mut out),
-                        }
+                        };
                     }
                     *b = b.min(t.elapsed().as_secs_f64() / count as f64 * 1e6);
                 }
@@ -667,14 +751,15 @@ mod tests {
     use crate::robot::{planar3, rediestro};
     use crate::util::SplitMix64;
 
-    fn run<const W: usize>(robot: &Robot, qs: &[f64]) -> Vec<Eval> {
+    fn run<const W: usize>(robot: &Robot, qs: &[f64]) -> (Vec<Eval>, Work) {
         let mut out = vec![Eval::empty(); qs.len() / robot.dof()];
-        evaluate_lanes::<W>(&Plan::new(robot), qs, Outputs::ALL, &mut out);
-        out
+        let work = evaluate_lanes::<W>(&Plan::new(robot), qs, Outputs::ALL, &mut out);
+        (out, work)
     }
 
     /// Every lane width gives every configuration the same bits as one lane does: the lanes
-    /// never mix, and a converged lane's identity rotations change nothing. The batches hold
+    /// never mix, and a converged lane's identity rotations change nothing; and the same counts
+    /// of sweeps and rotations. The batches hold
     /// exactly singular configurations at every lane position and end in a partial group.
     #[test]
     fn every_lane_width_gives_the_same_bits() {
@@ -689,8 +774,16 @@ mod tests {
                     qs.push(if singular { 0.0 } else { rng.range(*lo, *hi) });
                 }
             }
-            let one = run::<1>(&robot, &qs);
-            for (name, other) in [("2", run::<2>(&robot, &qs)), ("4", run::<4>(&robot, &qs)), ("8", run::<8>(&robot, &qs))] {
+            let (one, alone) = run::<1>(&robot, &qs);
+            // Sweeps and rotations are counted lane by lane: on 64 configurations (whole groups
+            // at every width) each width counts what the configurations do alone.
+            let whole = &qs[..64 * n];
+            let alone64 = run::<1>(&robot, whole).1;
+            assert!(alone.svd_rotations > 0 && alone.eig_rotations > 0);
+            for (w, work) in [(2, run::<2>(&robot, whole).1), (4, run::<4>(&robot, whole).1), (8, run::<8>(&robot, whole).1)] {
+                assert_eq!(work, alone64, "{}: counts on {w} lanes", robot.name);
+            }
+            for (name, (other, _)) in [("2", run::<2>(&robot, &qs)), ("4", run::<4>(&robot, &qs)), ("8", run::<8>(&robot, &qs))] {
                 for (i, (a, b)) in one.iter().zip(&other).enumerate() {
                     let bits = |e: &Eval| {
                         e.position.iter().chain(&e.m).chain([&e.dci, &e.cond_m]).map(|x| x.to_bits()).collect::<Vec<_>>()

@@ -185,6 +185,32 @@ impl<const W: usize> Mask<W> {
         Mask(m)
     }
 
+    /// The number of lanes where this holds.
+    #[inline(always)]
+    pub fn count(self) -> u64 {
+        let mut c = 0;
+        for x in self.0 {
+            c += (x & 1) as u64;
+        }
+        c
+    }
+
+    /// `self` and `o`.
+    #[inline(always)]
+    pub fn and(self, o: Self) -> Self {
+        let mut m = self.0;
+        for i in 0..W {
+            m[i] &= o.0[i];
+        }
+        Mask(m)
+    }
+
+    /// A mask that holds in every lane, or in none.
+    #[inline(always)]
+    pub fn all(holds: bool) -> Self {
+        Mask([-(holds as i64); W])
+    }
+
     /// True if any lane holds.
     #[inline(always)]
     pub fn any(self) -> bool {

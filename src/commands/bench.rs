@@ -1,6 +1,6 @@
 //! `dexplore bench`: configurations per second of the full measure set on every backend.
 
-use crate::batch::{CpuEvaluator, Evaluator, GpuEvaluator, Outputs, Precision};
+use crate::batch::{CpuEvaluator, Evaluator, GpuEvaluator, Outputs, Precision, kernel_work, lane_set};
 use crate::error::Result;
 use crate::robot::{JointKind, Robot, planar3, rediestro};
 use crate::util::SplitMix64;
@@ -27,9 +27,10 @@ pub struct BenchRow {
     pub fraction_of_cpu_peak: Option<f64>,
 }
 
-/// Operation count of the full measure set for one configuration (add, multiply, divide, sqrt
-/// each 1), with 5 Jacobi sweeps for the singular values and 5 for the eigenvalues of M — the
-/// sweep counts the kernels typically need at this size.
+/// Operation count of the full measure set for one configuration as the GPU kernel
+/// (shaders/measures.wgsl) runs it (add, multiply, divide, sqrt each 1): cyclic Jacobi with the
+/// two-sided update of M, 5 sweeps assumed for the singular values and 5 for the eigenvalues.
+/// The CPU kernel's count is measured instead ([`crate::batch::Work::flops_per_config`]).
 pub fn flops_per_config(robot: &Robot) -> f64 {
     let n = robot.dof() as f64;
     let m = robot.task_dim() as f64;
@@ -94,6 +95,8 @@ pub fn bench(count: usize, seconds: f64) -> Result<Vec<BenchRow>> {
     for robot in [planar3(), rediestro()] {
         let qs = configs(&robot, count, 7);
         let flops = flops_per_config(&robot);
+        let cpu_flops = kernel_work(&robot, &qs)?.flops_per_config(&robot);
+        let (isa, lanes) = lane_set();
         for (name, ev) in [("cpu1", CpuEvaluator::with_threads(1)?), ("cpu", CpuEvaluator::with_threads(threads)?)] {
             let t = if name == "cpu1" { 1 } else { threads };
             let r = rate(&ev, &robot, &qs, seconds)?;
@@ -101,11 +104,14 @@ pub fn bench(count: usize, seconds: f64) -> Result<Vec<BenchRow>> {
             rows.push(BenchRow {
                 robot: robot.name.clone(),
                 backend: name.into(),
-                adapter: peak.as_ref().map_or(format!("{t} thread(s)"), |p| p.1.clone()),
+                adapter: format!(
+                    "{}; kernel {isa}, {lanes} lanes",
+                    peak.as_ref().map_or(format!("{t} thread(s)"), |p| p.1.clone())
+                ),
                 configs_per_s: r,
                 kernel_configs_per_s: None,
-                flops_per_config: flops,
-                fraction_of_cpu_peak: peak.map(|p| r * flops / p.0),
+                flops_per_config: cpu_flops,
+                fraction_of_cpu_peak: peak.map(|p| r * cpu_flops / p.0),
             });
         }
         for g in &gpus {
