@@ -251,7 +251,7 @@ impl RobotArgs {
 
 #[derive(Args)]
 struct BatchArgs {
-    /// Batch backend: auto (hardware GPU, else lavapipe, else CPU), gpu or cpu.
+    /// Batch backend: auto (hardware GPU, else CPU), gpu (any adapter, lavapipe included) or cpu.
     #[arg(long, default_value = "auto")]
     backend: String,
     /// GPU precision: f32 or f64 (needs SHADER_F64).

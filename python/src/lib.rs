@@ -200,7 +200,8 @@ impl PyRobot {
     /// `jacobian` (N, m, n), `geometric_jacobian` (N, 6, n), `singular_values`, `mass_matrix`
     /// (N, n, n) and `gravity`), without the leading axis for a single configuration.
     /// `backend="cpu"` (default) computes everything in f64; `"gpu"`/`"auto"` run the scalar
-    /// measures on the batch evaluator's GPU (`precision` f32 or f64) and need `matrices=False`.
+    /// measures on the batch evaluator — a GPU adapter (`precision` f32 or f64) for `"gpu"`, a
+    /// hardware GPU else the CPU's SIMD kernel for `"auto"` — and need `matrices=False`.
     #[pyo3(signature = (q, backend="cpu", precision="f32", matrices=None))]
     fn measures<'py>(
         &self,

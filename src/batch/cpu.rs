@@ -61,7 +61,7 @@ impl Evaluator for CpuEvaluator {
             qs.par_chunks(n * CHUNK)
                 .zip(out.par_chunks_mut(CHUNK))
                 .for_each(|(q, o)| {
-                    evaluate_into(&plan, q, outputs, o);
+                    evaluate_into::<false>(&plan, q, outputs, o);
                 })
         };
         match &self.pool {
@@ -96,7 +96,7 @@ pub(crate) fn check_batch(robot: &Robot, qs: &[f64]) -> Result<()> {
 pub fn kernel_work(robot: &Robot, qs: &[f64]) -> Result<Work> {
     check_batch(robot, qs)?;
     let mut out = vec![Eval::empty(); qs.len() / robot.dof()];
-    Ok(evaluate_into(&Plan::new(robot), qs, Outputs::ALL, &mut out))
+    Ok(evaluate_into::<true>(&Plan::new(robot), qs, Outputs::ALL, &mut out))
 }
 
 /// The measures of one configuration by the core's f64 reference code — the kinematics, the

@@ -109,17 +109,6 @@ pub struct Work {
 }
 
 impl Work {
-    /// The sum of two counts.
-    pub fn add(self, o: Work) -> Work {
-        Work {
-            lanes: self.lanes + o.lanes,
-            svd_sweeps: self.svd_sweeps + o.svd_sweeps,
-            svd_rotations: self.svd_rotations + o.svd_rotations,
-            eig_sweeps: self.eig_sweeps + o.eig_sweeps,
-            eig_rotations: self.eig_rotations + o.eig_rotations,
-        }
-    }
-
     /// Floating-point operations per configuration of the full measure set as this kernel runs
     /// it (add, multiply, divide, square root each 1, a fused multiply–add 2), from the sweep and
     /// rotation counts; the vector sine and cosine are not counted (they stand in for a library
@@ -159,24 +148,80 @@ impl Work {
     }
 }
 
+/// [`Work`]'s counts lane by lane, in vector registers (a count per lane, summed once per batch).
+#[derive(Clone, Copy)]
+struct Tally<const W: usize, const ON: bool> {
+    svd_sweeps: Count<W>,
+    svd_rotations: Count<W>,
+    eig_sweeps: Count<W>,
+    eig_rotations: Count<W>,
+}
+
+impl<const W: usize, const ON: bool> Default for Tally<W, ON> {
+    fn default() -> Self {
+        let z = Count([0; W]);
+        Tally { svd_sweeps: z, svd_rotations: z, eig_sweeps: z, eig_rotations: z }
+    }
+}
+
+impl<const W: usize, const ON: bool> Tally<W, ON> {
+    /// One more in the lanes where `m` holds (nothing at all unless counting is `ON`).
+    #[inline(always)]
+    fn add(count: &mut Count<W>, m: super::lanes::Mask<W>) {
+        if ON {
+            count.add(m);
+        }
+    }
+
+    /// The counts of `lanes` evaluated lanes.
+    fn total(&self, lanes: u64) -> Work {
+        Work {
+            lanes,
+            svd_sweeps: self.svd_sweeps.sum(),
+            svd_rotations: self.svd_rotations.sum(),
+            eig_sweeps: self.eig_sweeps.sum(),
+            eig_rotations: self.eig_rotations.sum(),
+        }
+    }
+}
+
+/// One counter per lane.
+#[derive(Clone, Copy)]
+struct Count<const W: usize>([u64; W]);
+
+impl<const W: usize> Count<W> {
+    /// One more in the lanes where `m` holds.
+    #[inline(always)]
+    fn add(&mut self, m: super::lanes::Mask<W>) {
+        let bits = m.bits();
+        for i in 0..W {
+            self.0[i] += bits[i] & 1;
+        }
+    }
+
+    fn sum(&self) -> u64 {
+        self.0.iter().sum()
+    }
+}
+
 /// Evaluates `qs` (whole configurations of `plan.n` joints, row by row) into `out`, one record
 /// per configuration, on the widest lanes this CPU has.
-pub(crate) fn evaluate_into(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
+pub(crate) fn evaluate_into<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
     #[cfg(target_arch = "x86_64")]
     {
         if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("fma") {
             // SAFETY: the CPU has the features the function is compiled for.
-            return unsafe { evaluate_avx512(plan, qs, outputs, out) };
+            return unsafe { evaluate_avx512::<ON>(plan, qs, outputs, out) };
         }
         if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
             // SAFETY: as above.
-            return unsafe { evaluate_avx2(plan, qs, outputs, out) };
+            return unsafe { evaluate_avx2::<ON>(plan, qs, outputs, out) };
         }
     }
-    evaluate_lanes::<2>(plan, qs, outputs, out)
+    evaluate_lanes::<2, ON>(plan, qs, outputs, out)
 }
 
-/// The instruction set and lane count [`evaluate_into`] uses on this CPU (for the benchmark).
+/// The instruction set and lane count the CPU backend uses on this CPU (for the benchmark).
 pub fn lane_set() -> (&'static str, usize) {
     #[cfg(target_arch = "x86_64")]
     {
@@ -192,22 +237,27 @@ pub fn lane_set() -> (&'static str, usize) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
-fn evaluate_avx512(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
-    evaluate_lanes::<8>(plan, qs, outputs, out)
+fn evaluate_avx512<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
+    evaluate_lanes::<8, ON>(plan, qs, outputs, out)
 }
 
 const AVX2_LANES: usize = 4;
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn evaluate_avx2(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
-    evaluate_avx2_lanes::<{ AVX2_LANES }>(plan, qs, outputs, out)
+fn evaluate_avx2<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
+    evaluate_avx2_lanes::<{ AVX2_LANES }, ON>(plan, qs, outputs, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn evaluate_avx2_lanes<const W: usize>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
-    evaluate_lanes::<W>(plan, qs, outputs, out)
+fn evaluate_avx2_lanes<const W: usize, const ON: bool>(
+    plan: &Plan,
+    qs: &[f64],
+    outputs: Outputs,
+    out: &mut [Eval],
+) -> Work {
+    evaluate_lanes::<W, ON>(plan, qs, outputs, out)
 }
 
 /// The most lanes a group may have.
@@ -215,14 +265,19 @@ const MAX_LANES: usize = 16;
 
 /// [`evaluate_into`] on `W` lanes, whatever the CPU (the tests run every width through it).
 #[inline(always)]
-pub(crate) fn evaluate_lanes<const W: usize>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
+pub(crate) fn evaluate_lanes<const W: usize, const ON: bool>(
+    plan: &Plan,
+    qs: &[f64],
+    outputs: Outputs,
+    out: &mut [Eval],
+) -> Work {
     let n = plan.n;
     debug_assert_eq!(qs.len(), n * out.len());
     let mut groups = qs.chunks_exact(n * W);
     let mut outs = out.chunks_exact_mut(W);
-    let mut scratch = Scratch::<W>::new();
+    let mut scratch = Scratch::<W, ON>::new();
     for (q, o) in (&mut groups).zip(&mut outs) {
-        group::<W>(plan, q, outputs, o, &mut scratch);
+        group::<W, ON>(plan, q, outputs, o, &mut scratch);
     }
     let (rest, rest_out) = (groups.remainder(), outs.into_remainder());
     if !rest.is_empty() {
@@ -235,15 +290,18 @@ pub(crate) fn evaluate_lanes<const W: usize>(plan: &Plan, qs: &[f64], outputs: O
             row.copy_from_slice(&rest[src * n..(src + 1) * n]);
         }
         let mut o = [Eval::empty(); MAX_LANES];
-        group::<W>(plan, q, outputs, &mut o[..W], &mut scratch);
+        group::<W, ON>(plan, q, outputs, &mut o[..W], &mut scratch);
         rest_out.copy_from_slice(&o[..rest_out.len()]);
     }
-    scratch.work
+    scratch.work.total(W as u64 * (out.len().div_ceil(W)) as u64)
 }
 
 /// The kernel's working arrays, made once per batch and reused by every lane group (each group
 /// writes every entry it reads), so that nothing is allocated or cleared per configuration.
-struct Scratch<const W: usize> {
+/// Aligned to a cache line, with every field a whole number of lane groups: a vector load never
+/// straddles two lines (on a stack frame 8 bytes off, REDIESTRO took 16 % longer).
+#[repr(C, align(64))]
+struct Scratch<const W: usize, const ON: bool> {
     q: [Lanes<W>; MAX_DOF],
     frames: Frames<W>,
     /// Columns of the task Jacobian.
@@ -253,10 +311,10 @@ struct Scratch<const W: usize> {
     /// Each joint's unit twist (ω, v).
     twist: [[V3<W>; 2]; MAX_DOF],
     mass: [[Lanes<W>; MAX_DOF]; MAX_DOF],
-    work: Work,
+    work: Tally<W, ON>,
 }
 
-impl<const W: usize> Scratch<W> {
+impl<const W: usize, const ON: bool> Scratch<W, ON> {
     #[inline(always)]
     fn new() -> Self {
         let z = Lanes::zero();
@@ -267,16 +325,21 @@ impl<const W: usize> Scratch<W> {
             rows: [[z; MAX_DOF]; 6],
             twist: [[[z; 3]; 2]; MAX_DOF],
             mass: [[z; MAX_DOF]; MAX_DOF],
-            work: Work::default(),
+            work: Tally::default(),
         }
     }
 }
 
 /// The measures of `W` configurations (`q`: W rows of n joints) into `out` (W records).
 #[inline(always)]
-fn group<const W: usize>(plan: &Plan, q: &[f64], outputs: Outputs, out: &mut [Eval], s: &mut Scratch<W>) {
+fn group<const W: usize, const ON: bool>(
+    plan: &Plan,
+    q: &[f64],
+    outputs: Outputs,
+    out: &mut [Eval],
+    s: &mut Scratch<W, ON>,
+) {
     let n = plan.n;
-    s.work.lanes += W as u64;
     for (j, v) in s.q[..n].iter_mut().enumerate() {
         for l in 0..W {
             v.0[l] = q[l * n + j];
@@ -350,12 +413,12 @@ fn rotate<const W: usize>(r: &Rot<W>, v: &[f64; 3]) -> V3<W> {
 
 /// M1–M4 (3.7, 3.9–3.11) of the task Jacobian, from its singular values by one-sided Jacobi.
 #[inline(always)]
-fn kinematic_measures<const W: usize>(
+fn kinematic_measures<const W: usize, const ON: bool>(
     plan: &Plan,
     f: &Frames<W>,
     col: &mut [[Lanes<W>; 6]; MAX_DOF],
     a: &mut [[Lanes<W>; MAX_DOF]; 6],
-    work: &mut Work,
+    work: &mut Tally<W, ON>,
 ) -> [Lanes<W>; 4] {
     let (n, m) = (plan.n, plan.task_rows());
     // Columns of the task Jacobian (5.1): (z × (p − o), z) revolute, (z, 0) prismatic.
@@ -513,12 +576,12 @@ impl<const W: usize> Rotation<W> {
 /// (Hestenes), the algorithm of [`crate::linalg::singular_values`] in round-robin order; `a`
 /// is overwritten.
 #[inline(always)]
-fn singular_values<const W: usize>(
+fn singular_values<const W: usize, const ON: bool>(
     a: &mut [[Lanes<W>; MAX_DOF]; 6],
     k: usize,
     len: usize,
     rounds: &Rounds,
-    work: &mut Work,
+    work: &mut Tally<W, ON>,
 ) -> [Lanes<W>; 6] {
     let zero = Lanes::<W>::zero();
     let mut norms = [zero; 6];
@@ -528,7 +591,7 @@ fn singular_values<const W: usize>(
         for i in 0..k {
             norms[i] = row_dot(&a[i], &a[i], len);
         }
-        work.svd_sweeps += running.count();
+        Tally::<W, ON>::add(&mut work.svd_sweeps, running);
         let mut turned = super::lanes::Mask::all(false);
         let mut rotated = false;
         for round in rounds.iter() {
@@ -538,8 +601,10 @@ fn singular_values<const W: usize>(
                 let g = row_dot(&a[p], &a[q], len);
                 // |γ| ≤ 1e-15 √(αβ), squared.
                 let skip = (g * g).le(alpha * beta * 1e-30).or(g.eq(zero));
-                work.svd_rotations += skip.not().count();
-                turned = turned.or(skip.not());
+                Tally::<W, ON>::add(&mut work.svd_rotations, skip.not());
+                if ON {
+                    turned = turned.or(skip.not());
+                }
                 *r = Rotation::new(beta - alpha, g, skip);
             }
             for (r, &(p, q)) in rot.iter().zip(round) {
@@ -558,7 +623,9 @@ fn singular_values<const W: usize>(
                 norms[q] = r.t.mul_add(r.g, norms[q]);
             }
         }
-        running = running.and(turned);
+        if ON {
+            running = running.and(turned);
+        }
         if !rotated {
             break;
         }
@@ -651,11 +718,11 @@ fn dci<const W: usize>(m: &[[Lanes<W>; MAX_DOF]; MAX_DOF], n: usize) -> Lanes<W>
 /// algorithm of [`crate::linalg::symmetric_eigenvalues`] in round-robin order; `m` is
 /// overwritten.
 #[inline(always)]
-fn eigenvalue_range<const W: usize>(
+fn eigenvalue_range<const W: usize, const ON: bool>(
     m: &mut [[Lanes<W>; MAX_DOF]; MAX_DOF],
     n: usize,
     rounds: &Rounds,
-    work: &mut Work,
+    work: &mut Tally<W, ON>,
 ) -> (Lanes<W>, Lanes<W>) {
     let zero = Lanes::<W>::zero();
     for _sweep in 0..60 {
@@ -670,14 +737,14 @@ fn eigenvalue_range<const W: usize>(
         if !done.not().any() {
             break;
         }
-        work.eig_sweeps += done.not().count();
+        Tally::<W, ON>::add(&mut work.eig_sweeps, done.not());
         for round in rounds.iter() {
             let mut rot = [Rotation::idle(); MAX_PAIRS];
             for (r, &(p, q)) in rot.iter_mut().zip(round) {
                 let (app, aqq, apq) = (m[p][p], m[q][q], m[p][q]);
                 // |a_pq| ≤ 1e-16 √|a_pp a_qq|, squared.
                 let skip = done.or((apq * apq).le((app * aqq).abs() * 1e-32));
-                work.eig_rotations += skip.not().count();
+                Tally::<W, ON>::add(&mut work.eig_rotations, skip.not());
                 *r = Rotation::new(aqq - app, apq, skip);
             }
             for (r, &(p, q)) in rot.iter().zip(round) {
@@ -737,9 +804,9 @@ mod tests {
                     // SAFETY: AVX2 and FMA were detected above.
                     unsafe {
                         match w {
-                            4 => evaluate_avx2_lanes::<4>(&plan, &qs, Outputs::ALL, &mut out),
-                            8 => evaluate_avx2_lanes::<8>(&plan, &qs, Outputs::ALL, &mut out),
-                            _ => evaluate_avx2_lanes::<16>(&plan, &qs, Outputs::ALL, &mut out),
+                            4 => evaluate_avx2_lanes::<4, false>(&plan, &qs, Outputs::ALL, &mut out),
+                            8 => evaluate_avx2_lanes::<8, false>(&plan, &qs, Outputs::ALL, &mut out),
+                            _ => evaluate_avx2_lanes::<16, false>(&plan, &qs, Outputs::ALL, &mut out),
                         };
                     }
                     *b = b.min(t.elapsed().as_secs_f64() / count as f64 * 1e6);
@@ -753,7 +820,7 @@ mod tests {
 
     fn run<const W: usize>(robot: &Robot, qs: &[f64]) -> (Vec<Eval>, Work) {
         let mut out = vec![Eval::empty(); qs.len() / robot.dof()];
-        let work = evaluate_lanes::<W>(&Plan::new(robot), qs, Outputs::ALL, &mut out);
+        let work = evaluate_lanes::<W, true>(&Plan::new(robot), qs, Outputs::ALL, &mut out);
         (out, work)
     }
 

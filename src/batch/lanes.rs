@@ -127,7 +127,7 @@ fn horner<const W: usize>(z: Lanes<W>, c: &[f64]) -> Lanes<W> {
 }
 
 /// π/2 in three parts (53 + 53 + 53 bits) for the argument reduction of [`Lanes::sin_cos`].
-const PIO2: [f64; 3] = [1.5707963267948966, 6.123233995736766e-17, -1.4973849048591698e-33];
+const PIO2: [f64; 3] = [std::f64::consts::FRAC_PI_2, 6.123233995736766e-17, -1.4973849048591698e-33];
 
 impl<const W: usize> Lanes<W> {
     /// (sin x, cos x) lane by lane, vectorized: x = jπ/2 + r with |r| ≤ π/4 (Cody–Waite, the
@@ -135,6 +135,7 @@ impl<const W: usize> Lanes<W> {
     /// choosing signs and order. Lanes beyond |x| = 1e5, where three parts of π/2 no longer
     /// suffice, go through [`f64::sin_cos`].
     #[inline(always)]
+    #[allow(clippy::excessive_precision)] // fdlibm's coefficients as it prints them
     pub fn sin_cos(self) -> (Self, Self) {
         if self.abs().le(Lanes::splat(1e5)).not().any() {
             let (mut s, mut c) = (self, self);
@@ -185,14 +186,14 @@ impl<const W: usize> Mask<W> {
         Mask(m)
     }
 
-    /// The number of lanes where this holds.
+    /// The lanes' bits: all ones where this holds, zero elsewhere.
     #[inline(always)]
-    pub fn count(self) -> u64 {
-        let mut c = 0;
-        for x in self.0 {
-            c += (x & 1) as u64;
+    pub fn bits(self) -> [u64; W] {
+        let mut b = [0; W];
+        for i in 0..W {
+            b[i] = self.0[i] as u64;
         }
-        c
+        b
     }
 
     /// `self` and `o`.

@@ -69,7 +69,9 @@ pub trait Evaluator: Send + Sync {
 /// Which backend runs a batch (`--backend`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Backend {
-    /// A hardware GPU if there is one, else the fallback adapter (lavapipe), else the CPU.
+    /// A hardware GPU if there is one, else the CPU. The fallback adapter (lavapipe) is a CPU
+    /// too, and slower than the CPU kernel on the same cores, so `Auto` passes it over (the
+    /// rollout scorer, [`rollout_scorer`], still takes it).
     Auto,
     /// A GPU adapter (hardware or fallback); an error if there is none.
     Gpu,
@@ -119,14 +121,15 @@ pub fn evaluator(backend: Backend, precision: Precision) -> Result<(Box<dyn Eval
         Backend::Cpu => Ok((Box::new(CpuEvaluator::new()), "requested".into())),
         Backend::Gpu => Ok((Box::new(GpuEvaluator::new(precision)?), "requested".into())),
         Backend::Auto => match GpuEvaluator::new(precision) {
-            Ok(e) => {
-                let why = if e.is_fallback() {
-                    "no hardware GPU found; using the fallback adapter"
-                } else {
-                    "hardware GPU found"
-                };
-                Ok((Box::new(e), why.into()))
-            }
+            Ok(e) if !e.is_fallback() => Ok((Box::new(e), "hardware GPU found".into())),
+            Ok(e) => Ok((
+                Box::new(CpuEvaluator::new()),
+                format!(
+                    "no hardware GPU; the fallback adapter {} runs on these same cores, slower than the CPU \
+                     kernel (dexplore bench); --backend gpu uses it",
+                    e.adapter()
+                ),
+            )),
             Err(err) => Ok((Box::new(CpuEvaluator::new()), err.to_string())),
         },
     }

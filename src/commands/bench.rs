@@ -1,6 +1,6 @@
 //! `dexplore bench`: configurations per second of the full measure set on every backend.
 
-use crate::batch::{CpuEvaluator, Evaluator, GpuEvaluator, Outputs, Precision, kernel_work, lane_set};
+use crate::batch::{CpuEvaluator, Eval, Evaluator, GpuEvaluator, Outputs, Precision, kernel_work, lane_set};
 use crate::error::Result;
 use crate::robot::{JointKind, Robot, planar3, rediestro};
 use crate::util::SplitMix64;
@@ -11,7 +11,8 @@ use std::time::Instant;
 pub struct BenchRow {
     /// Robot name.
     pub robot: String,
-    /// `cpu1` (one thread), `cpu` (all threads) or `gpu`.
+    /// `cpu1-reference` (the f64 reference code, one configuration at a time, one thread), `cpu1`
+    /// (the SIMD kernel on one thread), `cpu` (all threads) or `gpu`.
     pub backend: String,
     /// What ran it: CPU model and threads, or the GPU adapter.
     pub adapter: String,
@@ -87,7 +88,26 @@ fn rate(ev: &dyn Evaluator, robot: &Robot, qs: &[f64], seconds: f64) -> Result<f
     Ok(done as f64 / t.elapsed().as_secs_f64())
 }
 
-/// Runs the benchmark: planar3 and rediestro on one CPU thread, all threads, and every adapter.
+/// The f64 reference code one configuration at a time on one thread ([`crate::batch::reference`],
+/// what the CPU backend ran before its SIMD kernel): the baseline of the kernel's speed-up.
+struct Reference;
+
+impl Evaluator for Reference {
+    fn describe(&self) -> String {
+        "cpu: the f64 reference, one configuration at a time, 1 thread".into()
+    }
+
+    fn kind(&self) -> crate::batch::Backend {
+        crate::batch::Backend::Cpu
+    }
+
+    fn evaluate(&self, robot: &Robot, qs: &[f64], outputs: Outputs) -> Result<Vec<Eval>> {
+        Ok(qs.chunks(robot.dof()).map(|q| crate::batch::reference(robot, q, outputs)).collect())
+    }
+}
+
+/// Runs the benchmark: planar3 and rediestro on one CPU thread (the kernel and the reference),
+/// all threads, and every adapter.
 pub fn bench(count: usize, seconds: f64) -> Result<Vec<BenchRow>> {
     let mut rows = Vec::new();
     let threads = rayon::current_num_threads();
@@ -97,6 +117,17 @@ pub fn bench(count: usize, seconds: f64) -> Result<Vec<BenchRow>> {
         let flops = flops_per_config(&robot);
         let cpu_flops = kernel_work(&robot, &qs)?.flops_per_config(&robot);
         let (isa, lanes) = lane_set();
+        let reference = rate(&Reference, &robot, &qs, seconds)?;
+        let peak1 = cpu_peak(1, false);
+        rows.push(BenchRow {
+            robot: robot.name.clone(),
+            backend: "cpu1-reference".into(),
+            adapter: format!("{}; f64 reference, one configuration at a time", peak1.as_ref().map_or("1 thread".into(), |p| p.1.clone())),
+            configs_per_s: reference,
+            kernel_configs_per_s: None,
+            flops_per_config: flops,
+            fraction_of_cpu_peak: peak1.map(|p| reference * flops / p.0),
+        });
         for (name, ev) in [("cpu1", CpuEvaluator::with_threads(1)?), ("cpu", CpuEvaluator::with_threads(threads)?)] {
             let t = if name == "cpu1" { 1 } else { threads };
             let r = rate(&ev, &robot, &qs, seconds)?;
@@ -153,6 +184,9 @@ pub fn bench_table(rows: &[BenchRow]) -> String {
     s += "\nRatios (same run):\n\n";
     for robot in ["planar3", "rediestro"] {
         let get = |b: &str| rows.iter().find(|r| r.robot == robot && r.backend == b).map(|r| r.configs_per_s);
+        if let (Some(one), Some(reference)) = (get("cpu1"), get("cpu1-reference")) {
+            s += &format!("- {robot}: the SIMD kernel / the f64 reference, one thread each = {:.2}×\n", one / reference);
+        }
         if let (Some(one), Some(all)) = (get("cpu1"), get("cpu")) {
             s += &format!("- {robot}: all CPU threads / one thread = {:.2}×\n", all / one);
             for g in rows.iter().filter(|r| r.robot == robot && r.backend == "gpu") {

@@ -234,11 +234,13 @@ fn bench_section(ctx: &Context) -> Result<String> {
         "`dexplore bench` in this run (`bench/bench.json`); the same figures as `cargo bench --bench batch`.\n\n",
     );
     s += &bench_table(&rows);
-    s += "\nFLOP/config counts the algorithm's additions, multiplications, divisions and square roots (5 Jacobi \
-          sweeps each for the singular values and for the eigenvalues of M). The CPU peak assumes two FMA units \
-          per core at the vector width of the CPU's widest ISA. lavapipe runs on the same two cores as the CPU \
-          path, so parity is the most it can reach here; on the fallback adapter the fraction of peak is taken \
-          against the f32 peak of those cores.\n";
+    s += "\nFLOP/config counts additions, multiplications, divisions and square roots (a fused multiply–add as 2) \
+          of the algorithm each row ran: for the SIMD kernel (`cpu1`, `cpu`) from the Jacobi sweeps and rotations \
+          it counted on this batch (`batch::Work`; the vector sine and cosine not counted); for the reference \
+          and the GPU kernel, whose algorithm is the cyclic Jacobi with the two-sided update, with 5 sweeps \
+          assumed for the singular values and 5 for the eigenvalues of M. The CPU peak assumes two FMA units \
+          per core at the vector width of the CPU's widest ISA. lavapipe runs on the same cores as the CPU \
+          path; on the fallback adapter the fraction of peak is taken against the f32 peak of those cores.\n";
     s += &python_bench();
     Ok(s)
 }
