@@ -55,20 +55,21 @@ impl Evaluator for CpuEvaluator {
         let n = robot.dof();
         check_batch(robot, qs)?;
         let plan = Plan::new(robot);
-        let mut out = vec![Eval::empty(); qs.len() / n];
-        // Chunks of 1024 configurations: whole lane groups, enough work per rayon task.
-        let run = |out: &mut [Eval]| {
-            qs.par_chunks(n * CHUNK)
-                .zip(out.par_chunks_mut(CHUNK))
-                .for_each(|(q, o)| {
-                    evaluate_into::<false>(&plan, q, outputs, o);
-                })
+        // Chunks of 1024 configurations: whole lane groups, enough work per rayon task. The
+        // output (80 bytes a configuration, fresh pages) is filled in parallel too, so that its
+        // first touch is not a serial part of the batch.
+        let run = || {
+            let mut out = Vec::with_capacity(qs.len() / n);
+            out.par_extend(rayon::iter::repeat_n(Eval::empty(), qs.len() / n));
+            qs.par_chunks(n * CHUNK).zip(out.par_chunks_mut(CHUNK)).for_each(|(q, o)| {
+                evaluate_into::<false>(&plan, q, outputs, o);
+            });
+            out
         };
-        match &self.pool {
-            Some(p) => p.install(|| run(&mut out)),
-            None => run(&mut out),
-        }
-        Ok(out)
+        Ok(match &self.pool {
+            Some(p) => p.install(run),
+            None => run(),
+        })
     }
 }
 
