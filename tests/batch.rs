@@ -297,7 +297,8 @@ fn f64_kernel_matches_cpu_to_rounding_where_the_adapter_supports_it() {
 /// The CPU kernel (SIMD lanes, fused multiply–add, the symmetric Jacobi update) against the
 /// core's f64 reference one configuration at a time (`batch::reference`: the kinematics, CRBA
 /// and measures the solvers use), on 10⁵ random configurations of four robots (the 16-joint arm
-/// with prismatic joints and the 4-joint pose arm, whose Jacobian is taller than wide, on fewer),
+/// with prismatic joints and the 4-, 2- and 1-joint pose arms, whose Jacobians are taller than
+/// wide, on fewer),
 /// with exactly singular and nearly singular configurations at every lane position of planar3's
 /// batch and a batch length that is no multiple of a lane count. The bound is 1e-12 of each
 /// quantity's scale: σ_max for the singular values (so 1e-12·cond J relative for M1–M4: the
@@ -305,14 +306,19 @@ fn f64_kernel_matches_cpu_to_rounding_where_the_adapter_supports_it() {
 #[test]
 fn cpu_kernel_matches_the_f64_reference_to_1e_12() {
     let cpu = CpuEvaluator::new();
-    let mut short_pose = random_dh_arm(4, 9);
-    short_pose.name = "random4-pose".into();
+    let short = |n: usize, seed: u64| {
+        let mut r = random_dh_arm(n, seed);
+        r.name = format!("random{n}-pose");
+        r
+    };
     for (robot, count) in [
         (planar3(), 100_003),
         (rediestro(), 100_003),
         (random_arm(), 100_003),
         (random_dh_arm(16, 5), 20_003),
-        (short_pose, 20_003),
+        (short(4, 9), 20_003),
+        (short(2, 10), 20_003),
+        (short(1, 11), 20_003),
     ] {
         let n = robot.dof();
         let mut qs = random_configs(&robot, count, 46);
