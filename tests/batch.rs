@@ -119,6 +119,13 @@ fn singularity_gives_defined_values(ev: &dyn Evaluator) {
 
 /// Bad batches are refused with a clear error.
 fn bad_batches_are_refused(ev: &dyn Evaluator) {
+    let mut long = random_dh_arm(17, 3);
+    long.name = "random17".into();
+    let err = ev.evaluate(&long, &[0.0; 17], Outputs::ALL).unwrap_err().to_string();
+    assert!(err.contains("17 joints"), "{err}");
+    let mut none = planar3();
+    none.joints.clear();
+    assert!(ev.evaluate(&none, &[], Outputs::ALL).is_err());
     let r = planar3();
     assert!(ev.evaluate(&r, &[0.0, 1.0], Outputs::ALL).is_err());
     let err = ev.evaluate(&r, &[0.0, f64::NAN, 1.0], Outputs::ALL).unwrap_err().to_string();

@@ -73,9 +73,16 @@ impl Evaluator for CpuEvaluator {
     }
 }
 
-/// Checks a batch: whole rows of n finite values.
+/// Checks a batch: a robot of 1 to [`MAX_DOF`](crate::robot::MAX_DOF) joints, whole rows of n
+/// finite values.
 pub(crate) fn check_batch(robot: &Robot, qs: &[f64]) -> Result<()> {
     let n = robot.dof();
+    if n == 0 || n > crate::robot::MAX_DOF {
+        return Err(crate::Error::invalid(
+            "robot",
+            format!("{} has {n} joints; the batch evaluators take 1 to {}", robot.name, crate::robot::MAX_DOF),
+        ));
+    }
     if !qs.len().is_multiple_of(n) {
         return Err(crate::Error::Dimension {
             what: format!("batch of {}-joint configurations", n),
