@@ -134,7 +134,8 @@ impl Work {
             + 4.0;
         // CRBA: per link 171 (world centre of mass and inertia, the composite, its momentum),
         // 9 for a revolute twist, and per pair i ≤ j 11 (ωᵢ·n + vᵢ·f) or 5 (prismatic i).
-        let pairs_ij: f64 = (0..revolute.len()).map(|i| if revolute[i] { 11.0 } else { 5.0 } * (revolute.len() - i) as f64).sum();
+        let pairs_ij: f64 =
+            (0..revolute.len()).map(|i| if revolute[i] { 11.0 } else { 5.0 } * (revolute.len() - i) as f64).sum();
         let crba = 171.0 * n + 9.0 * nr + pairs_ij;
         let dci = n * n + 4.0 * n + 2.0;
         // Eigenvalues: per sweep (and once more for the test that ends them) the off-diagonal and
@@ -409,7 +410,6 @@ impl<const W: usize> Frames<W> {
 fn rotate<const W: usize>(r: &Rot<W>, v: &[f64; 3]) -> V3<W> {
     by3!(|a| r[2][a].mul_add(Lanes::splat(v[2]), r[1][a].mul_add(Lanes::splat(v[1]), r[0][a] * v[0])))
 }
-
 
 /// M1–M4 (3.7, 3.9–3.11) of the task Jacobian, from its singular values by one-sided Jacobi.
 #[inline(always)]
@@ -794,7 +794,9 @@ mod tests {
         for robot in [planar3(), rediestro()] {
             let mut rng = SplitMix64::new(7);
             let count = 1 << 15;
-            let qs: Vec<f64> = (0..count).flat_map(|_| robot.joint_ranges().iter().map(|[lo, hi]| rng.range(*lo, *hi)).collect::<Vec<_>>()).collect();
+            let qs: Vec<f64> = (0..count)
+                .flat_map(|_| robot.joint_ranges().iter().map(|[lo, hi]| rng.range(*lo, *hi)).collect::<Vec<_>>())
+                .collect();
             let plan = Plan::new(&robot);
             let mut out = vec![Eval::empty(); count];
             let mut best = [f64::INFINITY; 3];
@@ -847,15 +849,30 @@ mod tests {
             let whole = &qs[..64 * n];
             let alone64 = run::<1>(&robot, whole).1;
             assert!(alone.svd_rotations > 0 && alone.eig_rotations > 0);
-            for (w, work) in [(2, run::<2>(&robot, whole).1), (4, run::<4>(&robot, whole).1), (8, run::<8>(&robot, whole).1)] {
+            for (w, work) in
+                [(2, run::<2>(&robot, whole).1), (4, run::<4>(&robot, whole).1), (8, run::<8>(&robot, whole).1)]
+            {
                 assert_eq!(work, alone64, "{}: counts on {w} lanes", robot.name);
             }
-            for (name, (other, _)) in [("2", run::<2>(&robot, &qs)), ("4", run::<4>(&robot, &qs)), ("8", run::<8>(&robot, &qs))] {
+            for (name, (other, _)) in
+                [("2", run::<2>(&robot, &qs)), ("4", run::<4>(&robot, &qs)), ("8", run::<8>(&robot, &qs))]
+            {
                 for (i, (a, b)) in one.iter().zip(&other).enumerate() {
                     let bits = |e: &Eval| {
-                        e.position.iter().chain(&e.m).chain([&e.dci, &e.cond_m]).map(|x| x.to_bits()).collect::<Vec<_>>()
+                        e.position
+                            .iter()
+                            .chain(&e.m)
+                            .chain([&e.dci, &e.cond_m])
+                            .map(|x| x.to_bits())
+                            .collect::<Vec<_>>()
                     };
-                    assert_eq!(bits(a), bits(b), "{}: configuration {i} ({:?}) on {name} lanes", robot.name, &qs[i * n..(i + 1) * n]);
+                    assert_eq!(
+                        bits(a),
+                        bits(b),
+                        "{}: configuration {i} ({:?}) on {name} lanes",
+                        robot.name,
+                        &qs[i * n..(i + 1) * n]
+                    );
                 }
             }
             if robot.name == "planar3" {

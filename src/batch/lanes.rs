@@ -150,15 +150,35 @@ impl<const W: usize> Lanes<W> {
         let r = (-j).mul_add(Lanes::splat(PIO2[2]), r);
         let z = r * r;
         // __kernel_sin: r + r³ (S1 + z (S2 + … + z S6)).
-        let sp = horner(z, &[8.33333333332248946124e-03, -1.98412698298579493134e-04, 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10]);
+        let sp = horner(
+            z,
+            &[
+                8.33333333332248946124e-03,
+                -1.98412698298579493134e-04,
+                2.75573137070700676789e-06,
+                -2.50507602534068634195e-08,
+                1.58969099521155010221e-10,
+            ],
+        );
         let sin_r = (z * r).mul_add(z.mul_add(sp, Lanes::splat(-1.66666666666666324348e-01)), r);
         // __kernel_cos: w + ((1 − w − z/2) + z·z·C(z)), w = 1 − z/2.
-        let cp = horner(z, &[4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05, -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11]);
+        let cp = horner(
+            z,
+            &[
+                4.16666666666666019037e-02,
+                -1.38888888888741095749e-03,
+                2.48015872894767294178e-05,
+                -2.75573143513906633035e-07,
+                2.08757232129817482790e-09,
+                -1.13596475577881948265e-11,
+            ],
+        );
         let hz = z * 0.5;
         let w = Lanes::splat(1.0) - hz;
         let cos_r = w + (((Lanes::splat(1.0) - w) - hz) + z * (z * cp));
         let quadrant = j - (j * 0.25).map(f64::floor) * 4.0;
-        let (one, two, three) = (quadrant.eq(Lanes::splat(1.0)), quadrant.eq(Lanes::splat(2.0)), quadrant.eq(Lanes::splat(3.0)));
+        let (one, two, three) =
+            (quadrant.eq(Lanes::splat(1.0)), quadrant.eq(Lanes::splat(2.0)), quadrant.eq(Lanes::splat(3.0)));
         let odd = one.or(three);
         let (s, c) = (odd.select(cos_r, sin_r), odd.select(sin_r, cos_r));
         (two.or(three).select(-s, s), one.or(two).select(-c, c))
@@ -350,7 +370,8 @@ mod tests {
     #[test]
     fn sin_cos_matches_the_library() {
         let mut rng = crate::util::SplitMix64::new(3);
-        let mut xs: Vec<f64> = (0..200_000).map(|i| rng.range(-1.0, 1.0) * [1e-8, 1.0, 7.0, 100.0, 9e4][i % 5]).collect();
+        let mut xs: Vec<f64> =
+            (0..200_000).map(|i| rng.range(-1.0, 1.0) * [1e-8, 1.0, 7.0, 100.0, 9e4][i % 5]).collect();
         xs.extend((-20..=20).map(|k| k as f64 * std::f64::consts::FRAC_PI_2));
         xs.extend([0.0, -0.0, 1e-300, 2e5, -3e7, 1e300]);
         for chunk in xs.chunks(4) {

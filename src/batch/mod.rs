@@ -10,10 +10,10 @@ mod gpu;
 mod kernel;
 mod lanes;
 
-pub use cpu::{CpuEvaluator, kernel_work, reference};
-pub use kernel::{Work, lane_set};
 pub(crate) use cpu::check_batch;
+pub use cpu::{CpuEvaluator, kernel_work, reference};
 pub use gpu::{GpuEvaluator, GpuParams, MAX_CHUNK, Precision, RolloutParams, rollout_source, shader_source};
+pub use kernel::{Work, lane_set};
 
 use crate::error::{Error, Result};
 use crate::robot::Robot;

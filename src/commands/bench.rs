@@ -122,7 +122,10 @@ pub fn bench(count: usize, seconds: f64) -> Result<Vec<BenchRow>> {
         rows.push(BenchRow {
             robot: robot.name.clone(),
             backend: "cpu1-reference".into(),
-            adapter: format!("{}; f64 reference, one configuration at a time", peak1.as_ref().map_or("1 thread".into(), |p| p.1.clone())),
+            adapter: format!(
+                "{}; f64 reference, one configuration at a time",
+                peak1.as_ref().map_or("1 thread".into(), |p| p.1.clone())
+            ),
             configs_per_s: reference,
             kernel_configs_per_s: None,
             flops_per_config: flops,
@@ -185,7 +188,8 @@ pub fn bench_table(rows: &[BenchRow]) -> String {
     for robot in ["planar3", "rediestro"] {
         let get = |b: &str| rows.iter().find(|r| r.robot == robot && r.backend == b).map(|r| r.configs_per_s);
         if let (Some(one), Some(reference)) = (get("cpu1"), get("cpu1-reference")) {
-            s += &format!("- {robot}: the SIMD kernel / the f64 reference, one thread each = {:.2}×\n", one / reference);
+            s +=
+                &format!("- {robot}: the SIMD kernel / the f64 reference, one thread each = {:.2}×\n", one / reference);
         }
         if let (Some(one), Some(all)) = (get("cpu1"), get("cpu")) {
             s += &format!("- {robot}: all CPU threads / one thread = {:.2}×\n", all / one);
