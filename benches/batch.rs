@@ -1,9 +1,9 @@
 //! Configurations per second of the full measure set: one CPU thread (the SIMD kernel, and the
-//! f64 reference one configuration at a time), all CPU threads and the GPU adapter, for planar3 and REDIESTRO. `dexplore bench` prints the same
-//! figures as ratios.
+//! f64 reference one configuration at a time), all CPU threads and the GPU adapter, for planar3
+//! and REDIESTRO. `dexplore bench` prints the same figures as ratios.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use dexplore::batch::{CpuEvaluator, Evaluator, GpuEvaluator, Outputs, Precision, reference};
+use dexplore::batch::{CpuEvaluator, Evaluator, GpuEvaluator, Outputs, Precision, ReferenceEvaluator};
 use dexplore::robot::{planar3, rediestro};
 use dexplore::util::SplitMix64;
 
@@ -29,9 +29,8 @@ fn batch(c: &mut Criterion) {
         g.bench_function("cpu1", |b| b.iter(|| one.evaluate(&robot, &qs, Outputs::ALL).unwrap()));
         // The f64 reference one configuration at a time (what the CPU backend ran before the
         // SIMD kernel), for the kernel's speed-up in the same run.
-        let n = robot.dof();
         g.bench_function("cpu1_reference", |b| {
-            b.iter(|| qs.chunks(n).map(|q| reference(&robot, q, Outputs::ALL)).collect::<Vec<_>>())
+            b.iter(|| ReferenceEvaluator.evaluate(&robot, &qs, Outputs::ALL).unwrap())
         });
         let all = CpuEvaluator::new();
         g.bench_function("cpu", |b| b.iter(|| all.evaluate(&robot, &qs, Outputs::ALL).unwrap()));

@@ -10,7 +10,7 @@ use rayon::prelude::*;
 /// Configurations per rayon task.
 const CHUNK: usize = 1024;
 
-/// Evaluates batches with the f64 reference code on a rayon thread pool.
+/// Evaluates batches with the SIMD kernel on a rayon thread pool.
 pub struct CpuEvaluator {
     pool: Option<rayon::ThreadPool>,
 }
@@ -110,7 +110,8 @@ pub fn kernel_work(robot: &Robot, qs: &[f64]) -> Result<Work> {
 /// The measures of one configuration by the core's f64 reference code — the kinematics, the
 /// CRBA and the measures that the solvers use, with their Jacobi singular values and
 /// eigenvalues — one configuration at a time, with allocation. The batch kernel is held to it
-/// (tests/batch.rs); nothing else should call it.
+/// (tests/batch.rs) and measured against it ([`ReferenceEvaluator`]); batch work should use
+/// [`CpuEvaluator`].
 pub fn reference(robot: &Robot, q: &[f64], outputs: Outputs) -> Eval {
     use crate::measures::{DciWeights, KinematicMeasures, condition_number_spd, dci};
     let chain = crate::kinematics::forward(robot, q);
@@ -127,4 +128,24 @@ pub fn reference(robot: &Robot, q: &[f64], outputs: Outputs) -> Eval {
         e.cond_m = condition_number_spd(&m);
     }
     e
+}
+
+/// [`reference()`] as an evaluator: one configuration at a time on the calling thread, what the CPU
+/// backend ran before its SIMD kernel — the baseline of the kernel's speed-up in `dexplore bench`
+/// and `cargo bench --bench batch`.
+pub struct ReferenceEvaluator;
+
+impl Evaluator for ReferenceEvaluator {
+    fn describe(&self) -> String {
+        "cpu: the f64 reference, one configuration at a time, 1 thread".into()
+    }
+
+    fn kind(&self) -> super::Backend {
+        super::Backend::Cpu
+    }
+
+    fn evaluate(&self, robot: &Robot, qs: &[f64], outputs: Outputs) -> Result<Vec<Eval>> {
+        check_batch(robot, qs)?;
+        Ok(qs.chunks(robot.dof()).map(|q| reference(robot, q, outputs)).collect())
+    }
 }

@@ -8,14 +8,15 @@
 //! [`crate::kinematics::forward`], [`crate::kinematics::measure_jacobian`],
 //! [`crate::measures::KinematicMeasures`], [`crate::dynamics::mass_matrix_at`],
 //! [`crate::measures::dci`], [`crate::measures::condition_number_spd`] — by the same algorithms
-//! (one-sided Jacobi on the rows of J, cyclic Jacobi on M), with three changes that only round
-//! differently: the mass matrix from the joint twists (Mᵢⱼ = ωᵢ·n + vᵢ·f of the composite's
-//! momentum), the symmetric Jacobi update (a_pp − t·a_pq, a_qq + t·a_pq and one rotation of the
-//! other rows and columns, instead of two full rotations) and the rotation tangent written
-//! without overflow, t = 2γ·sgn(d) / (|d| + √(d² + 4γ²)). A lane whose rotations have converged
-//! is rotated by the identity (t = 0) while the others go on, so every lane ends where it would
-//! alone. tests/batch.rs holds the two to 1e-12 on 10⁵ configurations of four robots, at and
-//! next to singularities inside lane groups.
+//! (one-sided Jacobi on the rows of J, Jacobi on M, the same convergence tests), with changes that
+//! only round differently: fused multiply–adds, a vector sine and cosine, the mass matrix from the
+//! joint twists (Mᵢⱼ = ωᵢ·n + vᵢ·f of the composite's momentum), the round-robin order of the
+//! Jacobi pairs ([`Rounds`]), the symmetric update of M (a_pp − t·a_pq, a_qq + t·a_pq and one
+//! rotation of the other rows and columns, instead of two full rotations) and t, c, s from one
+//! division ([`Rotation::new`]). A lane whose rotations have converged is rotated by the identity
+//! (t = 0) while the others go on, so every lane ends where it would alone. tests/batch.rs holds
+//! the kernel to the reference at 1e-12 (10⁵ configurations of three robots, 2·10⁴ of four more,
+//! at and next to singularities inside lane groups).
 
 use super::lanes::{Lanes, V3, add, by3, cross, dot, scale, sub};
 use super::{Eval, Outputs};
@@ -242,23 +243,10 @@ fn evaluate_avx512<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, ou
     evaluate_lanes::<8, ON>(plan, qs, outputs, out)
 }
 
-const AVX2_LANES: usize = 4;
-
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn evaluate_avx2<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
-    evaluate_avx2_lanes::<{ AVX2_LANES }, ON>(plan, qs, outputs, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn evaluate_avx2_lanes<const W: usize, const ON: bool>(
-    plan: &Plan,
-    qs: &[f64],
-    outputs: Outputs,
-    out: &mut [Eval],
-) -> Work {
-    evaluate_lanes::<W, ON>(plan, qs, outputs, out)
+    evaluate_lanes::<4, ON>(plan, qs, outputs, out)
 }
 
 /// The most lanes a group may have.
@@ -266,12 +254,7 @@ const MAX_LANES: usize = 16;
 
 /// [`evaluate_into`] on `W` lanes, whatever the CPU (the tests run every width through it).
 #[inline(always)]
-pub(crate) fn evaluate_lanes<const W: usize, const ON: bool>(
-    plan: &Plan,
-    qs: &[f64],
-    outputs: Outputs,
-    out: &mut [Eval],
-) -> Work {
+fn evaluate_lanes<const W: usize, const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
     let n = plan.n;
     debug_assert_eq!(qs.len(), n * out.len());
     let mut groups = qs.chunks_exact(n * W);
@@ -299,8 +282,9 @@ pub(crate) fn evaluate_lanes<const W: usize, const ON: bool>(
 
 /// The kernel's working arrays, made once per batch and reused by every lane group (each group
 /// writes every entry it reads), so that nothing is allocated or cleared per configuration.
-/// Aligned to a cache line, with every field a whole number of lane groups: a vector load never
-/// straddles two lines (on a stack frame 8 bytes off, REDIESTRO took 16 % longer).
+/// Aligned to a cache line, with every field a whole number of lane groups, so that no vector
+/// load straddles two lines (unaligned, REDIESTRO took 1.67 µs a configuration instead of 1.46 in
+/// interleaved runs).
 #[repr(C, align(64))]
 struct Scratch<const W: usize, const ON: bool> {
     q: [Lanes<W>; MAX_DOF],
@@ -451,8 +435,8 @@ fn kinematic_measures<const W: usize, const ON: bool>(
     }
     let zero = Lanes::zero();
     let m2 = smin.gt(zero).select(smax / smin, Lanes::splat(f64::INFINITY));
-    // Kim–Khosla (3.10): (Π σᵢ)^(2/k) / (Σ σᵢ²/k), through logarithms where Π σᵢ would underflow.
-    // (Π σᵢ)^(2/k): exact vector operations where the power allows (k = 1, 2, 4), else per lane.
+    // Kim–Khosla (3.10): (Π σᵢ)^(2/k) / (Σ σᵢ²/k); the power by exact vector operations where k
+    // allows (1, 2, 4), else per lane, and through logarithms where Π σᵢ would underflow.
     let geo = match k {
         1 => prod * prod,
         2 => prod,
@@ -494,7 +478,7 @@ fn row_dot<const W: usize>(a: &[Lanes<W>; MAX_DOF], b: &[Lanes<W>; MAX_DOF], len
 /// k − 1 rounds (k even; k rounds for odd k) of disjoint pairs, each pair once. The rotations of
 /// a round touch disjoint rows, so their tangents are computed side by side — instructions the
 /// CPU overlaps, where the cyclic order (0,1), (0,2), … waits for each rotation in turn.
-pub(crate) struct Rounds {
+struct Rounds {
     pairs: Vec<(usize, usize)>,
     /// Round r is `pairs[starts[r]..starts[r + 1]]`.
     starts: Vec<usize>,
@@ -781,42 +765,6 @@ fn eigenvalue_range<const W: usize, const ON: bool>(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Lane widths on AVX2, interleaved in one process (this machine's speed drifts):
-    /// `cargo test --release --lib lane_widths -- --ignored --nocapture`.
-    #[test]
-    #[ignore]
-    #[cfg(target_arch = "x86_64")]
-    fn lane_widths() {
-        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
-            return;
-        }
-        for robot in [planar3(), rediestro()] {
-            let mut rng = SplitMix64::new(7);
-            let count = 1 << 15;
-            let qs: Vec<f64> = (0..count)
-                .flat_map(|_| robot.joint_ranges().iter().map(|[lo, hi]| rng.range(*lo, *hi)).collect::<Vec<_>>())
-                .collect();
-            let plan = Plan::new(&robot);
-            let mut out = vec![Eval::empty(); count];
-            let mut best = [f64::INFINITY; 3];
-            for _ in 0..7 {
-                for (b, w) in best.iter_mut().zip([4, 8, 16]) {
-                    let t = std::time::Instant::now();
-                    // SAFETY: AVX2 and FMA were detected above.
-                    unsafe {
-                        match w {
-                            4 => evaluate_avx2_lanes::<4, false>(&plan, &qs, Outputs::ALL, &mut out),
-                            8 => evaluate_avx2_lanes::<8, false>(&plan, &qs, Outputs::ALL, &mut out),
-                            _ => evaluate_avx2_lanes::<16, false>(&plan, &qs, Outputs::ALL, &mut out),
-                        };
-                    }
-                    *b = b.min(t.elapsed().as_secs_f64() / count as f64 * 1e6);
-                }
-            }
-            eprintln!("{}: us per configuration at 4, 8, 16 lanes: {best:.3?}", robot.name);
-        }
-    }
     use crate::robot::{planar3, rediestro};
     use crate::util::SplitMix64;
 

@@ -11,7 +11,7 @@ mod kernel;
 mod lanes;
 
 pub(crate) use cpu::check_batch;
-pub use cpu::{CpuEvaluator, kernel_work, reference};
+pub use cpu::{CpuEvaluator, ReferenceEvaluator, kernel_work, reference};
 pub use gpu::{GpuEvaluator, GpuParams, MAX_CHUNK, Precision, RolloutParams, rollout_source, shader_source};
 pub use kernel::{Work, lane_set};
 
@@ -69,9 +69,9 @@ pub trait Evaluator: Send + Sync {
 /// Which backend runs a batch (`--backend`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Backend {
-    /// A hardware GPU if there is one, else the CPU. The fallback adapter (lavapipe) is a CPU
-    /// too, and slower than the CPU kernel on the same cores, so `Auto` passes it over (the
-    /// rollout scorer, [`rollout_scorer`], still takes it).
+    /// A hardware GPU if there is one, else the CPU. The fallback adapter (lavapipe) runs on
+    /// the same cores, at 0.11–0.15× of the CPU kernel in `results/REPORT.md`'s benchmark, so
+    /// `Auto` passes it over (the rollout scorer, [`rollout_scorer`], still takes it).
     Auto,
     /// A GPU adapter (hardware or fallback); an error if there is none.
     Gpu,
@@ -125,8 +125,8 @@ pub fn evaluator(backend: Backend, precision: Precision) -> Result<(Box<dyn Eval
             Ok(e) => Ok((
                 Box::new(CpuEvaluator::new()),
                 format!(
-                    "no hardware GPU; the fallback adapter {} runs on these same cores, slower than the CPU \
-                     kernel (dexplore bench); --backend gpu uses it",
+                    "no hardware GPU; the fallback adapter {} runs on these same cores, so the CPU kernel \
+                     does the batch (`dexplore bench` compares the two; --backend gpu takes the adapter)",
                     e.adapter()
                 ),
             )),

@@ -1,6 +1,8 @@
 //! `dexplore bench`: configurations per second of the full measure set on every backend.
 
-use crate::batch::{CpuEvaluator, Eval, Evaluator, GpuEvaluator, Outputs, Precision, kernel_work, lane_set};
+use crate::batch::{
+    CpuEvaluator, Evaluator, GpuEvaluator, Outputs, Precision, ReferenceEvaluator, kernel_work, lane_set,
+};
 use crate::error::Result;
 use crate::robot::{JointKind, Robot, planar3, rediestro};
 use crate::util::SplitMix64;
@@ -88,24 +90,6 @@ fn rate(ev: &dyn Evaluator, robot: &Robot, qs: &[f64], seconds: f64) -> Result<f
     Ok(done as f64 / t.elapsed().as_secs_f64())
 }
 
-/// The f64 reference code one configuration at a time on one thread ([`crate::batch::reference`],
-/// what the CPU backend ran before its SIMD kernel): the baseline of the kernel's speed-up.
-struct Reference;
-
-impl Evaluator for Reference {
-    fn describe(&self) -> String {
-        "cpu: the f64 reference, one configuration at a time, 1 thread".into()
-    }
-
-    fn kind(&self) -> crate::batch::Backend {
-        crate::batch::Backend::Cpu
-    }
-
-    fn evaluate(&self, robot: &Robot, qs: &[f64], outputs: Outputs) -> Result<Vec<Eval>> {
-        Ok(qs.chunks(robot.dof()).map(|q| crate::batch::reference(robot, q, outputs)).collect())
-    }
-}
-
 /// Runs the benchmark: planar3 and rediestro on one CPU thread (the kernel and the reference),
 /// all threads, and every adapter.
 pub fn bench(count: usize, seconds: f64) -> Result<Vec<BenchRow>> {
@@ -117,7 +101,7 @@ pub fn bench(count: usize, seconds: f64) -> Result<Vec<BenchRow>> {
         let flops = flops_per_config(&robot);
         let cpu_flops = kernel_work(&robot, &qs)?.flops_per_config(&robot);
         let (isa, lanes) = lane_set();
-        let reference = rate(&Reference, &robot, &qs, seconds)?;
+        let reference = rate(&ReferenceEvaluator, &robot, &qs, seconds)?;
         let peak1 = cpu_peak(1, false);
         rows.push(BenchRow {
             robot: robot.name.clone(),
