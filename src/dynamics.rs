@@ -312,6 +312,28 @@ pub fn mass_matrix_derivatives_with<T: Real>(
     dm
 }
 
+/// The q̇-derivatives of inverse dynamics from ∂M/∂q (`dm`, [`mass_matrix_derivatives`]): ID's
+/// velocity part C(q, q̇)q̇ is the quadratic form of the Christoffel symbols
+/// Γ_ijk = ½(∂_k M_ij + ∂_j M_ik − ∂_i M_jk), so ∂ID_i/∂q̇_l = (∂_l M q̇)_i + Ṁ_il − (∂_i M q̇)_l
+/// with Ṁ = Σ_j q̇_j ∂_j M, and the Hessian of ψ = νᵀID over q̇ (constant in q̇) is
+/// ∂²ψ/∂q̇_j∂q̇_k = (∂_k M ν)_j + (∂_j M ν)_k − Σ_i ν_i (∂_i M)_jk. O(n³) products in f64, where
+/// dual numbers through [`power_gradient`] cost n recursions. Returns (∂ID/∂q̇, ∂²ψ/∂q̇²).
+pub fn velocity_derivatives(dm: &[DMatrix<f64>], qd: &[f64], nu: &[f64]) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = qd.len();
+    let (mut m_dot, mut nu_dm) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+    for (i, d) in dm.iter().enumerate() {
+        m_dot += d * qd[i];
+        nu_dm += d * nu[i];
+    }
+    let qd = DVector::from_column_slice(qd);
+    let nu = DVector::from_column_slice(nu);
+    let dm_qd: Vec<DVector<f64>> = dm.iter().map(|d| d * &qd).collect();
+    let dm_nu: Vec<DVector<f64>> = dm.iter().map(|d| d * &nu).collect();
+    let id_dv = DMatrix::from_fn(n, n, |i, l| dm_qd[l][i] + m_dot[(i, l)] - dm_qd[i][l]);
+    let psi_vv = DMatrix::from_fn(n, n, |j, k| dm_nu[k][j] + dm_nu[j][k] - nu_dm[(j, k)]);
+    (id_dv, psi_vv)
+}
+
 /// The Coriolis/centrifugal matrix from the Christoffel symbols of M,
 /// C_ij = Σ_k ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k, the factorization with Ṁ − 2C skew.
 pub fn coriolis_matrix(robot: &Robot, q: &[f64], qd: &[f64]) -> DMatrix<f64> {

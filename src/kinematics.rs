@@ -60,11 +60,37 @@ impl<T: Real> Chain<T> {
 /// z_k and 0 for a prismatic one (the k-th column of the geometric Jacobian (5.1) acting on the
 /// frame). The tool frame of [`forward`] at q seeded on k, from the f64 frames alone.
 pub fn tool_along(robot: &Robot, chain: &Chain<f64>, k: usize) -> Frame<num_dual::Dual64> {
-    let (dp, dr) = tool_derivative(robot, chain, k);
-    let (p, r) = (chain.tool.pos, chain.tool.rot);
+    moved_along(robot, chain, k, &chain.tool)
+}
+
+/// Every frame of [`forward`] at q seeded on joint k, from the f64 frames alone (no
+/// trigonometry in dual numbers): the frames before joint k do not move, joint k's and every
+/// later one move as [`tool_along`] moves the operation point.
+pub fn chain_along(robot: &Robot, chain: &Chain<f64>, k: usize) -> Chain<num_dual::Dual64> {
+    let still =
+        |f: &Frame<f64>| Frame { rot: f.rot.map(num_dual::Dual64::from), pos: f.pos.map(num_dual::Dual64::from) };
+    Chain {
+        joint: chain
+            .joint
+            .iter()
+            .enumerate()
+            .map(|(j, f)| if j < k { still(f) } else { moved_along(robot, chain, k, f) })
+            .collect(),
+        tool: moved_along(robot, chain, k, &chain.tool),
+    }
+}
+
+/// A frame carried by joint k (one of joint k's or a later link's), with its first derivative
+/// along q_k as the dual part.
+fn moved_along(robot: &Robot, chain: &Chain<f64>, k: usize, f: &Frame<f64>) -> Frame<num_dual::Dual64> {
+    let z = chain.joint[k].rot.column(2).into_owned();
+    let (dp, dr) = match robot.joints[k].kind {
+        JointKind::Revolute => (z.cross(&(f.pos - chain.joint[k].pos)), z.cross_matrix() * f.rot),
+        JointKind::Prismatic => (z, Matrix3::zeros()),
+    };
     Frame {
-        rot: Matrix3::from_fn(|a, b| num_dual::Dual64::new(r[(a, b)], dr[(a, b)])),
-        pos: Vector3::from_fn(|a, _| num_dual::Dual64::new(p[a], dp[a])),
+        rot: Matrix3::from_fn(|a, b| num_dual::Dual64::new(f.rot[(a, b)], dr[(a, b)])),
+        pos: Vector3::from_fn(|a, _| num_dual::Dual64::new(f.pos[a], dp[a])),
     }
 }
 

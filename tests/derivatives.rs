@@ -271,3 +271,36 @@ fn tool_frame_derivatives_match_finite_differences() {
         }
     }
 }
+
+/// Every frame of `kinematics::chain_along` (the dual chain RRODM's Jacobian differentiates
+/// through, built from the f64 frames) against forward kinematics run in dual numbers seeded on
+/// the same joint, on every robot including prismatic joints.
+#[test]
+fn chain_along_is_forward_kinematics_in_dual_numbers() {
+    use dexplore::kinematics::chain_along;
+    use num_dual::Dual64;
+    let mut rng = SplitMix64::new(31);
+    for robot in robots() {
+        let n = robot.dof();
+        for _ in 0..20 {
+            let (q, _, _) = random_state(&robot, &mut rng);
+            let c = forward(&robot, &q);
+            for k in 0..n {
+                let seeded: Vec<Dual64> =
+                    q.iter().enumerate().map(|(i, &x)| Dual64::new(x, if i == k { 1.0 } else { 0.0 })).collect();
+                let want = forward(&robot, &seeded);
+                let got = chain_along(&robot, &c, k);
+                let frames = want.joint.iter().zip(&got.joint).chain([(&want.tool, &got.tool)]);
+                for (j, (w, g)) in frames.enumerate() {
+                    for (a, b) in w.rot.iter().zip(g.rot.iter()).chain(w.pos.iter().zip(g.pos.iter())) {
+                        assert!(
+                            (a.re - b.re).abs() < 1e-12 && (a.eps - b.eps).abs() < 1e-12,
+                            "{}: frame {j} along joint {k}: {a} vs {b}",
+                            robot.name
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

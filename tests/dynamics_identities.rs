@@ -63,6 +63,45 @@ fn mdot_minus_2c_is_skew_symmetric_and_c_qdot_is_rnea_bias() {
     }
 }
 
+/// The Christoffel-symbol form of ∂ID/∂q̇ and of the q̇-Hessian of ψ = νᵀID (what RRODM's
+/// Jacobian uses) against dual numbers through the Newton–Euler recursion itself: ID with a dual
+/// q̇ seeded on joint k gives column k of ∂ID/∂q̇, and νᵀ of it differentiated once more (a
+/// hyper-dual q̇) the Hessian, at random states with random ν.
+#[test]
+fn velocity_derivatives_are_those_of_the_newton_euler_recursion() {
+    use num_dual::{Dual64, HyperDual64};
+    let mut rng = SplitMix64::new(12);
+    for robot in robots() {
+        let n = robot.dof();
+        for _ in 0..20 {
+            let (q, qd, qdd) = random_state(&robot, &mut rng);
+            let nu: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+            let (id_dv, psi_vv) = velocity_derivatives(&mass_matrix_derivatives(&robot, &q), &qd, &nu);
+            let scale = 1.0 + id_dv.amax() + psi_vv.amax();
+            for k in 0..n {
+                let qd_k: Vec<Dual64> =
+                    qd.iter().enumerate().map(|(i, &x)| Dual64::new(x, if i == k { 1.0 } else { 0.0 })).collect();
+                let lift = |x: &[f64]| x.iter().map(|&v| Dual64::from(v)).collect::<Vec<_>>();
+                let tau = inverse_dynamics(&robot, &lift(&q), &qd_k, &lift(&qdd), true);
+                for i in 0..n {
+                    let err = (tau[i].eps - id_dv[(i, k)]).abs();
+                    assert!(err < 1e-12 * scale, "{}: ∂ID_{i}/∂q̇_{k} off by {err:e}", robot.name);
+                }
+                for j in 0..n {
+                    let seed = |i: usize, a: usize| if i == a { 1.0 } else { 0.0 };
+                    let qd_jk: Vec<HyperDual64> =
+                        qd.iter().enumerate().map(|(i, &x)| HyperDual64::new(x, seed(i, j), seed(i, k), 0.0)).collect();
+                    let lift2 = |x: &[f64]| x.iter().map(|&v| HyperDual64::from(v)).collect::<Vec<_>>();
+                    let tau = inverse_dynamics(&robot, &lift2(&q), &qd_jk, &lift2(&qdd), true);
+                    let psi: f64 = tau.iter().zip(&nu).map(|(t, v)| t.eps1eps2 * v).sum();
+                    let err = (psi - psi_vv[(j, k)]).abs();
+                    assert!(err < 1e-12 * scale, "{}: ∂²ψ/∂q̇_{j}∂q̇_{k} off by {err:e}", robot.name);
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn forward_then_inverse_dynamics_round_trips() {
     let mut rng = SplitMix64::new(4);

@@ -19,10 +19,10 @@
 use super::task::{task_error, task_error_at, task_rate};
 use crate::dynamics::{
     inverse_dynamics_at, inverse_dynamics_with, mass_matrix_at, mass_matrix_derivatives_with, mass_matrix_with,
-    power_gradient, world_inertias,
+    power_gradient, velocity_derivatives, world_inertias,
 };
 use crate::error::{Error, Result};
-use crate::kinematics::{Chain, forward, tool_along, tool_along2};
+use crate::kinematics::{Chain, chain_along, forward, tool_along, tool_along2};
 use crate::linalg::Cholesky;
 use crate::measures::{DciWeights, dci, dci_gradient_from};
 use crate::robot::Robot;
@@ -235,7 +235,7 @@ impl RrodmProblem<'_> {
             if !want_jac {
                 continue;
             }
-            let ck = forward(robot, &seeded_dual(q, Some(k)));
+            let ck = chain_along(robot, &chain, k);
             dm_nu.set_column(k, &(&dm[k] * &nu));
             let bk = world_inertias(robot, &ck);
             let p = power_gradient(robot, &ck, &bk, &vd, &ad, &nud);
@@ -263,15 +263,14 @@ impl RrodmProblem<'_> {
         if !want_jac {
             return Ok(Pieces { f, jac: None });
         }
-        // One dual velocity per joint: ∂ID/∂q̇ and the q̇-columns of the Hessian of ψ.
-        let chain_d: Chain<Dual64> = forward(robot, &lift::<Dual64>(q));
-        let bodies_d = world_inertias(robot, &chain_d);
+        // The q̇-derivatives in closed form from ∂M/∂q; the mixed block ∂²ψ/∂q∂q̇ is the
+        // transpose of what the q-chains above gave.
+        let (id_dv, psi_vv) = velocity_derivatives(&dm, v, nu.as_slice());
+        did_dv.copy_from(&id_dv);
         for k in 0..n {
-            let p = power_gradient(robot, &chain_d, &bodies_d, &seeded_dual(v, Some(k)), &ad, &nud);
             for i in 0..n {
-                did_dv[(i, k)] = p.tau[i].eps;
-                t_psi[(i, n + k)] = p.dq[i].eps;
-                t_psi[(n + i, n + k)] = p.dqd[i].eps;
+                t_psi[(i, n + k)] = t_psi[(n + k, i)];
+                t_psi[(n + i, n + k)] = psi_vv[(i, k)];
             }
         }
 
