@@ -37,6 +37,40 @@ pub fn world_inertias<T: Real>(robot: &Robot, chain: &Chain<T>) -> Vec<WorldIner
         .collect()
 }
 
+/// [`world_inertias`] of [`chain_along`](crate::kinematics::chain_along)`(robot, chain, k)` (q
+/// seeded on joint k), from the f64 ones: links before k do not move; joint k carries the later
+/// ones rigidly, so their centres of mass move as points, ∂c/∂q_k = z_k × (c − o_k) (revolute)
+/// or z_k (prismatic), and their inertias as ∂I/∂q_k = [z_k]× I − I [z_k]× (revolute) or 0.
+pub fn world_inertias_along(
+    robot: &Robot,
+    chain: &Chain<f64>,
+    bodies: &[WorldInertia<f64>],
+    k: usize,
+) -> Vec<WorldInertia<Dual64>> {
+    let z = chain.joint[k].rot.column(2).into_owned();
+    let o = chain.joint[k].pos;
+    let revolute = robot.joints[k].kind == JointKind::Revolute;
+    let zx = z.cross_matrix();
+    bodies
+        .iter()
+        .enumerate()
+        .map(|(j, b)| {
+            let (dc, di) = if j < k {
+                (Vector3::zeros(), Matrix3::zeros())
+            } else if revolute {
+                (z.cross(&(b.com - o)), zx * b.inertia - b.inertia * zx)
+            } else {
+                (z, Matrix3::zeros())
+            };
+            WorldInertia {
+                mass: Dual64::from(b.mass),
+                com: Vector3::from_fn(|a, _| Dual64::new(b.com[a], dc[a])),
+                inertia: Matrix3::from_fn(|a, c| Dual64::new(b.inertia[(a, c)], di[(a, c)])),
+            }
+        })
+        .collect()
+}
+
 /// Inverse dynamics τ = M(q)q̈ + C(q, q̇)q̇ + g(q) by the recursive Newton–Euler algorithm
 /// (§5.4), with gravity when `with_gravity`.
 pub fn inverse_dynamics<T: Real>(robot: &Robot, q: &[T], qd: &[T], qdd: &[T], with_gravity: bool) -> DVector<T> {

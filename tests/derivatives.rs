@@ -274,7 +274,8 @@ fn tool_frame_derivatives_match_finite_differences() {
 
 /// Every frame of `kinematics::chain_along` (the dual chain RRODM's Jacobian differentiates
 /// through, built from the f64 frames) against forward kinematics run in dual numbers seeded on
-/// the same joint, on every robot including prismatic joints.
+/// the same joint, and `dynamics::world_inertias_along` against the world inertias of those
+/// dual frames, on every robot including prismatic joints.
 #[test]
 fn chain_along_is_forward_kinematics_in_dual_numbers() {
     use dexplore::kinematics::chain_along;
@@ -290,6 +291,21 @@ fn chain_along_is_forward_kinematics_in_dual_numbers() {
                     q.iter().enumerate().map(|(i, &x)| Dual64::new(x, if i == k { 1.0 } else { 0.0 })).collect();
                 let want = forward(&robot, &seeded);
                 let got = chain_along(&robot, &c, k);
+                // The links' world inertias carried along, through M and ID, which read all of them.
+                let bodies = dexplore::dynamics::world_inertias(&robot, &c);
+                let along = dexplore::dynamics::world_inertias_along(&robot, &c, &bodies, k);
+                let direct = dexplore::dynamics::world_inertias(&robot, &want);
+                let qd: Vec<Dual64> = (0..n).map(|i| Dual64::from(0.3 + 0.1 * i as f64)).collect();
+                let m = |b: &[_]| dexplore::dynamics::mass_matrix_with(&robot, &want, b);
+                let id = |b: &[_]| dexplore::dynamics::inverse_dynamics_with(&robot, &want, b, &qd, &qd, true);
+                for (a, b) in m(&along).iter().zip(m(&direct).iter()).chain(id(&along).iter().zip(id(&direct).iter())) {
+                    assert!(
+                        (a.re - b.re).abs() < 1e-12 * (1.0 + b.re.abs())
+                            && (a.eps - b.eps).abs() < 1e-12 * (1.0 + b.eps.abs()),
+                        "{}: inertias along joint {k}: {a} vs {b}",
+                        robot.name
+                    );
+                }
                 let frames = want.joint.iter().zip(&got.joint).chain([(&want.tool, &got.tool)]);
                 for (j, (w, g)) in frames.enumerate() {
                     for (a, b) in w.rot.iter().zip(g.rot.iter()).chain(w.pos.iter().zip(g.pos.iter())) {

@@ -19,7 +19,7 @@
 use super::task::{task_error, task_error_at, task_rate};
 use crate::dynamics::{
     inverse_dynamics_at, inverse_dynamics_with, mass_matrix_at, mass_matrix_derivatives_with, mass_matrix_with,
-    power_gradient, velocity_derivatives, world_inertias,
+    power_gradient, velocity_derivatives, world_inertias, world_inertias_along,
 };
 use crate::error::{Error, Result};
 use crate::kinematics::{Chain, chain_along, forward, tool_along, tool_along2};
@@ -237,7 +237,7 @@ impl RrodmProblem<'_> {
             }
             let ck = chain_along(robot, &chain, k);
             dm_nu.set_column(k, &(&dm[k] * &nu));
-            let bk = world_inertias(robot, &ck);
+            let bk = world_inertias_along(robot, &chain, &bodies, k);
             let p = power_gradient(robot, &ck, &bk, &vd, &ad, &nud);
             for i in 0..n {
                 did_dq[(i, k)] = p.tau[i].eps;
@@ -245,7 +245,8 @@ impl RrodmProblem<'_> {
                 t_psi[(n + i, k)] = p.dqd[i].eps;
             }
             if with_dci {
-                let mk = mass_matrix_with(robot, &ck, &bk);
+                // M along q_k: its derivative part is ∂M/∂q_k, known in closed form.
+                let mk = DMatrix::from_fn(n, n, |i, j| Dual64::new(m[(i, j)], dm[k][(i, j)]));
                 let g = dci_gradient_from(&mk, &mass_matrix_derivatives_with(robot, &ck, &bk), &qw);
                 for (i, gi) in g.iter().enumerate() {
                     hess_mu[(i, k)] = gi.eps;
