@@ -346,6 +346,50 @@ pub fn mass_matrix_derivatives_with<T: Real>(
     dm
 }
 
+/// Σ_{i≤j} C_ij ∂M_ij/∂q_k for every k (C's upper triangle read), the sums of
+/// [`mass_matrix_derivatives_with`]'s closed form taken inside it: with U_kj = Σ_{i<k} C_ij S_i
+/// (built up as k grows) and V_j = Σ_{i≤j} C_ij S_i, the k-th sum is
+/// Σ_{j≥k} ⟨U_kj, S_k ×* I^c_j S_j⟩ + Σ_{j<k} ⟨V_j, S_k ×* I^c_k S_j − I^c_k (S_k × S_j)⟩:
+/// O(n²) spatial products instead of O(n³). Generic, so dual numbers through it differentiate it.
+pub fn mass_matrix_derivatives_contracted<T: Real>(
+    robot: &Robot,
+    chain: &Chain<T>,
+    bodies: &[WorldInertia<T>],
+    c: &DMatrix<T>,
+) -> Vec<T> {
+    let n = robot.dof();
+    let zero: Spatial<T> = (Vector3::zeros(), Vector3::zeros());
+    let axes: Vec<Spatial<T>> = (0..n).map(|i| joint_axis(robot, chain, i)).collect();
+    let mut composite = vec![Composite { mass: T::zero(), h: Vector3::zeros(), io: Matrix3::zeros() }; n + 1];
+    for j in (0..n).rev() {
+        composite[j] = composite[j + 1].add(&bodies[j]);
+    }
+    let momenta: Vec<Spatial<T>> = (0..n).map(|j| composite[j].apply(&axes[j])).collect();
+    let scaled = |s: &Spatial<T>, x: T| (s.0 * x, s.1 * x);
+    // V_j = Σ_{i≤j} C_ij S_i; U_j = Σ_{i<k} C_ij S_i for the current k.
+    let v: Vec<Spatial<T>> =
+        (0..n).map(|j| (0..=j).fold(zero, |acc, i| add(&acc, &scaled(&axes[i], c[(i, j)])))).collect();
+    let mut u = vec![zero; n];
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        let sk = &axes[k];
+        let mut g = T::zero();
+        for j in k..n {
+            g += pair(&u[j], &cross_force(sk, &momenta[j]));
+        }
+        for j in 0..k {
+            let f = cross_force(sk, &composite[k].apply(&axes[j]));
+            let h = composite[k].apply(&cross_motion(sk, &axes[j]));
+            g += pair(&v[j], &(f.0 - h.0, f.1 - h.1));
+        }
+        out.push(g);
+        for j in k..n {
+            u[j] = add(&u[j], &scaled(sk, c[(k, j)]));
+        }
+    }
+    out
+}
+
 /// The q̇-derivatives of inverse dynamics from ∂M/∂q (`dm`, [`mass_matrix_derivatives`]): ID's
 /// velocity part C(q, q̇)q̇ is the quadratic form of the Christoffel symbols
 /// Γ_ijk = ½(∂_k M_ij + ∂_j M_ik − ∂_i M_jk), so ∂ID_i/∂q̇_l = (∂_l M q̇)_i + Ṁ_il − (∂_i M q̇)_l

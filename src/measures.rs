@@ -148,27 +148,39 @@ pub fn dci<T: Real>(m: &DMatrix<T>, q: &DciWeights) -> T {
     mu
 }
 
-/// ∇μ from M and ∂M/∂q_k (4.9–4.12): ∂μ/∂q_k = Σ_{i≤j} Q E_ij ∂E_ij/∂q_k with
-/// ∂E/∂q_k = ∂M/∂q_k − (tr ∂M/∂q_k / n) I. Generic, so dual numbers through it give ∇²μ.
-pub fn dci_gradient_from<T: Real>(m: &DMatrix<T>, dm: &[DMatrix<T>], q: &DciWeights) -> Vec<T> {
+/// The coefficients C of ∇μ as a linear form in ∂M/∂q_k: ∂μ/∂q_k = Σ_{i≤j} C_ij ∂M_ij/∂q_k
+/// (4.9–4.12), with C_ij = Q_ij E_ij above the diagonal and C_ii = Q_ii E_ii − (Σ_l Q_ll E_ll)/n
+/// (the trace part of E moves with every diagonal entry). Upper triangle; zeros below.
+pub fn dci_coefficients<T: Real>(m: &DMatrix<T>, q: &DciWeights) -> DMatrix<T> {
     let n = m.nrows();
-    let scale = lift::<T>(n as f64);
-    let eps = m.trace() / scale;
-    dm.iter()
-        .map(|d| {
-            let deps = d.trace() / scale;
-            let mut g = T::zero();
-            let mut k = 0;
-            for i in 0..n {
-                for j in i..n {
-                    let (e, de) = if i == j { (m[(i, j)] - eps, d[(i, j)] - deps) } else { (m[(i, j)], d[(i, j)]) };
-                    g += e * de * lift(q.weight(k));
-                    k += 1;
-                }
-            }
-            g
-        })
-        .collect()
+    let mean = m.trace() / lift::<T>(n as f64);
+    let mut c = DMatrix::zeros(n, n);
+    let mut k = 0;
+    for i in 0..n {
+        for j in i..n {
+            c[(i, j)] = if i == j { m[(i, j)] - mean } else { m[(i, j)] } * lift(q.weight(k));
+            k += 1;
+        }
+    }
+    let diag = (0..n).fold(T::zero(), |acc, i| acc + c[(i, i)]) / lift::<T>(n as f64);
+    for i in 0..n {
+        c[(i, i)] -= diag;
+    }
+    c
+}
+
+/// ∇μ at a configuration whose frames and world inertias are known: [`dci_coefficients`]
+/// contracted with ∂M/∂q in O(n²) spatial products
+/// ([`mass_matrix_derivatives_contracted`](crate::dynamics::mass_matrix_derivatives_contracted)),
+/// without forming the n matrices ∂M/∂q_k. Generic, so dual numbers through it give ∇²μ.
+pub fn dci_gradient_with<T: Real>(
+    robot: &Robot,
+    chain: &crate::kinematics::Chain<T>,
+    bodies: &[crate::dynamics::WorldInertia<T>],
+    m: &DMatrix<T>,
+    q: &DciWeights,
+) -> Vec<T> {
+    crate::dynamics::mass_matrix_derivatives_contracted(robot, chain, bodies, &dci_coefficients(m, q))
 }
 
 /// cond(M) = λmax/λmin of a symmetric positive definite matrix (+∞ if singular).
@@ -236,11 +248,10 @@ pub fn measure_gradient_from(j: &DMatrix<f64>, dj: &[DMatrix<f64>], measure: Mea
     Ok(grad)
 }
 
-/// Exact gradient ∇μ(q) of the DCI, by dual numbers through the CRBA.
+/// Exact gradient ∇μ(q) of the DCI ([`dci_gradient_with`]).
 pub fn dci_gradient(robot: &Robot, q: &[f64], weights: &DciWeights) -> DVector<f64> {
     let chain = crate::kinematics::forward(robot, q);
     let bodies = crate::dynamics::world_inertias(robot, &chain);
     let m = crate::dynamics::mass_matrix_with(robot, &chain, &bodies);
-    let dm = crate::dynamics::mass_matrix_derivatives_with(robot, &chain, &bodies);
-    DVector::from_vec(dci_gradient_from(&m, &dm, weights))
+    DVector::from_vec(dci_gradient_with(robot, &chain, &bodies, &m, weights))
 }

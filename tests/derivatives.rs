@@ -164,6 +164,35 @@ fn dci_gradient_matches_finite_differences() {
     }
 }
 
+/// ∇μ contracted inside the closed form of ∂M/∂q (`dci_gradient`) against μ itself in dual
+/// numbers through the CRBA (forward-mode, a second algorithm), to rounding.
+#[test]
+fn dci_gradient_is_the_dual_number_derivative_of_mu() {
+    use num_dual::Dual64;
+    let mut rng = SplitMix64::new(26);
+    for robot in robots() {
+        let n = robot.dof();
+        let weights: Vec<f64> = (0..n * (n + 1) / 2).map(|_| rng.range(0.1, 2.0)).collect();
+        for q_weights in [DciWeights::identity(), DciWeights(Some(weights))] {
+            for _ in 0..CONFIGS {
+                let (q, _, _) = random_state(&robot, &mut rng);
+                let g = dci_gradient(&robot, &q, &q_weights);
+                for k in 0..n {
+                    let seeded: Vec<Dual64> =
+                        q.iter().enumerate().map(|(i, &x)| Dual64::new(x, if i == k { 1.0 } else { 0.0 })).collect();
+                    let want = dci(&mass_matrix(&robot, &seeded), &q_weights).eps;
+                    assert!(
+                        (g[k] - want).abs() < 1e-12 * (1.0 + want.abs()),
+                        "{}: ∂μ/∂q{k}: {} vs {want}",
+                        robot.name,
+                        g[k]
+                    );
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn dci_of_an_isotropic_mass_matrix_is_zero_and_matches_its_definition() {
     let m = DMatrix::<f64>::identity(4, 4) * 3.0;

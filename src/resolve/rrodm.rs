@@ -24,7 +24,7 @@ use crate::dynamics::{
 use crate::error::{Error, Result};
 use crate::kinematics::{Chain, chain_along, forward, tool_along, tool_along2};
 use crate::linalg::Cholesky;
-use crate::measures::{DciWeights, dci, dci_gradient_from};
+use crate::measures::{DciWeights, dci, dci_gradient_with};
 use crate::robot::Robot;
 use crate::solver::{Boundary, Rhs};
 use crate::spatial::Real;
@@ -217,9 +217,14 @@ impl RrodmProblem<'_> {
         let with_tracking = w.s.iter().any(|x| *x != 0.0);
         // The dynamic costate terms [∂ID/∂q]ᵀν, [∂ID/∂q̇]ᵀν in one sweep.
         let power = power_gradient(robot, &chain, &bodies, v, a.as_slice(), nu.as_slice());
-        // ∂M/∂q_k in closed form: ∇μ and, for the Jacobian, ∂(Mν)/∂q.
-        let dm = if with_dci || want_jac { mass_matrix_derivatives_with(robot, &chain, &bodies) } else { Vec::new() };
-        let grad_mu = if with_dci { DVector::from_vec(dci_gradient_from(&m, &dm, &qw)) } else { DVector::zeros(n) };
+        // ∇μ contracted from the closed-form ∂M/∂q; for the Jacobian, every ∂M/∂q_k (∂(Mν)/∂q and
+        // the q̇-derivatives below).
+        let dm = if want_jac { mass_matrix_derivatives_with(robot, &chain, &bodies) } else { Vec::new() };
+        let grad_mu = if with_dci {
+            DVector::from_vec(dci_gradient_with(robot, &chain, &bodies, &m, &qw))
+        } else {
+            DVector::zeros(n)
+        };
         // Per joint angle: ∂e/∂q and, for the Jacobian, by one dual chain the q-columns of ∂ID/∂q,
         // of the Hessian of ψ = νᵀID (the power gradient differentiated) and of ∇²μ (the
         // closed-form ∇μ differentiated).
@@ -247,7 +252,7 @@ impl RrodmProblem<'_> {
             if with_dci {
                 // M along q_k: its derivative part is ∂M/∂q_k, known in closed form.
                 let mk = DMatrix::from_fn(n, n, |i, j| Dual64::new(m[(i, j)], dm[k][(i, j)]));
-                let g = dci_gradient_from(&mk, &mass_matrix_derivatives_with(robot, &ck, &bk), &qw);
+                let g = dci_gradient_with(robot, &ck, &bk, &mk, &qw);
                 for (i, gi) in g.iter().enumerate() {
                     hess_mu[(i, k)] = gi.eps;
                 }
