@@ -10,11 +10,14 @@
 //! - q(t₀) = q₀, q̇(t₀) = q̇₀;  (λ₁, λ₂)(t_f) = ∇_{(q, q̇)} φ (4.53–4.54)
 //!
 //! The right-hand side's Jacobian is exact: the costate's dynamic terms are the gradient of the
-//! power ψ = νᵀID ([`power_gradient`], one sweep), differentiated by dual numbers (one pass per
-//! joint angle and per joint rate) for ∂ID/∂(q, q̇), ∂(Mν)/∂q and the Hessian of ψ; the Hessian of
-//! μ by dual numbers through the closed-form ∇μ; ∂e/∂q and the Hessian of e from the operation
-//! point's first and second derivatives in closed form ([`tool_along`], [`tool_along2`]) carried
-//! through the task error by dual and hyper-dual numbers.
+//! power ψ = νᵀID ([`power_gradient`], one sweep), differentiated by dual numbers along each
+//! joint angle (frames and world inertias carried along the joint in closed form,
+//! [`chain_along`], [`world_inertias_along`]) for ∂ID/∂q, ∂²ψ/∂q² and ∂²ψ/∂q∂q̇; the q̇-derivatives
+//! ∂ID/∂q̇ and ∂²ψ/∂q̇² in closed form from ∂M/∂q by the Christoffel symbols
+//! ([`velocity_derivatives`]); ∇μ contracted inside the closed form of ∂M/∂q
+//! ([`dci_gradient_with`]), its Hessian by the same dual passes; ∂e/∂q and the Hessian of e from
+//! the operation point's first and second derivatives in closed form ([`tool_along`],
+//! [`tool_along2`]) carried through the task error by dual and hyper-dual numbers.
 
 use super::task::{task_error, task_error_at, task_rate};
 use crate::dynamics::{
