@@ -40,7 +40,7 @@ pub fn world_inertias<T: Real>(robot: &Robot, chain: &Chain<T>) -> Vec<WorldIner
 /// [`world_inertias`] of [`chain_along`](crate::kinematics::chain_along)`(robot, chain, k)` (q
 /// seeded on joint k), from the f64 ones: links before k do not move; joint k carries the later
 /// ones rigidly, so their centres of mass move as points, ∂c/∂q_k = z_k × (c − o_k) (revolute)
-/// or z_k (prismatic), and their inertias as ∂I/∂q_k = [z_k]× I − I [z_k]× (revolute) or 0.
+/// or z_k (prismatic), and their inertias as ∂I/∂q_k = \[z_k\]× I − I \[z_k\]× (revolute) or 0.
 pub fn world_inertias_along(
     robot: &Robot,
     chain: &Chain<f64>,
