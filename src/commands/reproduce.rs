@@ -900,9 +900,10 @@ fn solve_times() -> Result<String> {
     let baseline = csv_rows(&bench_file("rrodm_baseline.csv")).unwrap_or_default();
     let mut s = String::from(
         "\n### Solve time\n\nOne thread, the whole default solve from the scenario to the certified, refined motion \
-         (every attempt and continuation step included, no files written), median of three in this run; the previous \
+         (every attempt and continuation step included, no files written), median of three in this run with the \
+         fastest and slowest beside it (this machine's speed moves by up to 2× from minute to minute); the previous \
          figures are criterion's (`cargo bench --bench rrodm`) as read from `benches/rrodm_baseline.csv`.\n\n\
-         | run | previous | this run | ratio | target (issue 9) |\n|---|---|---|---|---|\n",
+         | run | previous | this run (min–max) | ratio | target (issue 9) |\n|---|---|---|---|---|\n",
     );
     for (name, qs, label, target) in [
         ("planar-rrodm", 1.0, "planar-rrodm", 0.05),
@@ -923,9 +924,11 @@ fn solve_times() -> Result<String> {
         let before = baseline.iter().find(|r| r[0] == label).and_then(|r| r[1].parse::<f64>().ok());
         writeln!(
             s,
-            "| {label} | {} | {:.3} s | {} | ≤ {target} s: {} |",
+            "| {label} | {} | {:.3} s ({:.3}–{:.3}) | {} | ≤ {target} s: {} |",
             before.map_or("—".into(), |b| format!("{b:.3} s")),
             now,
+            t[0],
+            t[2],
             before.map_or("—".into(), |b| format!("{:.1}× faster", b / now)),
             if now <= target { "met" } else { "not met" }
         )
