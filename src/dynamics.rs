@@ -302,6 +302,26 @@ fn joint_axis<T: Real>(robot: &Robot, chain: &Chain<T>, i: usize) -> Spatial<T> 
     }
 }
 
+/// What both closed forms of ∂M/∂q start from: the joint axes S_j, the composites I^c_j of links
+/// j…n (and an empty one past the last) and the momenta F_j = I^c_j S_j of links j…n when joint
+/// j alone moves at unit rate.
+struct Composites<T: Real> {
+    axes: Vec<Spatial<T>>,
+    composite: Vec<Composite<T>>,
+    momenta: Vec<Spatial<T>>,
+}
+
+fn composites<T: Real>(robot: &Robot, chain: &Chain<T>, bodies: &[WorldInertia<T>]) -> Composites<T> {
+    let n = robot.dof();
+    let axes: Vec<Spatial<T>> = (0..n).map(|i| joint_axis(robot, chain, i)).collect();
+    let mut composite = vec![Composite { mass: T::zero(), h: Vector3::zeros(), io: Matrix3::zeros() }; n + 1];
+    for j in (0..n).rev() {
+        composite[j] = composite[j + 1].add(&bodies[j]);
+    }
+    let momenta = (0..n).map(|j| composite[j].apply(&axes[j])).collect();
+    Composites { axes, composite, momenta }
+}
+
 /// ∂M/∂q_k for every k in closed form, from M_ij = ⟨S_i, I^c_j S_j⟩ (i ≤ j, I^c_j the composite
 /// of links j…n, S the joint axes): turning joint k moves links k…n rigidly, carrying S_j (j ≥ k)
 /// as S_k × S_j, the momenta as S_k ×* and I^c_k as S_k ×* I^c_k − I^c_k S_k ×, so
@@ -314,13 +334,7 @@ pub fn mass_matrix_derivatives_with<T: Real>(
     bodies: &[WorldInertia<T>],
 ) -> Vec<DMatrix<T>> {
     let n = robot.dof();
-    let axes: Vec<Spatial<T>> = (0..n).map(|i| joint_axis(robot, chain, i)).collect();
-    let mut composite = vec![Composite { mass: T::zero(), h: Vector3::zeros(), io: Matrix3::zeros() }; n + 1];
-    for j in (0..n).rev() {
-        composite[j] = composite[j + 1].add(&bodies[j]);
-    }
-    // F_j = I^c_j S_j, the momentum of links j…n when joint j alone moves at unit rate.
-    let momenta: Vec<Spatial<T>> = (0..n).map(|j| composite[j].apply(&axes[j])).collect();
+    let Composites { axes, composite, momenta } = composites(robot, chain, bodies);
     let mut dm = vec![DMatrix::zeros(n, n); n];
     for (k, d) in dm.iter_mut().enumerate() {
         let sk = &axes[k];
@@ -359,12 +373,7 @@ pub fn mass_matrix_derivatives_contracted<T: Real>(
 ) -> Vec<T> {
     let n = robot.dof();
     let zero: Spatial<T> = (Vector3::zeros(), Vector3::zeros());
-    let axes: Vec<Spatial<T>> = (0..n).map(|i| joint_axis(robot, chain, i)).collect();
-    let mut composite = vec![Composite { mass: T::zero(), h: Vector3::zeros(), io: Matrix3::zeros() }; n + 1];
-    for j in (0..n).rev() {
-        composite[j] = composite[j + 1].add(&bodies[j]);
-    }
-    let momenta: Vec<Spatial<T>> = (0..n).map(|j| composite[j].apply(&axes[j])).collect();
+    let Composites { axes, composite, momenta } = composites(robot, chain, bodies);
     let scaled = |s: &Spatial<T>, x: T| (s.0 * x, s.1 * x);
     // V_j = Σ_{i≤j} C_ij S_i; U_j = Σ_{i<k} C_ij S_i for the current k.
     let v: Vec<Spatial<T>> =
@@ -394,30 +403,31 @@ pub fn mass_matrix_derivatives_contracted<T: Real>(
 /// velocity part C(q, q̇)q̇ is the quadratic form of the Christoffel symbols
 /// Γ_ijk = ½(∂_k M_ij + ∂_j M_ik − ∂_i M_jk), so ∂ID_i/∂q̇_l = (∂_l M q̇)_i + Ṁ_il − (∂_i M q̇)_l
 /// with Ṁ = Σ_j q̇_j ∂_j M, and the Hessian of ψ = νᵀID over q̇ (constant in q̇) is
-/// ∂²ψ/∂q̇_j∂q̇_k = (∂_k M ν)_j + (∂_j M ν)_k − Σ_i ν_i (∂_i M)_jk. O(n³) products in f64, where
-/// dual numbers through [`power_gradient`] cost n recursions. Returns (∂ID/∂q̇, ∂²ψ/∂q̇²).
+/// ∂²ψ/∂q̇_j∂q̇_k = (∂_k M ν)_j + (∂_j M ν)_k − Σ_i ν_i (∂_i M)_jk, i.e. ∂ID/∂q̇ = 2C (the
+/// [`coriolis_matrix`]) and ∂²ψ/∂q̇_j∂q̇_k = 2 Σ_i ν_i Γ_ijk. O(n³) products in f64, where dual
+/// numbers through [`power_gradient`] cost n recursions. Returns (∂ID/∂q̇, ∂²ψ/∂q̇²).
 pub fn velocity_derivatives(dm: &[DMatrix<f64>], qd: &[f64], nu: &[f64]) -> (DMatrix<f64>, DMatrix<f64>) {
     let n = qd.len();
-    let (mut m_dot, mut nu_dm) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
-    for (i, d) in dm.iter().enumerate() {
-        m_dot += d * qd[i];
-        nu_dm += d * nu[i];
-    }
-    let qd = DVector::from_column_slice(qd);
-    let nu = DVector::from_column_slice(nu);
-    let dm_qd: Vec<DVector<f64>> = dm.iter().map(|d| d * &qd).collect();
-    let dm_nu: Vec<DVector<f64>> = dm.iter().map(|d| d * &nu).collect();
-    let id_dv = DMatrix::from_fn(n, n, |i, l| dm_qd[l][i] + m_dot[(i, l)] - dm_qd[i][l]);
-    let psi_vv = DMatrix::from_fn(n, n, |j, k| dm_nu[k][j] + dm_nu[j][k] - nu_dm[(j, k)]);
+    let id_dv = coriolis_matrix_from(dm, qd) * 2.0;
+    let psi_vv = DMatrix::from_fn(n, n, |j, k| (0..n).map(|i| 2.0 * christoffel(dm, i, j, k) * nu[i]).sum());
     (id_dv, psi_vv)
+}
+
+/// The Christoffel symbol of the first kind Γ_ijk = ½(∂_k M_ij + ∂_j M_ik − ∂_i M_jk), from ∂M/∂q.
+fn christoffel(dm: &[DMatrix<f64>], i: usize, j: usize, k: usize) -> f64 {
+    0.5 * (dm[k][(i, j)] + dm[j][(i, k)] - dm[i][(j, k)])
+}
+
+/// [`coriolis_matrix`] from ∂M/∂q (`dm`): C_ij = Σ_k Γ_ijk q̇_k.
+fn coriolis_matrix_from(dm: &[DMatrix<f64>], qd: &[f64]) -> DMatrix<f64> {
+    let n = qd.len();
+    DMatrix::from_fn(n, n, |i, j| (0..n).map(|k| christoffel(dm, i, j, k) * qd[k]).sum())
 }
 
 /// The Coriolis/centrifugal matrix from the Christoffel symbols of M,
 /// C_ij = Σ_k ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k, the factorization with Ṁ − 2C skew.
 pub fn coriolis_matrix(robot: &Robot, q: &[f64], qd: &[f64]) -> DMatrix<f64> {
-    let n = robot.dof();
-    let dm = mass_matrix_derivatives(robot, q);
-    DMatrix::from_fn(n, n, |i, j| (0..n).map(|k| 0.5 * (dm[k][(i, j)] + dm[j][(i, k)] - dm[i][(j, k)]) * qd[k]).sum())
+    coriolis_matrix_from(&mass_matrix_derivatives(robot, q), qd)
 }
 
 /// A spatial vector at the base origin: (angular part; linear part). Motion vectors are

@@ -83,11 +83,7 @@ pub fn chain_along(robot: &Robot, chain: &Chain<f64>, k: usize) -> Chain<num_dua
 /// A frame carried by joint k (one of joint k's or a later link's), with its first derivative
 /// along q_k as the dual part.
 fn moved_along(robot: &Robot, chain: &Chain<f64>, k: usize, f: &Frame<f64>) -> Frame<num_dual::Dual64> {
-    let z = chain.joint[k].rot.column(2).into_owned();
-    let (dp, dr) = match robot.joints[k].kind {
-        JointKind::Revolute => (z.cross(&(f.pos - chain.joint[k].pos)), z.cross_matrix() * f.rot),
-        JointKind::Prismatic => (z, Matrix3::zeros()),
-    };
+    let (dp, dr) = frame_derivative(robot, chain, k, f);
     Frame {
         rot: Matrix3::from_fn(|a, b| num_dual::Dual64::new(f.rot[(a, b)], dr[(a, b)])),
         pos: Vector3::from_fn(|a, _| num_dual::Dual64::new(f.pos[a], dp[a])),
@@ -101,7 +97,8 @@ fn moved_along(robot: &Robot, chain: &Chain<f64>, k: usize, f: &Frame<f64>) -> F
 /// moves p and every later axis alike). The tool frame of [`forward`] at q seeded on i and j.
 pub fn tool_along2(robot: &Robot, chain: &Chain<f64>, i: usize, j: usize) -> Frame<num_dual::HyperDual64> {
     let (a, b) = (i.min(j), i.max(j));
-    let ((dpi, dri), (dpj, drj)) = (tool_derivative(robot, chain, i), tool_derivative(robot, chain, j));
+    let ((dpi, dri), (dpj, drj)) =
+        (frame_derivative(robot, chain, i, &chain.tool), frame_derivative(robot, chain, j, &chain.tool));
     let (p, r) = (chain.tool.pos, chain.tool.rot);
     let (za, zb) = (chain.joint[a].rot.column(2).into_owned(), chain.joint[b].rot.column(2).into_owned());
     let (ddp, ddr) = match (robot.joints[a].kind, robot.joints[b].kind) {
@@ -117,11 +114,11 @@ pub fn tool_along2(robot: &Robot, chain: &Chain<f64>, i: usize, j: usize) -> Fra
     }
 }
 
-/// ∂p/∂q_k and ∂R/∂q_k of the operation-point frame.
-fn tool_derivative(robot: &Robot, chain: &Chain<f64>, k: usize) -> (Vector3<f64>, Matrix3<f64>) {
+/// ∂p/∂q_k and ∂R/∂q_k of a frame carried by joint k (joint k's own or a later one's).
+fn frame_derivative(robot: &Robot, chain: &Chain<f64>, k: usize, f: &Frame<f64>) -> (Vector3<f64>, Matrix3<f64>) {
     let z = chain.joint[k].rot.column(2).into_owned();
     match robot.joints[k].kind {
-        JointKind::Revolute => (z.cross(&(chain.tool.pos - chain.joint[k].pos)), z.cross_matrix() * chain.tool.rot),
+        JointKind::Revolute => (z.cross(&(f.pos - chain.joint[k].pos)), z.cross_matrix() * f.rot),
         JointKind::Prismatic => (z, Matrix3::zeros()),
     }
 }

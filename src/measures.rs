@@ -151,7 +151,7 @@ pub fn dci<T: Real>(m: &DMatrix<T>, q: &DciWeights) -> T {
 /// The coefficients C of ∇μ as a linear form in ∂M/∂q_k: ∂μ/∂q_k = Σ_{i≤j} C_ij ∂M_ij/∂q_k
 /// (4.9–4.12), with C_ij = Q_ij E_ij above the diagonal and C_ii = Q_ii E_ii − (Σ_l Q_ll E_ll)/n
 /// (the trace part of E moves with every diagonal entry). Upper triangle; zeros below.
-pub fn dci_coefficients<T: Real>(m: &DMatrix<T>, q: &DciWeights) -> DMatrix<T> {
+fn dci_coefficients<T: Real>(m: &DMatrix<T>, q: &DciWeights) -> DMatrix<T> {
     let n = m.nrows();
     let mean = m.trace() / lift::<T>(n as f64);
     let mut c = DMatrix::zeros(n, n);
@@ -169,7 +169,8 @@ pub fn dci_coefficients<T: Real>(m: &DMatrix<T>, q: &DciWeights) -> DMatrix<T> {
     c
 }
 
-/// ∇μ at a configuration whose frames and world inertias are known: [`dci_coefficients`]
+/// ∇μ at a configuration whose frames and world inertias are known: ∂μ/∂q_k = Σ_{i≤j} C_ij
+/// ∂M_ij/∂q_k with C_ij = Q_ij E_ij above the diagonal and C_ii = Q_ii E_ii − (Σ_l Q_ll E_ll)/n,
 /// contracted with ∂M/∂q in O(n²) spatial products
 /// ([`mass_matrix_derivatives_contracted`](crate::dynamics::mass_matrix_derivatives_contracted)),
 /// without forming the n matrices ∂M/∂q_k. Generic, so dual numbers through it give ∇²μ.

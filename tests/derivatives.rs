@@ -143,8 +143,11 @@ fn m1_and_m3_gradients_are_exact_where_singular_values_repeat() {
     }
 }
 
+/// ∇μ (contracted inside the closed form of ∂M/∂q) against central differences of μ and, to
+/// rounding, against μ in dual numbers through the CRBA (forward mode, a second algorithm).
 #[test]
 fn dci_gradient_matches_finite_differences() {
+    use num_dual::Dual64;
     let mut rng = SplitMix64::new(25);
     let h = 1e-6;
     for robot in robots() {
@@ -158,26 +161,6 @@ fn dci_gradient_matches_finite_differences() {
                 for k in 0..n {
                     let fd = (mu(&bump(&q, k, h)) - mu(&bump(&q, k, -h))) / (2.0 * h);
                     assert!((g[k] - fd).abs() < 1e-6 * (1.0 + g.amax()), "{}: ∂μ/∂q{k}", robot.name);
-                }
-            }
-        }
-    }
-}
-
-/// ∇μ contracted inside the closed form of ∂M/∂q (`dci_gradient`) against μ itself in dual
-/// numbers through the CRBA (forward-mode, a second algorithm), to rounding.
-#[test]
-fn dci_gradient_is_the_dual_number_derivative_of_mu() {
-    use num_dual::Dual64;
-    let mut rng = SplitMix64::new(26);
-    for robot in robots() {
-        let n = robot.dof();
-        let weights: Vec<f64> = (0..n * (n + 1) / 2).map(|_| rng.range(0.1, 2.0)).collect();
-        for q_weights in [DciWeights::identity(), DciWeights(Some(weights))] {
-            for _ in 0..CONFIGS {
-                let (q, _, _) = random_state(&robot, &mut rng);
-                let g = dci_gradient(&robot, &q, &q_weights);
-                for k in 0..n {
                     let seeded: Vec<Dual64> =
                         q.iter().enumerate().map(|(i, &x)| Dual64::new(x, if i == k { 1.0 } else { 0.0 })).collect();
                     let want = dci(&mass_matrix(&robot, &seeded), &q_weights).eps;

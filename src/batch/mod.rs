@@ -70,8 +70,8 @@ pub trait Evaluator: Send + Sync {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Backend {
     /// A hardware GPU if there is one, else the CPU. The fallback adapter (lavapipe) runs on
-    /// the same cores, at 0.11–0.15× of the CPU kernel in `results/REPORT.md`'s benchmark, so
-    /// `Auto` passes it over (the rollout scorer, [`rollout_scorer`], still takes it).
+    /// the same cores, several times slower than the CPU kernel (`dexplore bench` measures the
+    /// ratio), so `Auto` passes it over (the rollout scorer, [`rollout_scorer`], still takes it).
     Auto,
     /// A GPU adapter (hardware or fallback); an error if there is none.
     Gpu,

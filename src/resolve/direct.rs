@@ -310,13 +310,8 @@ fn terminal_terms(p: &RrodmProblem, y: &DVector<f64>) -> Quadratic {
     (0.5 * rv.norm_squared(), jr.transpose() * &rv, jr.transpose() * &jr)
 }
 
-/// g(y, τ) and the derivatives of its acceleration part: ∂q̈/∂q = −M⁻¹∂ID/∂q and
-/// ∂q̈/∂q̇ = −M⁻¹∂ID/∂q̇ at q̈ = FD(q, q̇, τ), ∂q̈/∂τ = M⁻¹ (the q-part of g is q̇ itself).
-fn dynamics_jacobian(
-    p: &RrodmProblem,
-    y: &DVector<f64>,
-    tau: &DVector<f64>,
-) -> Result<(DVector<f64>, [DMatrix<f64>; 3])> {
+/// ∂g/∂y and ∂g/∂τ of y' = g(y, τ): ∂q̈/∂(q, q̇) = −M⁻¹∂ID/∂(q, q̇) at q̈ = FD, ∂q̈/∂τ = M⁻¹.
+fn dynamics_jacobian(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
     let n = p.robot.dof();
     let (q, v) = (&y.as_slice()[..n], &y.as_slice()[n..]);
     let chain = forward(p.robot, q);
@@ -330,26 +325,26 @@ fn dynamics_jacobian(
     let mut g = DVector::zeros(2 * n);
     g.rows_mut(0, n).copy_from_slice(v);
     g.rows_mut(n, n).copy_from(&a);
-    Ok((g, [-(&minv * did_dq), -(&minv * did_dv), minv]))
+    let mut jac = DMatrix::zeros(2 * n, 3 * n);
+    jac.view_mut((0, n), (n, n)).copy_from(&DMatrix::identity(n, n));
+    jac.view_mut((n, 0), (n, n)).copy_from(&-(&minv * did_dq));
+    jac.view_mut((n, n), (n, n)).copy_from(&-(&minv * did_dv));
+    jac.view_mut((n, 2 * n), (n, n)).copy_from(&minv);
+    Ok((g, jac))
 }
 
 /// One RK4 step and its Jacobian [A B] over (y, τ), through every stage.
 fn step_jacobian(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>, h: f64) -> Result<DMatrix<f64>> {
     let n2 = y.len();
-    let n = n2 / 2;
     let cols = n2 + tau.len();
     let mut dy = DMatrix::zeros(n2, cols);
     dy.view_mut((0, 0), (n2, n2)).copy_from(&DMatrix::identity(n2, n2));
     let stage = |point: &DVector<f64>, dpoint: &DMatrix<f64>| -> Result<(DVector<f64>, DMatrix<f64>)> {
-        let (k, [aq, av, au]) = dynamics_jacobian(p, point, tau)?;
-        // ∂k/∂(y, τ) = ∂g/∂y · ∂point/∂(y, τ) + [0 ∂g/∂τ]: the q̇ rows of ∂point on top,
-        // ∂q̈/∂q ∂q + ∂q̈/∂q̇ ∂q̇ + [0 M⁻¹] below.
-        let mut dk = DMatrix::zeros(n2, cols);
-        dk.rows_mut(0, n).copy_from(&dpoint.rows(n, n));
-        let mut low = &aq * dpoint.rows(0, n) + &av * dpoint.rows(n, n);
-        let mut du = low.columns_mut(n2, n);
-        du += au;
-        dk.rows_mut(n, n).copy_from(&low);
+        let (k, j) = dynamics_jacobian(p, point, tau)?;
+        // ∂k/∂(y, τ) = ∂g/∂y · ∂point/∂(y, τ) + [0 ∂g/∂τ].
+        let mut dk = j.columns(0, n2) * dpoint;
+        let mut du = dk.columns_mut(n2, tau.len());
+        du += j.columns(n2, tau.len());
         Ok((k, dk))
     };
     let (k1, d1) = stage(y, &dy)?;

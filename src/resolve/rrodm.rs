@@ -232,7 +232,6 @@ impl RrodmProblem<'_> {
         // of the Hessian of ψ = νᵀID (the power gradient differentiated) and of ∇²μ (the
         // closed-form ∇μ differentiated).
         let mut did_dq = DMatrix::zeros(n, n);
-        let mut did_dv = DMatrix::zeros(n, n);
         let mut dm_nu = DMatrix::zeros(n, n);
         let mut t_psi = DMatrix::zeros(2 * n, 2 * n);
         let mut hess_mu = DMatrix::zeros(n, n);
@@ -274,8 +273,7 @@ impl RrodmProblem<'_> {
         }
         // The q̇-derivatives in closed form from ∂M/∂q; the mixed block ∂²ψ/∂q∂q̇ is the
         // transpose of what the q-chains above gave.
-        let (id_dv, psi_vv) = velocity_derivatives(&dm, v, nu.as_slice());
-        did_dv.copy_from(&id_dv);
+        let (did_dv, psi_vv) = velocity_derivatives(&dm, v, nu.as_slice());
         for k in 0..n {
             for i in 0..n {
                 t_psi[(i, n + k)] = t_psi[(n + k, i)];
