@@ -66,7 +66,7 @@ fn right_hand_side_is_the_symplectic_gradient_of_h_at_the_optimal_torque() {
             w2: vec![5.0; m],
             v: (0..n).map(|_| rng.range(0.0, 0.5)).collect(),
         };
-        let p = RrodmProblem { robot: &robot, path: &path, weights: w, q0: vec![0.0; n], qd0: vec![0.0; n] };
+        let p = RrodmProblem::new(&robot, &path, w, &vec![0.0; n], &vec![0.0; n]);
         for _ in 0..5 {
             let (q, v, _) = random_state(&robot, &mut rng);
             let mut z: Vec<f64> = q.clone();
@@ -111,13 +111,8 @@ fn terminal_conditions_are_the_gradient_of_phi() {
     let mut rng = SplitMix64::new(62);
     for (robot, path) in problems() {
         let (n, m) = (robot.dof(), robot.task_dim());
-        let p = RrodmProblem {
-            robot: &robot,
-            path: &path,
-            weights: Weights::scalar(n, m, 0.0, 1.0, 1.0, 300.0, 70.0),
-            q0: vec![0.0; n],
-            qd0: vec![0.0; n],
-        };
+        let weights = Weights::scalar(n, m, 0.0, 1.0, 1.0, 300.0, 70.0);
+        let p = RrodmProblem::new(&robot, &path, weights, &vec![0.0; n], &vec![0.0; n]);
         for _ in 0..5 {
             let (q, v, _) = random_state(&robot, &mut rng);
             let mut z = q.clone();
@@ -372,13 +367,7 @@ fn the_dci_weight_changes_the_objective_in_the_expected_direction() {
     // at least as good as the Q = 0 one (up to the integrator's accuracy).
     let (_, _, s, with) = runs().iter().find(|r| r.0 == "planar-rrodm" && r.1 == 1.0).unwrap();
     let (_, _, _, without) = runs().iter().find(|r| r.0 == "planar-rrodm" && r.1 == 0.0).unwrap();
-    let p = RrodmProblem {
-        robot: &s.robot,
-        path: &s.path,
-        weights: with.options.weights.clone(),
-        q0: with.q0.clone(),
-        qd0: vec![0.0; 3],
-    };
+    let p = RrodmProblem::new(&s.robot, &s.path, with.options.weights.clone(), &with.q0, &[0.0; 3]);
     let m = p.metrics(&without.samples);
     assert!(with.metrics.objective <= m.objective + 1e-6, "{} vs {}", with.metrics.objective, m.objective);
     let _ = inverse_dynamics(&s.robot, &[0.0; 3], &[0.0; 3], &[0.0; 3], false);

@@ -6,7 +6,7 @@ use crate::kinematics::{forward, measure_jacobian};
 use crate::measures::{KinematicMeasures, Measure};
 use crate::report::plot::{Series, Stroke, line_plot, stick_figures};
 use crate::report::{CsvWriter, Output, StagedDir, write_json};
-use crate::resolve::rrodm::{RrodmMetrics, RrodmOptions, RrodmProblem, RrodmRun, RrodmSample};
+use crate::resolve::rrodm::{RrodmMetrics, RrodmOptions, RrodmProblem, RrodmRun, RrodmSample, Seeds};
 use crate::resolve::task::{coordinates, desired_coordinates};
 use crate::robot::Task;
 use crate::scenario::{Method, Scenario};
@@ -83,7 +83,14 @@ pub fn solve_rrodm_with(
         all.extend(g);
         seed_report = Some(r);
     }
-    let mut run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, &q0, &qd0, &options, &all, 1, true)?;
+    let mut run = crate::resolve::rrodm::rrodm_with(
+        &s.robot,
+        &s.path,
+        &q0,
+        &qd0,
+        &options,
+        &Seeds { guesses: &all, ..Seeds::NONE },
+    )?;
     if let Some(r) = &seed_report {
         run.seed_seconds += r.seconds;
     }
@@ -124,7 +131,7 @@ impl RrodmResult {
     /// The TPBVP this result solves (its weights, start and initial velocity) on `s`.
     pub fn problem<'a>(&self, s: &'a Scenario) -> RrodmProblem<'a> {
         let qd0 = self.options.initial_velocity.clone().unwrap_or_else(|| vec![0.0; s.robot.dof()]);
-        RrodmProblem { robot: &s.robot, path: &s.path, weights: self.options.weights.clone(), q0: self.q0.clone(), qd0 }
+        RrodmProblem::new(&s.robot, &s.path, self.options.weights.clone(), &self.q0, &qd0)
     }
 }
 
@@ -138,8 +145,7 @@ fn finish(
     seeding: Option<crate::explore::seed::RrodmSeedReport>,
     start: std::time::Instant,
 ) -> Result<RrodmResult> {
-    let problem =
-        RrodmProblem { robot: &s.robot, path: &s.path, weights: options.weights.clone(), q0: q0.clone(), qd0 };
+    let problem = RrodmProblem::new(&s.robot, &s.path, options.weights.clone(), &q0, &qd0);
     let samples = problem.samples(&run.solution.trajectory)?;
     let metrics = problem.metrics(&samples);
     // The Jacobi test on the solve's own grid (every mode within |λ|h ≤ 0.6, see
@@ -192,19 +198,16 @@ pub fn continue_from(s: &Scenario, from: &RrodmResult, options: RrodmOptions) ->
     let start = std::time::Instant::now();
     let qd0 = options.initial_velocity.clone().unwrap_or_else(|| vec![0.0; s.robot.dof()]);
     let label = format!("continuation from the solution with Q = {}", from.options.weights.q[0]);
+    let target = RrodmProblem::new(&s.robot, &s.path, options.weights.clone(), &from.q0, &qd0);
     let mut run = crate::resolve::rrodm::continue_in_weights(
-        &s.robot,
-        &s.path,
-        &from.q0,
-        &qd0,
+        &target,
         from.run.times.clone(),
         &options.shooting,
         &from.options.weights,
-        &options.weights,
         from.run.solution.nodes.clone(),
         &label,
     )?;
-    crate::resolve::rrodm::refine(&s.robot, &s.path, &from.q0, &qd0, &options, &mut run)?;
+    crate::resolve::rrodm::refine(&target, &options, &mut run)?;
     let mut r = finish(s, options, run, from.q0.clone(), qd0, None, start)?;
     // The user waited for the solve this one continues too.
     r.seconds_total += from.seconds_total;

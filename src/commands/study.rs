@@ -123,14 +123,10 @@ pub fn seeding_study(count: usize, seed: u64, scorer: &dyn RolloutScorer, out: &
         let seeded = (|| -> Result<(usize, f64)> {
             let Initial::Given(q0) = &s.initial else { unreachable!() };
             let (g, _) = crate::explore::seed::rrodm_seeds(&s.robot, &s.path, q0, &o.weights, o.segments, scorer, &so)?;
-            let run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &vec![0.0; q0.len()], &o, &g, 1, true)?;
-            let problem = crate::resolve::rrodm::RrodmProblem {
-                robot: &s.robot,
-                path: &s.path,
-                weights: o.weights.clone(),
-                q0: q0.clone(),
-                qd0: vec![0.0; q0.len()],
-            };
+            let qd0 = vec![0.0; q0.len()];
+            let seeds = crate::resolve::rrodm::Seeds { guesses: &g, ..crate::resolve::rrodm::Seeds::NONE };
+            let run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &o, &seeds)?;
+            let problem = crate::resolve::rrodm::RrodmProblem::new(&s.robot, &s.path, o.weights.clone(), q0, &qd0);
             let pval = problem.metrics(&problem.samples(&run.solution.trajectory)?).objective;
             Ok((run.total_iterations, pval))
         })();

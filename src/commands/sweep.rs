@@ -7,7 +7,7 @@ use crate::explore::seed::RrodmSeedOptions;
 use crate::explore::sweep::{Grid, pareto_front, shard_plan};
 use crate::report::plot::scatter;
 use crate::report::{fmt_number, write_json, write_text};
-use crate::resolve::rrodm::{RrodmOptions, RrodmProblem, RrodmRun, Weights, continue_in_weights};
+use crate::resolve::rrodm::{RrodmOptions, RrodmProblem, RrodmRun, Seeds, Weights, continue_in_weights, grid_times};
 use crate::scenario::{Initial, Method, Scenario};
 use nalgebra::DVector;
 use rayon::prelude::*;
@@ -237,10 +237,11 @@ fn continue_from(
     nodes: &[DVector<f64>],
     label: &str,
 ) -> Result<RrodmRun> {
-    let times: Vec<f64> = (0..=opts.segments).map(|i| s.path.duration * i as f64 / opts.segments as f64).collect();
+    let times = grid_times(s.path.duration, opts.segments);
     let mut shooting = opts.shooting.clone();
     shooting.max_iterations = shooting.max_iterations.min(STEP_ITERATIONS);
-    continue_in_weights(&s.robot, &s.path, q0, qd0, times, &shooting, from, &opts.weights, nodes.to_vec(), label)
+    let target = RrodmProblem::new(&s.robot, &s.path, opts.weights.clone(), q0, qd0);
+    continue_in_weights(&target, times, &shooting, from, nodes.to_vec(), label)
 }
 
 /// A checked sweep request ([`check_sweep`]).
@@ -406,7 +407,7 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                 // cost 25× the default solve on REDIESTRO with lavapipe: 59.6 s for 3 points in
                 // the report of 2026-12-16, against 2.4 s), then the nearest solved ancestor,
                 // reached by Newton in weight steps.
-                let mut run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &[], 1, true);
+                let mut run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &Seeds::NONE);
                 if run.is_err()
                     && let (true, Some(sc)) = (cfg.gpu_seeds, scorer)
                 {
@@ -414,8 +415,8 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                     if let Ok((seeds, _)) =
                         crate::explore::seed::rrodm_seeds(&s.robot, &s.path, q0, &opts.weights, opts.segments, sc, &so)
                     {
-                        let seeded =
-                            crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &seeds, 1, false);
+                        let only = Seeds { guesses: &seeds, accept: 1, fallback: false };
+                        let seeded = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &only);
                         if seeded.is_ok() {
                             run = seeded;
                         }
@@ -442,13 +443,7 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                         save_nodes(out, p, &r.solution.nodes)?;
                         // Continue from what a resumed run would read back, so both agree to the bit.
                         nodes = Some(load_nodes(out, p).unwrap_or_else(|| r.solution.nodes.clone()));
-                        let problem = RrodmProblem {
-                            robot: &s.robot,
-                            path: &s.path,
-                            weights: opts.weights.clone(),
-                            q0: q0.to_vec(),
-                            qd0: qd0.clone(),
-                        };
+                        let problem = RrodmProblem::new(&s.robot, &s.path, opts.weights.clone(), q0, &qd0);
                         let m = problem.metrics(&problem.samples(&r.solution.trajectory)?);
                         fields.extend(["true".into(), r.total_iterations.to_string(), fmt_number(seconds)]);
                         fields.extend(

@@ -530,7 +530,7 @@ mod tests {
         let start = forward(&robot, &q0).tool;
         let path = TaskPath::line(start.pos, start.pos + Vector3::new(0.1, 0.0, 0.0), start.rot, 1.0);
         let weights = Weights::scalar(7, 6, 0.01, 0.02, 2000.0, 1500.0, 1500.0);
-        let p = RrodmProblem { robot: &robot, path: &path, weights, q0: q0.clone(), qd0: vec![0.0; 7] };
+        let p = RrodmProblem::new(&robot, &path, weights, &q0, &[0.0; 7]);
         let mut rng = crate::util::SplitMix64::new(9);
         let y = DVector::from_fn(14, |i, _| if i < 7 { q0[i] + 0.3 * rng.normal() } else { rng.normal() });
         let tau = DVector::from_fn(7, |_, _| 10.0 * rng.normal());
@@ -562,7 +562,7 @@ mod tests {
         let start = forward(&robot, &q0).tool;
         let path = TaskPath::line(start.pos, Vector3::new(1.8, 0.1, 0.0), Matrix3::identity(), 1.0);
         let weights = Weights::scalar(3, 2, 0.01, 0.002, 1e4, 1e3, 1e3).with_joint_rate(0.3);
-        let p = RrodmProblem { robot: &robot, path: &path, weights, q0, qd0: vec![0.3, -0.2, 0.1] };
+        let p = RrodmProblem::new(&robot, &path, weights, &q0, &[0.3, -0.2, 0.1]);
         let k = 12;
         let times: Vec<f64> = (0..=k).map(|i| i as f64 / k as f64).collect();
         let mut rng = crate::util::SplitMix64::new(5);
