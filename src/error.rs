@@ -95,11 +95,14 @@ pub enum Error {
 
     /// An iterative solver that stopped before reaching its tolerance.
     #[error(
-        "{solver} did not converge after {iterations} iterations: residual {residual:.3e} > tolerance {tolerance:e}{context}"
+        "{solver} did not converge after {iterations} iterations: residual {residual:.3e} > tolerance {tolerance:e}, \
+         {why}{context}"
     )]
     NotConverged {
         /// The solver.
-        solver: String,
+        solver: Solver,
+        /// Why it stopped.
+        why: Stop,
         /// Iterations run.
         iterations: usize,
         /// The residual it reached.
@@ -164,6 +167,68 @@ pub enum Error {
     },
 }
 
+/// The solver of an [`Error::NotConverged`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Solver {
+    /// Newton on the multiple-shooting conditions ([`crate::solver::shoot`]).
+    MultipleShooting,
+    /// SQP with BFGS ([`crate::solver::sqp`]).
+    Sqp,
+    /// The active-set QP inside an SQP step.
+    SqpSubproblem,
+    /// SQP from every screened starting configuration.
+    StartConfiguration,
+    /// Cross-entropy search over GPU rollouts for RRODM seeds.
+    GpuSeeding,
+    /// RRODM's default solve over every guess and fallback.
+    Rrodm,
+    /// RRODM's escape from a saddle.
+    SaddleEscape,
+}
+
+impl std::fmt::Display for Solver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Solver::MultipleShooting => "multiple-shooting Newton",
+            Solver::Sqp => "SQP",
+            Solver::SqpSubproblem => "SQP active-set QP",
+            Solver::StartConfiguration => "SQP (starting configuration)",
+            Solver::GpuSeeding => "GPU seeding (cross-entropy over rollouts)",
+            Solver::Rrodm => "RRODM (every guess)",
+            Solver::SaddleEscape => "saddle escape",
+        })
+    }
+}
+
+/// Why a solver stopped short of its tolerance ([`Error::NotConverged`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Stop {
+    /// It ran out of iterations.
+    IterationLimit,
+    /// No damped step (line search) lowered its merit function.
+    Stalled,
+    /// Its Newton matrix (or QP system) is singular.
+    SingularMatrix,
+    /// Its starting point cannot be evaluated, or every trial diverged.
+    Diverged,
+    /// None of its candidates (guesses, starts, directions) succeeded.
+    NoCandidate,
+}
+
+impl std::fmt::Display for Stop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Stop::IterationLimit => "iteration limit",
+            Stop::Stalled => "stalled: no damped step reduces the residual",
+            Stop::SingularMatrix => "singular Newton matrix",
+            Stop::Diverged => "the guess diverges",
+            Stop::NoCandidate => "every attempt failed",
+        })
+    }
+}
+
 /// Result with the library's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
@@ -172,9 +237,14 @@ impl Error {
     /// failed); any other error unchanged.
     pub fn with_context(self, extra: impl std::fmt::Display) -> Self {
         match self {
-            Error::NotConverged { solver, iterations, residual, tolerance, context } => {
-                Error::NotConverged { solver, iterations, residual, tolerance, context: format!("{context}{extra}") }
-            }
+            Error::NotConverged { solver, why, iterations, residual, tolerance, context } => Error::NotConverged {
+                solver,
+                why,
+                iterations,
+                residual,
+                tolerance,
+                context: format!("{context}{extra}"),
+            },
             other => other,
         }
     }

@@ -13,6 +13,8 @@ _Array = npt.NDArray[np.float64]
 class SolverError(RuntimeError):
     """A solver that did not converge."""
 
+    solver: str
+    reason: Literal["IterationLimit", "Stalled", "SingularMatrix", "Diverged", "NoCandidate"]
     residual: float
     tolerance: float
     iterations: int

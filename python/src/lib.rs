@@ -20,7 +20,7 @@ pyo3::create_exception!(
     dexplore,
     SolverError,
     PyRuntimeError,
-    "A solver that did not converge: `residual` and `iterations` say how far it came."
+    "A solver that did not converge: `solver` names it, `reason` says why it stopped (IterationLimit, Stalled, SingularMatrix, Diverged, NoCandidate), `residual` and `iterations` how far it came."
 );
 
 /// The library's error as a Python exception: [`SolverError`] for a solver that did not
@@ -29,9 +29,11 @@ pyo3::create_exception!(
 fn py_err(e: dexplore::Error) -> PyErr {
     let message = e.to_string();
     match e {
-        dexplore::Error::NotConverged { residual, iterations, tolerance, .. } => Python::attach(|py| {
+        dexplore::Error::NotConverged { solver, why, residual, iterations, tolerance, .. } => Python::attach(|py| {
             let err = SolverError::new_err(message);
             let v = err.value(py);
+            let _ = v.setattr("solver", solver.to_string());
+            let _ = v.setattr("reason", format!("{why:?}"));
             for (k, x) in [("residual", residual), ("tolerance", tolerance)] {
                 let _ = v.setattr(k, x);
             }

@@ -189,6 +189,8 @@ def test_solver_error_carries_the_residual():
     assert isinstance(e.value, RuntimeError)
     assert e.value.residual > e.value.tolerance > 0
     assert e.value.iterations == 2
+    # Every attempt of the default solve failed (each at Newton's limit of 2 iterations).
+    assert (e.value.solver, e.value.reason) == ("RRODM (every guess)", "NoCandidate")
 
 
 def read_csv(path):

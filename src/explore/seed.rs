@@ -6,7 +6,7 @@
 //! batch evaluator, and the best few are polished by the per-sample SQP.
 
 use crate::batch::{Evaluator, Outputs};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Solver, Stop};
 use crate::explore::map::{planar3r_ik, planar3r_lengths};
 use crate::measures::Measure;
 use crate::resolve::rrokm::{RrokmOptions, solve_sample};
@@ -116,11 +116,12 @@ pub fn best_start(
         .min_by(|a, b| wrap(&a.0).partial_cmp(&wrap(&b.0)).unwrap_or(std::cmp::Ordering::Equal))
     else {
         return Err(Error::NotConverged {
-            solver: "SQP (starting configuration)".into(),
+            solver: Solver::StartConfiguration,
+            why: Stop::NoCandidate,
             iterations: 0,
             residual: f64::NAN,
             tolerance: opts.sqp.optimality_tol,
-            context: format!(" for all {} candidates", picked.len()),
+            context: format!(" ({} candidates)", picked.len()),
         });
     };
     let value = if measure.maximized() { -f } else { f };
@@ -245,7 +246,8 @@ pub fn rrodm_seeds(
         pool.sort_by(|a, b| a.0.total_cmp(&b.0));
         if pool.is_empty() {
             return Err(Error::NotConverged {
-                solver: "GPU seeding (cross-entropy over rollouts)".into(),
+                solver: Solver::GpuSeeding,
+                why: Stop::Diverged,
                 context: format!(
                     "every one of the {} rollouts diverged (non-finite P); solve without --gpu-seeds",
                     batch.len() / k.max(1)

@@ -6,7 +6,7 @@
 
 use super::banded::{BandLu, BandMatrix};
 use super::ode::{Rhs, Segment, rk4};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Solver, Stop};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -168,7 +168,8 @@ pub fn shoot(
     // A guess whose integration fails (e.g. a motion that blows up to NaN, where the mass
     // matrix is no longer positive definite) is a solver failure from that guess, said as such.
     let mut ev = evaluate(rhs, bc, times, &s, opts.substeps, true, false).map_err(|e| Error::NotConverged {
-        solver: "multiple-shooting Newton".into(),
+        solver: Solver::MultipleShooting,
+        why: Stop::Diverged,
         iterations: 0,
         residual: f64::INFINITY,
         tolerance: opts.tolerance,
@@ -176,19 +177,20 @@ pub fn shoot(
     })?;
     let mut report =
         ShootingReport { iterations: 0, residuals: vec![ev.scaled], damping: Vec::new(), matrices: 0, seconds: 0.0 };
-    let fail = |report: &ShootingReport, why: &str| Error::NotConverged {
-        solver: "multiple-shooting Newton".into(),
+    let fail = |report: &ShootingReport, why: Stop| Error::NotConverged {
+        solver: Solver::MultipleShooting,
+        why,
         iterations: report.iterations,
         residual: *report.residuals.last().unwrap_or(&f64::NAN),
         tolerance: opts.tolerance,
         context: format!(
-            " ({why}; residuals {}; damping {})",
+            " (residuals {}; damping {})",
             history(&report.residuals.iter().map(|r| format!("{r:.1e}")).collect::<Vec<_>>()),
             history(&report.damping.iter().map(|a| format!("{a:.2e}")).collect::<Vec<_>>())
         ),
     };
     if !ev.scaled.is_finite() {
-        return Err(fail(&report, "the initial guess blows up"));
+        return Err(fail(&report, Stop::Diverged));
     }
     // The factored Newton matrix and whether it was built at the current nodes (else it is kept
     // from an earlier iterate: a simplified-Newton step).
@@ -196,13 +198,13 @@ pub fn shoot(
     let mut last: Option<BandLu> = None;
     while ev.scaled > opts.tolerance {
         if report.iterations >= opts.max_iterations {
-            return Err(fail(&report, "iteration limit"));
+            return Err(fail(&report, Stop::IterationLimit));
         }
         if matrix.is_none() {
             if ev.segments.iter().any(|g| g.sensitivity.is_none()) {
                 ev = evaluate(rhs, bc, times, &s, opts.substeps, true, false)?;
             }
-            let lu = newton_matrix(&ev, n, k).factor().map_err(|_| fail(&report, "singular Newton matrix"))?;
+            let lu = newton_matrix(&ev, n, k).factor().map_err(|_| fail(&report, Stop::SingularMatrix))?;
             report.matrices += 1;
             matrix = Some((lu, true));
         }
@@ -248,7 +250,7 @@ pub fn shoot(
                 continue;
             }
             report.seconds = start.elapsed().as_secs_f64();
-            return Err(fail(&report, "stalled: no damped step reduces the residual"));
+            return Err(fail(&report, Stop::Stalled));
         };
         s = trial;
         ev = e;
@@ -429,6 +431,49 @@ mod tests {
         }
         fn terminal(&self, zf: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
             Ok((DVector::from_vec(vec![zf[1]]), DMatrix::from_row_slice(1, 2, &[0.0, 1.0])))
+        }
+    }
+
+    /// z' = 0 with z₀(t₀) = 1 and z₀(t_f) = 1: z₁ is any constant, so the Newton matrix has a
+    /// kernel (z₁ the same at every node) and is exactly singular.
+    struct Constant;
+    impl Rhs for Constant {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn f(&self, _t: f64, _z: &DVector<f64>) -> Result<DVector<f64>> {
+            Ok(DVector::zeros(2))
+        }
+        fn f_jac(&self, _t: f64, _z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+            Ok((DVector::zeros(2), DMatrix::zeros(2, 2)))
+        }
+    }
+    struct BothEnds;
+    impl Boundary for BothEnds {
+        fn initial(&self, z0: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+            Ok((DVector::from_vec(vec![z0[0] - 1.0]), DMatrix::from_row_slice(1, 2, &[1.0, 0.0])))
+        }
+        fn terminal(&self, zf: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+            Ok((DVector::from_vec(vec![zf[0] - 1.0]), DMatrix::from_row_slice(1, 2, &[1.0, 0.0])))
+        }
+    }
+
+    #[test]
+    fn a_failure_says_why_newton_stopped() {
+        let times: Vec<f64> = (0..=4).map(|i| i as f64 / 4.0).collect();
+        let zero = || vec![DVector::zeros(2); 5];
+        // No iterations allowed: the limit, at the guess's residual |y(0) − 1| / (1 + 0) = 1.
+        let o = ShootingOptions { max_iterations: 0, ..Default::default() };
+        match shoot(&Hyper, &Bc, &times, zero(), &o) {
+            Err(Error::NotConverged { solver, why, iterations, residual, .. }) => {
+                assert_eq!((solver, why, iterations), (Solver::MultipleShooting, Stop::IterationLimit, 0));
+                assert_eq!(residual, 1.0);
+            }
+            other => panic!("{other:?}"),
+        }
+        match shoot(&Constant, &BothEnds, &times, zero(), &ShootingOptions::default()) {
+            Err(Error::NotConverged { why, .. }) => assert_eq!(why, Stop::SingularMatrix),
+            other => panic!("{other:?}"),
         }
     }
 

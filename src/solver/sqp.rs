@@ -2,7 +2,7 @@
 //! line search (with second-order correction), for min f(x) s.t. c(x) = 0, lo ≤ x ≤ hi — the
 //! method of MATLAB's `constr` that the thesis used for RROKM (§3.2.2).
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Solver, Stop};
 use nalgebra::{DMatrix, DVector};
 
 /// Objective and constraints at a point, with derivatives.
@@ -168,7 +168,8 @@ fn qp(
         }
     }
     Err(Error::NotConverged {
-        solver: "SQP active-set QP".into(),
+        solver: Solver::SqpSubproblem,
+        why: Stop::IterationLimit,
         iterations: 3 * n + 5,
         residual: f64::NAN,
         tolerance: 0.0,
@@ -262,11 +263,12 @@ pub fn sqp(
         }
         if !accepted {
             return Err(Error::NotConverged {
-                solver: "SQP".into(),
+                solver: Solver::Sqp,
+                why: Stop::Stalled,
                 iterations: it,
                 residual: opt.max(feas),
                 tolerance: opts.optimality_tol,
-                context: " (line search failed)".into(),
+                context: " (line search)".into(),
             });
         }
         let p_new = nlp.point(&x_new)?;
@@ -291,7 +293,8 @@ pub fn sqp(
         p = p_new;
     }
     Err(Error::NotConverged {
-        solver: "SQP".into(),
+        solver: Solver::Sqp,
+        why: Stop::IterationLimit,
         iterations: opts.max_iterations,
         residual: last.0.max(last.1),
         tolerance: opts.optimality_tol,

@@ -5,7 +5,7 @@ use super::continuation::tracking_continuation;
 use super::grid::{adapted_grid, grid_times};
 use super::guess::{descent_guess, guess_from_motion, kinematic_guess, kinematic_motion, refine_descent};
 use super::{Guess, RrodmOptions, RrodmProblem, RrodmRun, SeedKind, Weights};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Solver, Stop};
 use crate::resolve::direct::{self, Descent, DescentOptions, descend, torque_nodes};
 use crate::robot::Robot;
 use crate::solver::{ShootingOptions, ShootingSolution, shoot};
@@ -94,12 +94,13 @@ pub fn rrodm_with(
         None if seeds.fallback => solve_coarse(&problem, opts)?,
         None => {
             return Err(Error::NotConverged {
-                solver: "multiple-shooting Newton".into(),
+                solver: Solver::MultipleShooting,
+                why: Stop::NoCandidate,
                 iterations: 0,
                 residual: f64::NAN,
                 tolerance: opts.shooting.tolerance,
                 context: format!(
-                    " from any of {} guesses: {}",
+                    " ({} guesses: {})",
                     tried.len(),
                     tried.iter().map(|(l, o)| format!("{l}: {o}")).collect::<Vec<_>>().join("; ")
                 ),
@@ -384,7 +385,8 @@ fn solve_coarse(problem: &RrodmProblem, opts: &RrodmOptions) -> Result<RrodmRun>
             Ok(run)
         }
         None => Err(Error::NotConverged {
-            solver: "RRODM (every guess)".into(),
+            solver: Solver::Rrodm,
+            why: Stop::NoCandidate,
             iterations: opts.shooting.max_iterations,
             residual: closest,
             tolerance: opts.shooting.tolerance,

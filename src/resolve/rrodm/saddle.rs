@@ -4,7 +4,7 @@
 use super::chain::{Candidate, newton_from_descent, shoot_either};
 use super::grid::grid_times;
 use super::{RrodmOptions, RrodmProblem, RrodmRun};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Solver, Stop};
 use crate::resolve::direct::{descend, nodes};
 use crate::solver::{CurvatureDirection, ShootingOptions};
 
@@ -82,7 +82,8 @@ pub fn escape_saddle(
     }
     let Some(mut best) = best else {
         return Err(Error::NotConverged {
-            solver: "saddle escape".into(),
+            solver: Solver::SaddleEscape,
+            why: Stop::NoCandidate,
             iterations: 0,
             residual: f64::NAN,
             tolerance: opts.shooting.tolerance,
