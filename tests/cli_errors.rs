@@ -384,9 +384,13 @@ fn rrodm_writes_the_spec_outputs() {
     for col in ["t", "q_1", "x_1", "xdes_2", "m1", "m4", "qdot_1", "qdot_3", "tau_1", "tau_3", "dci", "cond_m"] {
         assert!(header.contains(&col), "missing column {col}");
     }
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert!(summary["residual"].as_f64().unwrap() <= 1e-9);
+    // summary.json reads back into its type, and that writes the same file again.
+    let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    let summary: dexplore::commands::RrodmSummary = serde_json::from_str(&text).unwrap();
+    assert_eq!(serde_json::to_value(&summary).unwrap(), serde_json::from_str::<serde_json::Value>(&text).unwrap());
+    assert!(summary.residual.unwrap() <= 1e-10, "{:?}", summary.residual);
+    assert_eq!(summary.iterations, summary.residuals.len() - 1);
+    assert_eq!(summary.samples, csv.lines().count() - 1);
     for png in ["configurations.png", "tracking_error.png", "torques.png", "dci.png", "cond_m.png", "perturbation.png"]
     {
         assert!(out.join(png).exists(), "{png}");

@@ -18,10 +18,10 @@ pub use motion::{
 };
 pub use reproduce::{Experiment, reproduce};
 pub use rrodm::{
-    RrodmResult, acceleration_perturbation, continue_from, describe_certificate, rrodm_command, rrodm_options,
-    solve_rrodm, solve_rrodm_with, write_rrodm,
+    Attempt, GridSummary, Refinement, RrodmResult, RrodmSummary, Step, acceleration_perturbation, continue_from,
+    describe_certificate, rrodm_command, rrodm_options, solve_rrodm, solve_rrodm_with, write_rrodm,
 };
-pub use study::{StudyOutcome, StudyProblem, seeding_study, study_problems};
+pub use study::{SeedingSummary, StudyOutcome, StudyProblem, seeding_study, study_problems};
 pub use sweep::{FRONT, SweepConfig, SweepIdentity, SweepPlan, SweepSummary, check_sweep, merge, read_rows, sweep};
 
 use crate::robot::{Robot, builtin, builtin_names};

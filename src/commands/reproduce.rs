@@ -1158,36 +1158,43 @@ fn sweep_section(ctx: &Context) -> Result<String> {
     Ok(s)
 }
 
-/// The committed seeding study (`dexplore seeding-study`, ~40 min: too long for this run).
+/// The committed seeding study (`dexplore seeding-study`, ~40 min: too long for this run), read
+/// from the source tree whatever the working directory.
 fn seeding_summary(s: &mut String) {
-    let path = Path::new("studies/seeding/summary.json");
-    let Some(v) = std::fs::read_to_string(path).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-    else {
-        writeln!(s, "\n### Seeding benefit\n\nNo `{}` here: run `dexplore seeding-study`.", path.display()).ok();
-        return;
+    let name = "studies/seeding/summary.json";
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(name);
+    let read = std::fs::read_to_string(&path)
+        .map_err(|e| e.to_string())
+        .and_then(|t| serde_json::from_str::<super::SeedingSummary>(&t).map_err(|e| format!("unreadable ({e})")));
+    let v = match read {
+        Ok(v) => v,
+        Err(why) => {
+            writeln!(s, "\n### Seeding benefit\n\nNo usable `{name}` here ({why}): run `dexplore seeding-study`.").ok();
+            return;
+        }
     };
-    let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    let or_dash = |x: Option<f64>, digits: usize| x.map_or("–".to_string(), |x| format!("{x:.digits$}"));
     writeln!(
         s,
         "\n### Seeding benefit (`studies/seeding`, from `dexplore seeding-study`, not re-run here; its default guess predates the direct method)\n\n\
          {} REDIESTRO RRODM problems (lines from home to home + d, d uniform in a 0.3 m ball, fixed by seed {}, \
          kept where RROKM follows them), each solved from the default guess and from GPU seeds (scorer: {}).\n\n\
          | guess | converged | median seconds | median Newton iterations |\n|---|---|---|---|\n\
-         | default (RROKM guess, then continuation in Q, then in S; the same from the pseudoinverse guess where that fails) | {:.0}% | {:.2} | {} |\n\
-         | GPU seeds, then continuation in S from the best, then the default chain | {:.0}% | {:.2} | {} |\n\n\
+         | default (RROKM guess, then continuation in Q, then in S; the same from the pseudoinverse guess where that fails) | {:.0}% | {} | {} |\n\
+         | GPU seeds, then continuation in S from the best, then the default chain | {:.0}% | {} | {} |\n\n\
          Where both converged ({}), the seeded solution has the lower P in {} problems and the default in {}.",
-        v["problems"],
-        v["seed"],
-        v["scorer"].as_str().unwrap_or("?"),
-        100.0 * f("default_convergence_rate"),
-        f("default_median_seconds"),
-        v["default_median_iterations"],
-        100.0 * f("seeded_convergence_rate"),
-        f("seeded_median_seconds"),
-        v["seeded_median_iterations"],
-        v["both_converged"],
-        v["seeded_lower_p"],
-        v["default_lower_p"],
+        v.problems,
+        v.seed,
+        v.scorer,
+        100.0 * v.default_convergence_rate,
+        or_dash(v.default_median_seconds, 2),
+        or_dash(v.default_median_iterations, 1),
+        100.0 * v.seeded_convergence_rate,
+        or_dash(v.seeded_median_seconds, 2),
+        or_dash(v.seeded_median_iterations, 1),
+        v.both_converged,
+        v.seeded_lower_p,
+        v.default_lower_p,
     )
     .ok();
 }

@@ -10,7 +10,6 @@ use crate::resolve::rrodm::{RrodmMetrics, RrodmOptions, RrodmProblem, RrodmRun, 
 use crate::resolve::task::{coordinates, desired_coordinates};
 use crate::robot::Task;
 use crate::scenario::{Method, Scenario};
-use serde_json::json;
 use std::path::Path;
 
 /// A solved RRODM scenario.
@@ -346,60 +345,184 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<()> {
         ],
         true,
     )?;
-    let rep = &r.run.solution.report;
-    let summary = json!({
-        "scenario": s.name,
-        "robot": robot.name,
-        "method": "rrodm",
-        "weights": r.options.weights,
-        "segments": r.run.times.len() - 1,
-        "substeps": r.run.substeps,
-        "grid": r.run.grid.map(|g| json!({
-            "segments": g.segments,
-            "substeps": g.substeps,
-            "growth_rate": g.growth_rate,
-            "spectral_radius": g.spectral_radius,
-            "refine_substeps": g.refine_substeps,
-            "rule": format!(
-                "segments with (max Re λ)·h ≤ {} and RK4 steps with |λ|·h ≤ {} (refined to {}) for the eigenvalues λ of ∂f/∂z along the direct method's motion, never coarser than the scenario's {} × {}",
-                crate::resolve::rrodm::MAX_SEGMENT_GROWTH_EXPONENT,
-                crate::resolve::rrodm::MAX_STEP_EXPONENT,
-                crate::resolve::rrodm::MAX_REFINE_STEP_EXPONENT,
-                r.options.segments,
-                r.options.shooting.substeps
-            ),
-        })),
-        "seed": r.options.seed,
-        "initial_guess": r.run.guess,
-        "guesses_tried": r.run.tried.iter().map(|(l, o)| json!({"guess": l, "outcome": o})).collect::<Vec<_>>(),
-        "gpu_seeding": r.seeding,
-        "iterations": rep.iterations,
-        "iterations_total": r.run.total_iterations,
-        "residuals": rep.residuals,
-        "damping": rep.damping,
-        "continuation": r.run.continuation.iter().map(|(c, it)| json!({"step": c, "iterations": it})).collect::<Vec<_>>(),
-        "needed_continuation": !r.run.continuation.is_empty(),
-        "refinement": r.run.refinement.map(|(k, it, change)| json!({
-            "substeps": k,
-            "iterations": it,
-            "newton_matrices": rep.matrices,
-            "method": "chord: the coarse grid's Newton matrix, factored once, with the fine integrator's residual (Newton with fine sensitivities where it does not contract)",
-            "largest_node_change": change,
-        })),
-        "certificate": r.certificate.describe(),
-        "certificate_substeps": r.run.substeps,
-        "certificate_detail": r.certificate,
-        "second_variation": r.curvature.as_ref().map(|d| d.second_variation),
-        "seconds_total": r.seconds_total,
-        "seconds_newton": rep.seconds,
-        "seconds_seed": r.run.seed_seconds,
-        "seconds_certificate": r.run.certificate_seconds,
-        "residual": rep.residuals.last(),
-        "metrics": r.metrics,
-        "q0": r.q0,
-        "samples": r.samples.len(),
-    });
-    write_json(&dir.join("summary.json"), &summary)
+    write_json(&dir.join("summary.json"), &RrodmSummary::of(s, r))
+}
+
+/// One guess an RRODM solve tried, and how it ended.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Attempt {
+    /// The guess.
+    pub guess: String,
+    /// Its outcome ("converged in … Newton iterations, P = …", "failed: …").
+    pub outcome: String,
+}
+
+/// One continuation step: its weights and its Newton iterations.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Step {
+    /// The step ("Q × 0.01", "0.500 of the way", "target").
+    pub step: String,
+    /// Newton iterations.
+    pub iterations: usize,
+}
+
+/// The multiple-shooting grid of a run ([`Grid`](crate::resolve::rrodm::Grid)) and the rule
+/// that chose it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GridSummary {
+    /// The grid.
+    #[serde(flatten)]
+    pub grid: crate::resolve::rrodm::Grid,
+    /// The rule, in words with its constants.
+    pub rule: String,
+}
+
+/// The refinement of a run.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Refinement {
+    /// RK4 steps per segment.
+    pub substeps: usize,
+    /// Its iterations.
+    pub iterations: usize,
+    /// Newton matrices factored in the last solve.
+    pub newton_matrices: usize,
+    /// How it iterates.
+    pub method: String,
+    /// The largest change of any node value.
+    pub largest_node_change: f64,
+}
+
+/// `summary.json` of an RRODM run, written from this type.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RrodmSummary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Robot name.
+    pub robot: String,
+    /// "rrodm".
+    pub method: String,
+    /// The weights solved for.
+    pub weights: crate::resolve::rrodm::Weights,
+    /// Shooting segments.
+    pub segments: usize,
+    /// RK4 steps per segment of the solve (before refinement).
+    pub substeps: usize,
+    /// The grid chosen along the direct method's motion, where it ran.
+    pub grid: Option<GridSummary>,
+    /// The kinematic motion of the default guess.
+    pub seed: crate::resolve::rrodm::SeedKind,
+    /// The guess the solution came from.
+    pub initial_guess: String,
+    /// Every guess tried, in order.
+    pub guesses_tried: Vec<Attempt>,
+    /// The GPU rollout screening, where it ran.
+    pub gpu_seeding: Option<crate::explore::seed::RrodmSeedReport>,
+    /// Newton iterations of the last solve.
+    pub iterations: usize,
+    /// Newton iterations over every step.
+    pub iterations_total: usize,
+    /// Scaled residual after each iteration of the last solve.
+    pub residuals: Vec<f64>,
+    /// Damping factor of each iteration.
+    pub damping: Vec<f64>,
+    /// Continuation steps (empty: none).
+    pub continuation: Vec<Step>,
+    /// Whether any were needed.
+    pub needed_continuation: bool,
+    /// The refinement, where it ran.
+    pub refinement: Option<Refinement>,
+    /// The certificate in words.
+    pub certificate: String,
+    /// RK4 steps per segment of the Jacobi test.
+    pub certificate_substeps: usize,
+    /// The certificate.
+    pub certificate_detail: crate::solver::Certificate,
+    /// δ²P along the direction of negative curvature, at a conjugate point.
+    pub second_variation: Option<f64>,
+    /// The whole wall time of the command's solve (s).
+    pub seconds_total: f64,
+    /// Newton (s).
+    pub seconds_newton: f64,
+    /// Guesses, every failed attempt included (s).
+    pub seconds_seed: f64,
+    /// The certificate (s).
+    pub seconds_certificate: f64,
+    /// The final scaled residual.
+    pub residual: Option<f64>,
+    /// Figures of merit.
+    pub metrics: RrodmMetrics,
+    /// q(t₀).
+    pub q0: Vec<f64>,
+    /// Trajectory samples.
+    pub samples: usize,
+}
+
+impl RrodmSummary {
+    /// The summary of `r`, solved on `s`.
+    pub fn of(s: &Scenario, r: &RrodmResult) -> Self {
+        let rep = &r.run.solution.report;
+        Self {
+            scenario: s.name.clone(),
+            robot: s.robot.name.clone(),
+            method: "rrodm".into(),
+            weights: r.options.weights.clone(),
+            segments: r.run.times.len() - 1,
+            substeps: r.run.substeps,
+            grid: r.run.grid.map(|grid| GridSummary {
+                grid,
+                rule: format!(
+                    "segments with (max Re λ)·h ≤ {} and RK4 steps with |λ|·h ≤ {} (refined to {}) for the eigenvalues λ \
+                     of ∂f/∂z along the direct method's motion, never coarser than the scenario's {} × {}",
+                    crate::resolve::rrodm::MAX_SEGMENT_GROWTH_EXPONENT,
+                    crate::resolve::rrodm::MAX_STEP_EXPONENT,
+                    crate::resolve::rrodm::MAX_REFINE_STEP_EXPONENT,
+                    r.options.segments,
+                    r.options.shooting.substeps
+                ),
+            }),
+            seed: r.options.seed,
+            initial_guess: r.run.guess.clone(),
+            guesses_tried: r
+                .run
+                .tried
+                .iter()
+                .map(|(l, o)| Attempt { guess: l.clone(), outcome: o.clone() })
+                .collect(),
+            gpu_seeding: r.seeding.clone(),
+            iterations: rep.iterations,
+            iterations_total: r.run.total_iterations,
+            residuals: rep.residuals.clone(),
+            damping: rep.damping.clone(),
+            continuation: r
+                .run
+                .continuation
+                .iter()
+                .map(|(c, it)| Step { step: c.clone(), iterations: *it })
+                .collect(),
+            needed_continuation: !r.run.continuation.is_empty(),
+            refinement: r.run.refinement.map(|(k, it, change)| Refinement {
+                substeps: k,
+                iterations: it,
+                newton_matrices: rep.matrices,
+                method: "chord: the coarse grid's Newton matrix, factored once, with the fine integrator's residual \
+                         (Newton with fine sensitivities where it does not contract)"
+                    .into(),
+                largest_node_change: change,
+            }),
+            certificate: r.certificate.describe(),
+            certificate_substeps: r.run.substeps,
+            certificate_detail: r.certificate,
+            second_variation: r.curvature.as_ref().map(|d| d.second_variation),
+            seconds_total: r.seconds_total,
+            seconds_newton: rep.seconds,
+            seconds_seed: r.run.seed_seconds,
+            seconds_certificate: r.run.certificate_seconds,
+            residual: rep.residuals.last().copied(),
+            metrics: r.metrics.clone(),
+            q0: r.q0.clone(),
+            samples: r.samples.len(),
+        }
+    }
 }
 
 /// `dexplore rrodm`: solves and writes, atomically; the solve it wrote.

@@ -12,7 +12,6 @@ use crate::scenario::{Initial, Scenario, builtin_scenario};
 use crate::trajectory::TaskPath;
 use crate::util::SplitMix64;
 use nalgebra::Vector3;
-use serde_json::json;
 use std::time::Instant;
 
 /// One problem of the study.
@@ -75,8 +74,38 @@ pub struct StudyOutcome {
     pub objective: f64,
 }
 
+/// The study's `summary.json`, written from this type (medians are `None` where no problem
+/// converged).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SeedingSummary {
+    /// Problems solved.
+    pub problems: usize,
+    /// The seed that drew them.
+    pub seed: u64,
+    /// What scored the rollouts.
+    pub scorer: String,
+    /// Fraction converged from the default guess.
+    pub default_convergence_rate: f64,
+    /// Fraction converged from GPU seeds.
+    pub seeded_convergence_rate: f64,
+    /// Median seconds, default guess.
+    pub default_median_seconds: Option<f64>,
+    /// Median seconds, GPU seeds.
+    pub seeded_median_seconds: Option<f64>,
+    /// Median Newton iterations of the converged, default guess.
+    pub default_median_iterations: Option<f64>,
+    /// Median Newton iterations of the converged, GPU seeds.
+    pub seeded_median_iterations: Option<f64>,
+    /// Problems where both converged.
+    pub both_converged: usize,
+    /// Of those, where the seeded P is lower (by more than 1e-6).
+    pub seeded_lower_p: usize,
+    /// Of those, where the default P is lower.
+    pub default_lower_p: usize,
+}
+
 /// Runs the study into `out`: problems.csv, results.csv, summary.json, solve_times.png.
-pub fn seeding_study(count: usize, seed: u64, scorer: &dyn RolloutScorer, out: &Output) -> Result<serde_json::Value> {
+pub fn seeding_study(count: usize, seed: u64, scorer: &dyn RolloutScorer, out: &Output) -> Result<SeedingSummary> {
     let dir = StagedDir::new(out, "seeding-study")?;
     let problems = study_problems(count, seed)?;
     let mut pcsv = CsvWriter::create(&dir.path().join("problems.csv"), &["id", "x", "y", "z"].map(String::from))?;
@@ -120,21 +149,12 @@ pub fn seeding_study(count: usize, seed: u64, scorer: &dyn RolloutScorer, out: &
         // continuation in S from the best one, then the default guess's chain.
         let t = Instant::now();
         let so = RrodmSeedOptions { reference: Some(o.seed), ..Default::default() };
-        let seeded = (|| -> Result<(usize, f64)> {
-            let Initial::Given(q0) = &s.initial else { unreachable!() };
-            let (g, _) = crate::explore::seed::rrodm_seeds(&s.robot, &s.path, q0, &o.weights, o.segments, scorer, &so)?;
-            let qd0 = vec![0.0; q0.len()];
-            let seeds = crate::resolve::rrodm::Seeds { guesses: &g, ..crate::resolve::rrodm::Seeds::NONE };
-            let run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &o, &seeds)?;
-            let problem = crate::resolve::rrodm::RrodmProblem::new(&s.robot, &s.path, o.weights.clone(), q0, &qd0);
-            let pval = problem.metrics(&problem.samples(&run.solution.trajectory)?).objective;
-            Ok((run.total_iterations, pval))
-        })();
+        let seeded = super::solve_rrodm_with(&s, o.clone(), &ev as &dyn Evaluator, Some((scorer, &so)), &[]);
         let ss = StudyOutcome {
             converged: seeded.is_ok(),
             seconds: t.elapsed().as_secs_f64(),
-            iterations: seeded.as_ref().map_or(0, |r| r.0),
-            objective: seeded.as_ref().map_or(f64::NAN, |r| r.1),
+            iterations: seeded.as_ref().map_or(0, |r| r.run.total_iterations),
+            objective: seeded.as_ref().map_or(f64::NAN, |r| r.metrics.objective),
         };
         csv.row(&[
             p.id as f64,
@@ -152,27 +172,34 @@ pub fn seeding_study(count: usize, seed: u64, scorer: &dyn RolloutScorer, out: &
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let median = |mut v: Vec<f64>| -> f64 {
+    let median = |mut v: Vec<f64>| -> Option<f64> {
         v.sort_by(f64::total_cmp);
-        if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+        v.get(v.len() / 2).copied()
     };
     let rate = |f: &dyn Fn(&(StudyOutcome, StudyOutcome)) -> bool| {
         rows.iter().filter(|r| f(r)).count() as f64 / rows.len() as f64
     };
-    let summary = json!({
-        "problems": problems.len(),
-        "seed": seed,
-        "scorer": scorer.describe(),
-        "default_convergence_rate": rate(&|r| r.0.converged),
-        "seeded_convergence_rate": rate(&|r| r.1.converged),
-        "default_median_seconds": median(rows.iter().map(|r| r.0.seconds).collect()),
-        "seeded_median_seconds": median(rows.iter().map(|r| r.1.seconds).collect()),
-        "default_median_iterations": median(rows.iter().filter(|r| r.0.converged).map(|r| r.0.iterations as f64).collect()),
-        "seeded_median_iterations": median(rows.iter().filter(|r| r.1.converged).map(|r| r.1.iterations as f64).collect()),
-        "both_converged": rows.iter().filter(|r| r.0.converged && r.1.converged).count(),
-        "seeded_lower_p": rows.iter().filter(|r| r.0.converged && r.1.converged && r.1.objective < r.0.objective - 1e-6).count(),
-        "default_lower_p": rows.iter().filter(|r| r.0.converged && r.1.converged && r.0.objective < r.1.objective - 1e-6).count(),
-    });
+    let both = |f: &dyn Fn(&(StudyOutcome, StudyOutcome)) -> bool| {
+        rows.iter().filter(|r| r.0.converged && r.1.converged && f(r)).count()
+    };
+    let summary = SeedingSummary {
+        problems: problems.len(),
+        seed,
+        scorer: scorer.describe(),
+        default_convergence_rate: rate(&|r| r.0.converged),
+        seeded_convergence_rate: rate(&|r| r.1.converged),
+        default_median_seconds: median(rows.iter().map(|r| r.0.seconds).collect()),
+        seeded_median_seconds: median(rows.iter().map(|r| r.1.seconds).collect()),
+        default_median_iterations: median(
+            rows.iter().filter(|r| r.0.converged).map(|r| r.0.iterations as f64).collect(),
+        ),
+        seeded_median_iterations: median(
+            rows.iter().filter(|r| r.1.converged).map(|r| r.1.iterations as f64).collect(),
+        ),
+        both_converged: both(&|_| true),
+        seeded_lower_p: both(&|r| r.1.objective < r.0.objective - 1e-6),
+        default_lower_p: both(&|r| r.0.objective < r.1.objective - 1e-6),
+    };
     write_json(&dir.path().join("summary.json"), &summary)?;
     let pts: Vec<(f64, f64, f64)> = rows
         .iter()
@@ -192,4 +219,18 @@ pub fn seeding_study(count: usize, seed: u64, scorer: &dyn RolloutScorer, out: &
     )?;
     dir.commit()?;
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SeedingSummary;
+
+    #[test]
+    fn the_committed_study_reads_back_into_its_type_and_writes_the_same_file() {
+        let text =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/studies/seeding/summary.json")).unwrap();
+        let s: SeedingSummary = serde_json::from_str(&text).unwrap();
+        assert_eq!(serde_json::to_value(&s).unwrap(), serde_json::from_str::<serde_json::Value>(&text).unwrap());
+        assert!(s.both_converged <= s.problems && s.seeded_lower_p + s.default_lower_p <= s.both_converged);
+    }
 }

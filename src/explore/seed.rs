@@ -184,7 +184,7 @@ impl Default for RrodmSeedOptions {
 }
 
 /// What the rollout screening did.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RrodmSeedReport {
     /// Candidates scored over all rounds.
     pub scored: usize,

@@ -16,7 +16,7 @@ use crate::error::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 
 /// The outcome of the Jacobi test of the second variation ([`conjugate_point_test`]).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Certificate {
     /// No conjugate point on [t₀, t_f]: with H_uu ≻ 0 a strict (weak) local minimum.

@@ -7,7 +7,7 @@ use crate::solver::Rhs;
 use nalgebra::DVector;
 
 /// The multiple-shooting grid chosen by [`adapted_grid`].
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Grid {
     /// Segments.
     pub segments: usize,

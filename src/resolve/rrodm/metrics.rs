@@ -36,7 +36,7 @@ pub struct RrodmSample {
 }
 
 /// Figures of merit of an RRODM motion (the objectives of the weight sweep).
-#[derive(Clone, Debug, Default, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RrodmMetrics {
     /// P = φ + ∫L dt.
     pub objective: f64,

@@ -38,7 +38,7 @@ use crate::solver::{Certificate, ShootingReport, ShootingSolution};
 use nalgebra::DVector;
 
 /// The kinematic motion the default initial guess is built on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SeedKind {
     /// The pseudoinverse from q₀ along the path (drift-corrected).

@@ -28,7 +28,7 @@ use nalgebra::{DMatrix, DVector};
 use num_dual::{Dual64, HyperDual64};
 
 /// The weighting matrices of (4.25)–(4.30), all diagonal.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Weights {
     /// Q: n(n+1)/2 entries (DCI).
     pub q: Vec<f64>,
