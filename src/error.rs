@@ -173,7 +173,7 @@ pub enum Error {
 pub enum Solver {
     /// Newton on the multiple-shooting conditions ([`crate::solver::shoot`]).
     MultipleShooting,
-    /// SQP with BFGS ([`crate::solver::sqp`]).
+    /// SQP with BFGS ([`sqp`](fn@crate::solver::sqp)).
     Sqp,
     /// The active-set QP inside an SQP step.
     SqpSubproblem,

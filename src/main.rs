@@ -284,7 +284,7 @@ impl BatchArgs {
     }
 
     /// The rollout scorer for `--backend`, said on stderr.
-    fn scorer(&self) -> Result<Box<dyn dexplore::explore::rollout::RolloutScorer>> {
+    fn scorer(&self) -> Result<Box<dyn dexplore::batch::rollout::RolloutScorer>> {
         let (scorer, why) = dexplore::batch::rollout_scorer(self.backend()?)?;
         eprintln!("rollouts: {why}");
         Ok(scorer)

@@ -4,7 +4,7 @@
 mod common;
 
 use common::gpu::gpu;
-use dexplore::explore::rollout::{CpuRollouts, RolloutProblem, RolloutScorer};
+use dexplore::batch::rollout::{CpuRollouts, RolloutProblem, RolloutScorer};
 use dexplore::resolve::rrodm::Weights;
 use dexplore::scenario::{Initial, Method, builtin_scenario};
 use dexplore::util::SplitMix64;
@@ -84,7 +84,7 @@ fn gpu_rollouts_agree_with_the_cpu_twin() {
         assert!(finite > 200 && worst < 3e-4, "{name}: worst {worst}");
         assert!(worst_part < 3e-4, "{name}: worst part {worst_part}");
         // The ranking the seeding uses: the CPU's best is among the GPU's best few.
-        let best = |s: &[dexplore::explore::rollout::RolloutScore]| {
+        let best = |s: &[dexplore::batch::rollout::RolloutScore]| {
             (0..s.len()).min_by(|&i, &j| s[i].objective.total_cmp(&s[j].objective)).unwrap()
         };
         let ib = best(&a);

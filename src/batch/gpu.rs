@@ -534,7 +534,7 @@ fn build_pipeline(
 }
 
 /// The rollout setup buffer (see `rollout.wgsl`).
-fn pack_rollout(p: &crate::explore::rollout::RolloutProblem) -> Vec<f64> {
+fn pack_rollout(p: &super::rollout::RolloutProblem) -> Vec<f64> {
     let w = &p.weights;
     let has_ref = p.reference.len() == p.targets.len();
     let mut v = vec![p.h, p.feedback, p.robot.length_scale(), if has_ref { p.reference_gain } else { 0.0 }];
@@ -559,17 +559,17 @@ fn pack_rollout(p: &crate::explore::rollout::RolloutProblem) -> Vec<f64> {
     v
 }
 
-impl crate::explore::rollout::RolloutScorer for GpuEvaluator {
+impl super::rollout::RolloutScorer for GpuEvaluator {
     fn describe(&self) -> String {
         format!("gpu: {}, f32", self.adapter)
     }
 
     fn score(
         &self,
-        problem: &crate::explore::rollout::RolloutProblem,
+        problem: &super::rollout::RolloutProblem,
         coefs: &[f64],
-    ) -> Result<Vec<crate::explore::rollout::RolloutScore>> {
-        use crate::explore::rollout::RolloutScore;
+    ) -> Result<Vec<super::rollout::RolloutScore>> {
+        use super::rollout::RolloutScore;
         let k = problem.coefficients();
         if coefs.is_empty() || !coefs.len().is_multiple_of(k) {
             return Err(Error::Dimension {

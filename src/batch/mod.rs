@@ -4,11 +4,15 @@
 //! reference code (kinematics, dynamics, measures) at 1e-12; the
 //! GPU backend ([`GpuEvaluator`]) runs `shaders/measures.wgsl` through wgpu in f32 (or f64 where the
 //! adapter has `SHADER_F64` and the caller asks). Both return the same [`Eval`] records.
+//!
+//! Beside them, [`rollout`]: candidate motions for seeding RRODM scored on the same two backends
+//! (the f64 CPU twin and the GPU kernel `shaders/rollout.wgsl`), behind one trait.
 
 mod cpu;
 mod gpu;
 mod kernel;
 mod lanes;
+pub mod rollout;
 
 pub(crate) use cpu::check_batch;
 pub use cpu::{CpuEvaluator, ReferenceEvaluator, kernel_work, reference};
@@ -93,10 +97,10 @@ impl Backend {
 
 /// The rollout scorer for a backend (the GPU kernel, or the CPU twin), and why it is that one
 /// (for the caller to show).
-pub fn rollout_scorer(backend: Backend) -> Result<(Box<dyn crate::explore::rollout::RolloutScorer>, String)> {
+pub fn rollout_scorer(backend: Backend) -> Result<(Box<dyn rollout::RolloutScorer>, String)> {
     let cpu = || {
-        let c = crate::explore::rollout::CpuRollouts;
-        Box::new(c) as Box<dyn crate::explore::rollout::RolloutScorer>
+        let c = rollout::CpuRollouts;
+        Box::new(c) as Box<dyn rollout::RolloutScorer>
     };
     match backend {
         Backend::Cpu => Ok((cpu(), "on the CPU twin (requested)".into())),

@@ -209,7 +209,7 @@ pub fn write_map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, dir: &Path)
                 &format!("{}: best {} over the self-motion", robot.name, m.name()),
                 "x (m)",
                 "y (m)",
-                &ws.grid(*m),
+                &plot_grid(ws, *m),
                 m.label(),
                 m.log_scale(),
             )?;
@@ -218,7 +218,7 @@ pub fn write_map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, dir: &Path)
                 &format!("{}: {} over (q2, q3), any q1", robot.name, m.name()),
                 "q2 (rad)",
                 "q3 (rad)",
-                &jm.grid(*m),
+                &plot_grid(jm, *m),
                 m.label(),
                 m.log_scale(),
             )?;
@@ -410,4 +410,17 @@ pub fn map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, out: &Output) -> 
     let s = write_map(robot, ev, cfg, dir.path())?;
     dir.commit()?;
     Ok(s)
+}
+
+/// The heat-map grid of one measure of a map.
+fn plot_grid(map: &crate::explore::map::Map2, m: MapMeasure) -> crate::report::plot::Grid2 {
+    crate::report::plot::Grid2 {
+        x0: map.x0,
+        dx: map.dx,
+        nx: map.nx,
+        y0: map.y0,
+        dy: map.dy,
+        ny: map.ny,
+        values: map.of(m).to_vec(),
+    }
 }

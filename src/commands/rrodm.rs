@@ -67,7 +67,7 @@ pub fn solve_rrodm_with(
     s: &Scenario,
     options: RrodmOptions,
     ev: &dyn Evaluator,
-    seeding: Option<(&dyn crate::explore::rollout::RolloutScorer, &crate::explore::seed::RrodmSeedOptions)>,
+    seeding: Option<(&dyn crate::batch::rollout::RolloutScorer, &crate::explore::seed::RrodmSeedOptions)>,
     guesses: &[(String, Vec<nalgebra::DVector<f64>>)],
 ) -> Result<RrodmResult> {
     let start = std::time::Instant::now();
@@ -530,7 +530,7 @@ pub fn rrodm_command(
     s: &Scenario,
     q_scale: Option<f64>,
     ev: &dyn Evaluator,
-    seeding: Option<&dyn crate::explore::rollout::RolloutScorer>,
+    seeding: Option<&dyn crate::batch::rollout::RolloutScorer>,
     out: &Output,
 ) -> Result<RrodmResult> {
     let options = rrodm_options(s, q_scale)?;

@@ -1,9 +1,9 @@
 //! `dexplore seeding-study`: the benefit of GPU seeds for RRODM, measured on a fixed set of
 //! REDIESTRO problems (lines from home to home + d, d uniform in a 0.3 m ball, orientation fixed).
 
+use crate::batch::rollout::RolloutScorer;
 use crate::batch::{CpuEvaluator, Evaluator};
 use crate::error::Result;
-use crate::explore::rollout::RolloutScorer;
 use crate::explore::seed::RrodmSeedOptions;
 use crate::kinematics::forward;
 use crate::report::plot::scatter;

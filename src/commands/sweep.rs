@@ -1,8 +1,8 @@
 //! `dexplore sweep` and `dexplore merge`: the weight grid, streamed to `points.csv`, resumable,
 //! shardable; the Pareto front in `pareto.csv` with plots and a JSON summary.
 
+use crate::batch::rollout::RolloutScorer;
 use crate::error::{Error, Result};
-use crate::explore::rollout::RolloutScorer;
 use crate::explore::seed::RrodmSeedOptions;
 use crate::explore::sweep::{Grid, pareto_front, shard_plan};
 use crate::report::plot::scatter;

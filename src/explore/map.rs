@@ -219,19 +219,6 @@ impl Map2 {
     pub fn of(&self, m: MapMeasure) -> &[f64] {
         &self.values[MapMeasure::ALL.iter().position(|x| *x == m).expect("measure")]
     }
-
-    /// The plot grid of one measure.
-    pub fn grid(&self, m: MapMeasure) -> crate::report::plot::Grid2 {
-        crate::report::plot::Grid2 {
-            x0: self.x0,
-            dx: self.dx,
-            nx: self.nx,
-            y0: self.y0,
-            dy: self.dy,
-            ny: self.ny,
-            values: self.of(m).to_vec(),
-        }
-    }
 }
 
 /// The result of [`planar_map`].

@@ -1,6 +1,6 @@
-//! Exploration built on the batch evaluator: workspace dexterity maps, seeding, weight sweeps.
+//! Exploration built on the batch evaluator and its rollout scorer: workspace dexterity maps,
+//! seeding, weight sweeps.
 
 pub mod map;
-pub mod rollout;
 pub mod seed;
 pub mod sweep;

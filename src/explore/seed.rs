@@ -199,7 +199,7 @@ pub struct RrodmSeedReport {
 }
 
 /// RRODM initial guesses from GPU rollouts: candidate motions from q₀ are screened by their
-/// RRODM score P̃ (see [`crate::explore::rollout`]), and the `keep` best become node guesses
+/// RRODM score P̃ (see [`crate::batch::rollout`]), and the `keep` best become node guesses
 /// (state from the f64 twin's motion, costates as in [`crate::resolve::rrodm::guess_from_motion`]).
 pub fn rrodm_seeds(
     robot: &Robot,
@@ -207,10 +207,10 @@ pub fn rrodm_seeds(
     q0: &[f64],
     weights: &crate::resolve::rrodm::Weights,
     segments: usize,
-    scorer: &dyn crate::explore::rollout::RolloutScorer,
+    scorer: &dyn crate::batch::rollout::RolloutScorer,
     opts: &RrodmSeedOptions,
 ) -> Result<(Vec<crate::resolve::rrodm::Guess>, RrodmSeedReport)> {
-    use crate::explore::rollout::RolloutProblem;
+    use crate::batch::rollout::RolloutProblem;
     let t = std::time::Instant::now();
     let steps = segments * opts.steps_per_segment;
     let mut problem = RolloutProblem::new(robot, path, weights, q0, steps, opts.basis)?;

@@ -1,0 +1,89 @@
+//! Workspace dexterity maps of both robots.
+
+use super::Context;
+use crate::commands::{MapConfig, write_map};
+use crate::error::Result;
+use crate::robot::{planar3, rediestro};
+use std::fmt::Write as _;
+
+pub(super) fn section(ctx: &Context) -> Result<String> {
+    let ev = ctx.evaluator()?;
+    let mut s = String::new();
+    let p3 = planar3();
+    let cfg = MapConfig::default();
+    let d = ctx.dir.file("maps/planar3/x")?.parent().expect("dir").to_path_buf();
+    let sp = write_map(&p3, ev, &cfg, &d)?;
+    let r7 = rediestro();
+    let d = ctx.dir.file("maps/rediestro/x")?.parent().expect("dir").to_path_buf();
+    let sr = write_map(&r7, ev, &MapConfig { polish: true, ..cfg.clone() }, &d)?;
+    writeln!(
+        s,
+        "Backend: {}. Files: `maps/planar3/` and `maps/rediestro/` (`map.csv`, `summary.json`, PNGs; \
+         `map.vtk` for ParaView).\n",
+        ev.describe()
+    )
+    .ok();
+    writeln!(
+        s,
+        "**planar3**: best value over the self-motion (φ sampled every 0.5°, both elbows, closed-form IK) on a \
+         0.01 m grid: {} cells from {} configurations in {:.1} s. The thesis's isotropic optimum (M3 = 1, \
+         cond J = 1) is reachable wherever the best cond(J) is 1 in the map:\n",
+        sp.cells, sp.configurations, sp.seconds
+    )
+    .ok();
+    // The radii at which the best cond(J) is (numerically) 1.
+    let text = std::fs::read_to_string(d.parent().expect("maps").join("planar3/map.csv"))
+        .map_err(|e| crate::Error::io("map.csv", e))?;
+    let (mut rmin, mut rmax) = (f64::INFINITY, 0.0f64);
+    for line in text.lines().skip(1) {
+        let f: Vec<f64> = line.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect();
+        if f[3] < 1.05 {
+            let r = (f[0] * f[0] + f[1] * f[1]).sqrt();
+            rmin = rmin.min(r);
+            rmax = rmax.max(r);
+        }
+    }
+    writeln!(s, "- best cond(J) ≤ 1.05 (M3 ≥ 0.9988) for {rmin:.2} m ≤ r ≤ {rmax:.2} m from the base.\n").ok();
+    s +=
+        "| best M3 over the self-motion | cond(J) over (q2, q3) | best cond(M) over the self-motion |\n|---|---|---|\n";
+    s += "| ![](maps/planar3/map_m3.png) | ![](maps/planar3/joint_map_cond_j.png) | ![](maps/planar3/map_cond_m.png) |\n\n";
+    let crate::commands::MapDetails::Voxel { max_distance_m: max_distance, home_voxel, polish: Some(polish), .. } =
+        &sr.details
+    else {
+        return Err(crate::Error::invalid("reproduce", "the REDIESTRO map is not a polished voxel map"));
+    };
+    let report = &polish.report;
+    let before = polish.home_voxel_before.as_ref().and_then(|h| h.voxel);
+    let after = home_voxel.as_ref().and_then(|h| h.voxel);
+    writeln!(
+        s,
+        "**rediestro**: {} configurations (Halton over [−π, π]⁷) binned into {} reachable 5 cm voxels, sampled and polished in {:.1} s; \
+         largest reach sampled {:.4} m (Table 5.1: 1.488 m). The voxel of the home point holds {} samples; \
+         its best sample has cond(J) = {:.3} (M3 = {:.4}). `--polish` (SQP ascent of M3 over the configurations \
+         whose point stays in the voxel, from every voxel's best sample, then {} passes spreading each improved \
+         optimum to the neighbours it beats, {} SQP solves in all) improved best M3 in {} of {} voxels (median \
+         gain {:.1}%; {} voxels' final best came from a neighbour's start; {} first-pass solves did not converge) \
+         and brought the home voxel to cond(J) = {:.4} (M3 = {:.5}); no voxel got worse, by construction and as \
+         `tests/maps.rs` checks (which also samples around polished optima and finds nothing better).\n",
+        sr.configurations,
+        sr.cells,
+        sr.seconds,
+        max_distance,
+        before.map_or(0, |v| v.count),
+        before.map_or(f64::NAN, |v| v.best_cond_j),
+        before.map_or(f64::NAN, |v| v.best_m3),
+        report.passes.saturating_sub(1),
+        report.solves,
+        report.improved,
+        report.voxels,
+        100.0 * report.median_gain,
+        report.from_neighbour,
+        report.failed,
+        after.map_or(f64::NAN, |v| v.best_cond_j),
+        after.map_or(f64::NAN, |v| v.best_m3),
+    )
+    .ok();
+    s += "| best M3, x–z plane through the base | best cond(J), layer of the home point | best cond(M), x–z plane |\n|---|---|---|\n";
+    s += "| ![](maps/rediestro/slice_base_m3.png) | ![](maps/rediestro/slice_z_cond_j.png) | ![](maps/rediestro/slice_base_cond_m.png) |\n";
+    Ok(s)
+}

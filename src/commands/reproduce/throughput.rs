@@ -1,0 +1,76 @@
+//! Batch evaluation throughput (`dexplore bench`) and the Python binding's.
+
+use super::{Context, bench_file};
+use crate::commands::{bench, bench_table};
+use crate::error::Result;
+use crate::report::write_json;
+use std::fmt::Write as _;
+
+pub(super) fn section(ctx: &Context) -> Result<String> {
+    let rows = bench(1 << 17, 2.0)?;
+    write_json(&ctx.dir.file("bench/bench.json")?, &rows)?;
+    let mut s = String::from(
+        "`dexplore bench` in this run (`bench/bench.json`); the same figures as `cargo bench --bench batch`.\n\n",
+    );
+    s += &bench_table(&rows);
+    s += "\nFLOP/config counts additions, multiplications, divisions and square roots (a fused multiply–add as 2) \
+          of the algorithm each row ran: for the SIMD kernel (`cpu1`, `cpu`) from the Jacobi sweeps and rotations \
+          it counted on this batch (`batch::Work`; the vector sine and cosine not counted); for the reference \
+          and the GPU kernel, whose algorithm is the cyclic Jacobi with the two-sided update, with 5 sweeps \
+          assumed for the singular values and 5 for the eigenvalues of M. The CPU peak assumes two FMA units \
+          per core at the vector width of the CPU's widest ISA. lavapipe runs on the same cores as the CPU \
+          path; on the fallback adapter the fraction of peak is taken against the f32 peak of those cores.\n";
+    s += &python_bench();
+    Ok(s)
+}
+
+/// The last run of `benches/python_measures.py` (the JSON it writes).
+#[derive(serde::Deserialize)]
+struct PythonBench {
+    date: String,
+    machine: String,
+    configurations: usize,
+    python_seconds: f64,
+    rust_seconds: f64,
+    python_over_rust: f64,
+    python_us_per_config: f64,
+    pinocchio_us_per_config: Option<f64>,
+    pinocchio_configurations: Option<usize>,
+    pinocchio_version: Option<String>,
+}
+
+/// Batch measures through Python against the Rust API and Pinocchio (issue 15), read from
+/// `benches/python_measures.json` (not re-run here: it needs the Python package).
+fn python_bench() -> String {
+    let path = bench_file("python_measures.json");
+    let Some(b) = std::fs::read_to_string(&path).ok().and_then(|t| serde_json::from_str::<PythonBench>(&t).ok()) else {
+        return "\n**Through Python**: no `benches/python_measures.json`: run `python benches/python_measures.py`.\n"
+            .into();
+    };
+    let mut s = format!(
+        "\n**Through Python** (`benches/python_measures.json`, written by `benches/python_measures.py` on {}, {}; \
+         not re-run here). The full measure set with every matrix (position, rotation, both Jacobians, singular \
+         values, M1–M4, M, cond(M), DCI, g) of {} REDIESTRO configurations on one thread, median of interleaved \
+         runs: `Robot.measures` (numpy in and out) {:.3} s, the Rust API (`commands::measures_batch`, timed inside \
+         Rust on the same batch) {:.3} s: Python / Rust = {:.3} ({} the issue's 1.10). That is {:.2} µs per \
+         configuration",
+        b.date,
+        b.machine,
+        b.configurations,
+        b.python_seconds,
+        b.rust_seconds,
+        b.python_over_rust,
+        if b.python_over_rust <= 1.10 { "within" } else { "above" },
+        b.python_us_per_config,
+    );
+    match (b.pinocchio_us_per_config, b.pinocchio_configurations, b.pinocchio_version) {
+        (Some(us), Some(k), Some(v)) => writeln!(
+            s,
+            "; Pinocchio {v}'s per-configuration loop from Python (forward kinematics, frame Jacobian, CRBA and \
+             gravity only, none of the measures) takes {us:.2} µs per configuration over {k} of them."
+        ),
+        _ => writeln!(s, " (Pinocchio was not installed for that run)."),
+    }
+    .ok();
+    s
+}
