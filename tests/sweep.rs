@@ -212,6 +212,12 @@ fn the_pareto_front_holds_exactly_the_non_dominated_certified_points() {
     };
     let all = parse("points.csv");
     let front: BTreeSet<String> = parse("pareto.csv").into_iter().map(|r| r.0).collect();
+    // Both files read back into the library's row type, and that writes them again to the byte.
+    for file in ["points.csv", "pareto.csv"] {
+        let (head, points) = dexplore::commands::read_points(&d.join(file)).unwrap();
+        let again = head.join(",") + "\n" + &points.iter().map(|p| p.line()).collect::<String>();
+        assert_eq!(again, std::fs::read_to_string(d.join(file)).unwrap(), "{file}");
+    }
     assert!(!front.is_empty());
     for (id, o) in &all {
         let dominated =

@@ -766,10 +766,11 @@ fn sweep(
         None
     };
     let summary = py.detach(|| dexplore::commands::sweep(&cfg, scorer.as_deref(), &out)).map_err(py_err)?;
-    let (head, table) = dexplore::commands::read_rows(&out.join("points.csv")).map_err(py_err)?;
+    let (head, table) = dexplore::commands::read_points(&out.join("points.csv")).map_err(py_err)?;
+    let fields: Vec<Vec<String>> = table.iter().map(|p| p.fields()).collect();
     let points = PyDict::new(py);
-    for h in &head {
-        let text: Vec<&str> = table.iter().map(|r| r.get(h).map_or("", String::as_str)).collect();
+    for (j, h) in head.iter().enumerate() {
+        let text: Vec<&str> = fields.iter().map(|f| f[j].as_str()).collect();
         let numbers: Option<Vec<f64>> =
             text.iter().map(|x| if x.is_empty() { Some(f64::NAN) } else { x.parse().ok() }).collect();
         match numbers {

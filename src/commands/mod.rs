@@ -22,7 +22,9 @@ pub use rrodm::{
     describe_certificate, rrodm_command, rrodm_options, solve_rrodm, solve_rrodm_with, write_rrodm,
 };
 pub use study::{SeedingSummary, StudyOutcome, StudyProblem, seeding_study, study_problems};
-pub use sweep::{FRONT, SweepConfig, SweepIdentity, SweepPlan, SweepSummary, check_sweep, merge, read_rows, sweep};
+pub use sweep::{
+    FRONT, SweepConfig, SweepIdentity, SweepPlan, SweepPoint, SweepSummary, check_sweep, merge, read_points, sweep,
+};
 
 use crate::robot::{Robot, builtin, builtin_names};
 

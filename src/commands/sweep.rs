@@ -56,63 +56,156 @@ pub struct SweepIdentity {
 fn header(grid: &Grid) -> Vec<String> {
     let mut h: Vec<String> = ["w_q", "w_r", "w_s", "w_w1", "w_w2"].map(String::from).to_vec();
     h.extend(grid.dims.iter().filter(|d| d.entry.is_some()).map(|d| d.column()));
-    h.extend(
-        [
-            "converged",
-            "iterations",
-            "seconds",
-            "track_rms",
-            "final_error",
-            "torque_sq",
-            "dci_int",
-            "cond_m_mean",
-            "cond_m_max",
-            "id",
-            "objective",
-            "guess",
-            "certificate",
-        ]
-        .map(String::from),
-    );
+    h.extend(COLUMNS.map(String::from));
     h
 }
 
-/// A CSV row as a map from column name to text.
-pub type Row = BTreeMap<String, String>;
+/// One row of `points.csv` (and `pareto.csv`): a grid point's weights and what its solve gave,
+/// read and written by this type only.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepPoint {
+    /// The point's id in the grid.
+    pub id: usize,
+    /// Multipliers of the whole Q, R, S, W₁, W₂.
+    pub multipliers: [f64; 5],
+    /// Multipliers of single entries, in the grid's column order (`w_r3`, …).
+    pub entries: Vec<f64>,
+    /// Whether RRODM converged.
+    pub converged: bool,
+    /// Newton iterations (0 where it did not converge).
+    pub iterations: usize,
+    /// Wall time of the point's solve, every attempt included (s).
+    pub seconds: f64,
+    /// The motion's figures of merit (NaN where it did not converge).
+    pub track_rms: f64,
+    /// ‖e(t_f)‖ (m).
+    pub final_error: f64,
+    /// ∫τᵀτ dt.
+    pub torque_sq: f64,
+    /// ∫μ dt with Q = I.
+    pub dci_int: f64,
+    /// Mean cond(M).
+    pub cond_m_mean: f64,
+    /// Max cond(M).
+    pub cond_m_max: f64,
+    /// P with the point's weights.
+    pub objective: f64,
+    /// The guess the solution came from ("none" where it did not converge).
+    pub guess: String,
+    /// The certificate in words ("local minimum", "conjugate point at …"; "none").
+    pub certificate: String,
+}
 
-/// Reads the complete rows of a points.csv (a line without its newline is dropped: it was cut
-/// by a kill), as maps from column to text.
-pub fn read_rows(path: &Path) -> Result<(Vec<String>, Vec<Row>)> {
+/// The `certificate` of a row whose second variation has no conjugate point.
+const CERTIFIED: &str = "local minimum";
+
+/// The fixed columns after the multipliers.
+const COLUMNS: [&str; 13] = [
+    "converged",
+    "iterations",
+    "seconds",
+    "track_rms",
+    "final_error",
+    "torque_sq",
+    "dci_int",
+    "cond_m_mean",
+    "cond_m_max",
+    "id",
+    "objective",
+    "guess",
+    "certificate",
+];
+
+impl SweepPoint {
+    /// A certified local minimum: the points the front is made of (a saddle of the necessary
+    /// conditions is not an optimal trade-off, whatever its objectives).
+    pub fn certified(&self) -> bool {
+        self.converged && self.certificate == CERTIFIED
+    }
+
+    /// The [`FRONT`] objectives of a certified minimum; NaN for any other point.
+    pub fn objectives(&self) -> [f64; 3] {
+        if self.certified() { [self.track_rms, self.torque_sq, self.cond_m_mean] } else { [f64::NAN; 3] }
+    }
+
+    /// The row's fields as written, in the order of the file's header.
+    pub fn fields(&self) -> Vec<String> {
+        let mut f: Vec<String> = self.multipliers.iter().chain(&self.entries).map(|x| fmt_number(*x)).collect();
+        f.extend([self.converged.to_string(), self.iterations.to_string(), fmt_number(self.seconds)]);
+        f.extend(
+            [self.track_rms, self.final_error, self.torque_sq, self.dci_int, self.cond_m_mean, self.cond_m_max]
+                .iter()
+                .map(|x| fmt_number(*x)),
+        );
+        f.extend([self.id.to_string(), fmt_number(self.objective), self.guess.clone(), self.certificate.clone()]);
+        f
+    }
+
+    /// The row as written, with its newline.
+    pub fn line(&self) -> String {
+        self.fields().join(",") + "\n"
+    }
+
+    /// A row of a file whose header is `head`; the error names the line and the column.
+    fn parse(head: &[String], line: &str, at: &str) -> Result<Self> {
+        let fields: Vec<&str> = line.split(',').collect();
+        let bad = |what: String| Error::invalid(at.to_string(), what);
+        if fields.len() != head.len() || head.len() < 5 + COLUMNS.len() {
+            return Err(bad(format!("{} fields for {} columns", fields.len(), head.len())));
+        }
+        let entries = head.len() - 5 - COLUMNS.len();
+        let num = |i: usize| -> Result<f64> {
+            fields[i].parse().map_err(|_| bad(format!("column {} is `{}`, not a number", head[i], fields[i])))
+        };
+        let int = |i: usize| -> Result<usize> {
+            fields[i].parse().map_err(|_| bad(format!("column {} is `{}`, not a count", head[i], fields[i])))
+        };
+        let c = 5 + entries;
+        let converged = match fields[c] {
+            "true" => true,
+            "false" => false,
+            x => return Err(bad(format!("column converged is `{x}`"))),
+        };
+        Ok(Self {
+            multipliers: [num(0)?, num(1)?, num(2)?, num(3)?, num(4)?],
+            entries: (5..c).map(num).collect::<Result<_>>()?,
+            converged,
+            iterations: int(c + 1)?,
+            seconds: num(c + 2)?,
+            track_rms: num(c + 3)?,
+            final_error: num(c + 4)?,
+            torque_sq: num(c + 5)?,
+            dci_int: num(c + 6)?,
+            cond_m_mean: num(c + 7)?,
+            cond_m_max: num(c + 8)?,
+            id: int(c + 9)?,
+            objective: num(c + 10)?,
+            guess: fields[c + 11].to_string(),
+            certificate: fields[c + 12].to_string(),
+        })
+    }
+}
+
+/// Reads the complete rows of a points.csv or pareto.csv (a line without its newline is dropped:
+/// it was cut by a kill): the header and the points.
+pub fn read_points(path: &Path) -> Result<(Vec<String>, Vec<SweepPoint>)> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let mut lines: Vec<&str> = text.split_inclusive('\n').filter(|l| l.ends_with('\n')).map(|l| l.trim_end()).collect();
     if lines.is_empty() {
         return Err(Error::invalid(path.display().to_string(), "no header"));
     }
     let head: Vec<String> = lines.remove(0).split(',').map(String::from).collect();
-    let rows = lines
+    let points = lines
         .into_iter()
-        .filter(|l| !l.is_empty())
-        .map(|l| head.iter().cloned().zip(l.split(',').map(String::from)).collect())
-        .collect();
-    Ok((head, rows))
+        .enumerate()
+        .filter(|(_, l)| !l.is_empty())
+        .map(|(i, l)| SweepPoint::parse(&head, l, &format!("{} line {}", path.display(), i + 2)))
+        .collect::<Result<_>>()?;
+    Ok((head, points))
 }
 
-/// The `certificate` of a row whose second variation has no conjugate point.
-const CERTIFIED: &str = "local minimum";
-
-fn objectives(rows: &[BTreeMap<String, String>]) -> Vec<Vec<f64>> {
-    rows.iter()
-        .map(|r| {
-            // The front holds certified minima only (a saddle of the necessary conditions is not
-            // an optimal trade-off, whatever its objectives).
-            if r.get("converged").map(String::as_str) != Some("true")
-                || r.get("certificate").map(String::as_str) != Some(CERTIFIED)
-            {
-                return vec![f64::NAN; 3];
-            }
-            FRONT.iter().map(|k| r.get(*k).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)).collect()
-        })
-        .collect()
+fn objectives(rows: &[SweepPoint]) -> Vec<Vec<f64>> {
+    rows.iter().map(|r| r.objectives().to_vec()).collect()
 }
 
 /// A sweep's (or a merge's) `summary.json`.
@@ -144,12 +237,12 @@ pub struct SweepSummary {
 
 /// Writes pareto.csv, the front's plots and summary.json for a folder's points.csv.
 fn finish(dir: &Path, grid: &Grid, identity: &SweepIdentity, elapsed: f64) -> Result<SweepSummary> {
-    let (head, rows) = read_rows(&dir.join("points.csv"))?;
+    let (head, rows) = read_points(&dir.join("points.csv"))?;
     let objs = objectives(&rows);
     let front = pareto_front(&objs);
     let mut text = head.join(",") + "\n";
     for &i in &front {
-        text += &(head.iter().map(|k| rows[i][k].clone()).collect::<Vec<_>>().join(",") + "\n");
+        text += &rows[i].line();
     }
     write_text(&dir.join("pareto.csv"), &text)?;
     // The thesis's own weights: every multiplier 1.
@@ -157,7 +250,7 @@ fn finish(dir: &Path, grid: &Grid, identity: &SweepIdentity, elapsed: f64) -> Re
         let (w, e) = grid.multipliers(p);
         w.iter().all(|x| (x - 1.0).abs() < 1e-12) && e.iter().all(|x| (x.2 - 1.0).abs() < 1e-12)
     });
-    let thesis_row = thesis.and_then(|id| rows.iter().position(|r| r["id"] == id.to_string()));
+    let thesis_row = thesis.and_then(|id| rows.iter().position(|r| r.id == id));
     let labels = ["tracking RMS (m)", "∫τᵀτ dt (N²·m²·s)", "mean cond(M)"];
     for (a, b, c) in [(0, 1, 2), (0, 2, 1), (1, 2, 0)] {
         let pts: Vec<(f64, f64, f64)> = front.iter().map(|&i| (objs[i][a], objs[i][b], objs[i][c])).collect();
@@ -177,15 +270,11 @@ fn finish(dir: &Path, grid: &Grid, identity: &SweepIdentity, elapsed: f64) -> Re
             (true, true),
         )?;
     }
-    let converged = rows.iter().filter(|r| r.get("converged").map(String::as_str) == Some("true")).count();
+    let converged = rows.iter().filter(|r| r.converged).count();
     let certified = objs.iter().filter(|o| o[0].is_finite()).count();
     // A merged (or resumed) sweep has no wall clock of its own: report the points' summed solve
     // time.
-    let elapsed = if elapsed > 0.0 {
-        elapsed
-    } else {
-        rows.iter().filter_map(|r| r.get("seconds").and_then(|v| v.parse::<f64>().ok())).sum()
-    };
+    let elapsed = if elapsed > 0.0 { elapsed } else { rows.iter().map(|r| r.seconds).filter(|s| s.is_finite()).sum() };
     let thesis_on_front = thesis_row.map(|i| front.contains(&i));
     let summary = SweepSummary {
         sweep: identity.clone(),
@@ -351,14 +440,12 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
     // Completed rows (after a kill: drop a cut last line).
     let mut done: HashMap<usize, bool> = HashMap::new();
     if points.exists() {
-        let (h, rows) = read_rows(&points)?;
+        let (h, rows) = read_points(&points)?;
         if h != head {
             return Err(Error::invalid("--out", "points.csv has another header".to_string()));
         }
         for r in &rows {
-            if let Ok(id) = r["id"].parse() {
-                done.insert(id, r["converged"] == "true");
-            }
+            done.insert(r.id, r.converged);
         }
         let text = std::fs::read_to_string(&points).map_err(|e| Error::io(&points, e))?;
         let keep = text.rfind('\n').map_or(0, |i| i + 1);
@@ -435,49 +522,59 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                 }
                 let seconds = t.elapsed().as_secs_f64();
                 let (whole, entries) = grid.multipliers(p);
-                let mut fields: Vec<String> = whole.iter().map(|x| fmt_number(*x)).collect();
-                fields.extend(entries.iter().map(|e| fmt_number(e.2)));
+                let mut point = SweepPoint {
+                    id: p,
+                    multipliers: [whole[0], whole[1], whole[2], whole[3], whole[4]],
+                    entries: entries.iter().map(|e| e.2).collect(),
+                    converged: false,
+                    iterations: 0,
+                    seconds,
+                    track_rms: f64::NAN,
+                    final_error: f64::NAN,
+                    torque_sq: f64::NAN,
+                    dci_int: f64::NAN,
+                    cond_m_mean: f64::NAN,
+                    cond_m_max: f64::NAN,
+                    objective: f64::NAN,
+                    guess: "none".into(),
+                    certificate: "none".into(),
+                };
                 let mut nodes = None;
-                match &run {
-                    Ok(r) => {
-                        save_nodes(out, p, &r.solution.nodes)?;
-                        // Continue from what a resumed run would read back, so both agree to the bit.
-                        nodes = Some(load_nodes(out, p).unwrap_or_else(|| r.solution.nodes.clone()));
-                        let problem = RrodmProblem::new(&s.robot, &s.path, opts.weights.clone(), q0, &qd0);
-                        let m = problem.metrics(&problem.samples(&r.solution.trajectory)?);
-                        fields.extend(["true".into(), r.total_iterations.to_string(), fmt_number(seconds)]);
-                        fields.extend(
-                            [m.track_rms, m.final_error, m.torque_sq, m.dci_int, m.cond_m_mean, m.cond_m_max]
-                                .iter()
-                                .map(|x| fmt_number(*x)),
-                        );
-                        let certificate = match r.certificate {
-                            Some(c) => c,
-                            None => crate::solver::conjugate_point_test(
-                                &problem,
-                                &problem,
-                                &r.times,
-                                &r.solution.nodes,
-                                r.substeps,
-                            )?,
-                        };
-                        fields.extend([
-                            p.to_string(),
-                            fmt_number(m.objective),
-                            r.guess.replace(',', ";"),
-                            certificate.describe(),
-                        ]);
-                    }
-                    Err(_) => {
-                        fields.extend(["false".into(), "0".into(), fmt_number(seconds)]);
-                        fields.extend(std::iter::repeat_n("nan".to_string(), 6));
-                        fields.extend([p.to_string(), "nan".into(), "none".into(), "none".into()]);
-                    }
+                if let Ok(r) = &run {
+                    save_nodes(out, p, &r.solution.nodes)?;
+                    // Continue from what a resumed run would read back, so both agree to the bit.
+                    nodes = Some(load_nodes(out, p).unwrap_or_else(|| r.solution.nodes.clone()));
+                    let problem = RrodmProblem::new(&s.robot, &s.path, opts.weights.clone(), q0, &qd0);
+                    let m = problem.metrics(&problem.samples(&r.solution.trajectory)?);
+                    let certificate = match r.certificate {
+                        Some(c) => c,
+                        None => crate::solver::conjugate_point_test(
+                            &problem,
+                            &problem,
+                            &r.times,
+                            &r.solution.nodes,
+                            r.substeps,
+                        )?,
+                    };
+                    point = SweepPoint {
+                        converged: true,
+                        iterations: r.total_iterations,
+                        track_rms: m.track_rms,
+                        final_error: m.final_error,
+                        torque_sq: m.torque_sq,
+                        dci_int: m.dci_int,
+                        cond_m_mean: m.cond_m_mean,
+                        cond_m_max: m.cond_m_max,
+                        objective: m.objective,
+                        guess: r.guess.replace(',', ";"),
+                        certificate: certificate.describe(),
+                        ..point
+                    };
                 }
                 if is_owned {
                     // One write per row, then flush: a row is complete or absent.
                     let mut f = file.lock().map_err(|_| Error::invalid("points.csv", "writer poisoned"))?;
-                    f.write_all((fields.join(",") + "\n").as_bytes()).map_err(|e| Error::io(&points, e))?;
+                    f.write_all(point.line().as_bytes()).map_err(|e| Error::io(&points, e))?;
                     f.flush().map_err(|e| Error::io(&points, e))?;
                     f.sync_data().map_err(|e| Error::io(&points, e))?;
                     bar.inc(1);
@@ -504,7 +601,7 @@ pub fn merge(out: &crate::report::Output, shards: &[PathBuf]) -> Result<SweepSum
     }
     let mut identity: Option<SweepIdentity> = None;
     let mut head: Option<Vec<String>> = None;
-    let mut rows: BTreeMap<usize, BTreeMap<String, String>> = BTreeMap::new();
+    let mut rows: BTreeMap<usize, SweepPoint> = BTreeMap::new();
     let mut seen = vec![false; shards.len()];
     for d in shards {
         let text = std::fs::read_to_string(d.join("sweep.json")).map_err(|e| Error::io(d.join("sweep.json"), e))?;
@@ -525,7 +622,7 @@ pub fn merge(out: &crate::report::Output, shards: &[PathBuf]) -> Result<SweepSum
         if let Some(s) = seen.get_mut(id.shard) {
             *s = true;
         }
-        let (h, r) = read_rows(&d.join("points.csv"))?;
+        let (h, r) = read_points(&d.join("points.csv"))?;
         if head.as_ref().is_some_and(|x| *x != h) {
             return Err(Error::invalid("merge", format!("{}: another header", d.display())));
         }
@@ -545,7 +642,7 @@ pub fn merge(out: &crate::report::Output, shards: &[PathBuf]) -> Result<SweepSum
             ));
         }
         for row in r {
-            let pid: usize = row["id"].parse().map_err(|_| Error::invalid("merge", "bad id"))?;
+            let pid = row.id;
             if rows.insert(pid, row).is_some() {
                 return Err(Error::invalid("merge", format!("point {pid} appears in two shards")));
             }
@@ -569,7 +666,7 @@ pub fn merge(out: &crate::report::Output, shards: &[PathBuf]) -> Result<SweepSum
     let dir = crate::report::StagedDir::new(&out, "merge")?;
     let mut text = head.join(",") + "\n";
     for r in rows.values() {
-        text += &(head.iter().map(|k| r[k].clone()).collect::<Vec<_>>().join(",") + "\n");
+        text += &r.line();
     }
     std::fs::write(dir.path().join("points.csv"), text).map_err(|e| Error::io(dir.path(), e))?;
     write_json(&dir.path().join("sweep.json"), &identity)?;

@@ -313,18 +313,18 @@ pub fn shard_plan(grid: &Grid, shard: usize, shards: usize) -> (Vec<usize>, Vec<
     (owned, levels)
 }
 
+/// Whether `a` dominates `b` (all objectives minimized): no worse in any, better in one.
+pub fn dominates(a: &[f64], b: &[f64]) -> bool {
+    a.iter().zip(b).all(|(x, y)| x <= y) && a.iter().zip(b).any(|(x, y)| x < y)
+}
+
 /// The non-dominated rows of `objectives` (all minimized; NaN rows never qualify).
 pub fn pareto_front(objectives: &[Vec<f64>]) -> Vec<usize> {
     let ok = |v: &Vec<f64>| v.iter().all(|x| x.is_finite());
     (0..objectives.len())
         .filter(|&i| ok(&objectives[i]))
         .filter(|&i| {
-            !(0..objectives.len()).any(|j| {
-                j != i
-                    && ok(&objectives[j])
-                    && objectives[j].iter().zip(&objectives[i]).all(|(a, b)| a <= b)
-                    && objectives[j].iter().zip(&objectives[i]).any(|(a, b)| a < b)
-            })
+            !(0..objectives.len()).any(|j| j != i && ok(&objectives[j]) && dominates(&objectives[j], &objectives[i]))
         })
         .collect()
 }

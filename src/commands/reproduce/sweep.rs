@@ -37,32 +37,22 @@ fn run_sweep(
 
 /// Where the thesis's weights (every multiplier 1) sit among a sweep's points.
 fn placement(s: &mut String, d: &Path, summary: &crate::commands::SweepSummary) -> Result<()> {
-    let (_, rows) = crate::commands::read_rows(&d.join("points.csv"))?;
-    let (_, front) = crate::commands::read_rows(&d.join("pareto.csv"))?;
-    let num = |r: &std::collections::BTreeMap<String, String>, k: &str| {
-        r.get(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN)
-    };
+    let (_, rows) = crate::commands::read_points(&d.join("points.csv"))?;
+    let (_, front) = crate::commands::read_points(&d.join("pareto.csv"))?;
     // Certified minima only, as on the front.
-    let ok: Vec<_> = rows
-        .iter()
-        .filter(|r| r["converged"] == "true" && r.get("certificate").map(String::as_str) == Some("local minimum"))
-        .collect();
+    let ok: Vec<_> = rows.iter().filter(|r| r.certified()).collect();
     let Some(id) = summary.thesis_point else {
         writeln!(s, "The grid does not hold the thesis's weights.").ok();
         return Ok(());
     };
-    let Some(t) = ok.iter().find(|r| r["id"] == id.to_string()) else {
+    let Some(t) = ok.iter().find(|r| r.id == id) else {
         writeln!(s, "RRODM gave no certified minimum at the thesis's weights (point {id}).").ok();
         return Ok(());
     };
-    let dominating: Vec<&str> = ok
+    let dominating: Vec<String> = ok
         .iter()
-        .filter(|r| {
-            let le = crate::commands::FRONT.iter().all(|k| num(r, k) <= num(t, k));
-            let lt = crate::commands::FRONT.iter().any(|k| num(r, k) < num(t, k));
-            le && lt
-        })
-        .map(|r| r["id"].as_str())
+        .filter(|r| crate::explore::sweep::dominates(&r.objectives(), &t.objectives()))
+        .map(|r| r.id.to_string())
         .collect();
     if dominating.is_empty() {
         writeln!(
@@ -88,19 +78,19 @@ fn placement(s: &mut String, d: &Path, summary: &crate::commands::SweepSummary) 
     )
     .ok();
     writeln!(s, "|---|---|---|---|---|").ok();
-    for k in crate::commands::FRONT {
-        let v = num(t, k);
-        let rank = 1 + ok.iter().filter(|r| num(r, k) < v).count();
-        let best = front.iter().min_by(|a, b| num(a, k).total_cmp(&num(b, k)));
+    for (i, k) in crate::commands::FRONT.iter().enumerate() {
+        let v = t.objectives()[i];
+        let rank = 1 + ok.iter().filter(|r| r.objectives()[i] < v).count();
+        let best = front.iter().min_by(|a, b| a.objectives()[i].total_cmp(&b.objectives()[i]));
         if let Some(b) = best {
             writeln!(
                 s,
                 "| {k} | {:.4e} | {rank} | {:.4e} | ({}, {}, {}) |",
                 v,
-                num(b, k),
-                fmt_mult(num(b, "w_q")),
-                fmt_mult(num(b, "w_r")),
-                fmt_mult(num(b, "w_s"))
+                b.objectives()[i],
+                fmt_mult(b.multipliers[0]),
+                fmt_mult(b.multipliers[1]),
+                fmt_mult(b.multipliers[2])
             )
             .ok();
         }
