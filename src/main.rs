@@ -393,14 +393,7 @@ fn run(cli: Cli) -> Result<()> {
             if let Some(k) = samples {
                 s = s.with_samples(k)?;
             }
-            let opts = match (&s.method, method) {
-                (_, Some(name)) => dexplore::resolve::local::LocalOptions {
-                    method: dexplore::resolve::local::LocalMethod::by_name(&name)?,
-                    ..Default::default()
-                },
-                (dexplore::scenario::Method::Local(o), None) => o.clone(),
-                _ => bail!("--method is required: the scenario is not a local-method scenario"),
-            };
+            let opts = dexplore::commands::local_options(&s, method.as_deref())?;
             let ev = batch.for_scenario(&s)?;
             let summary = dexplore::commands::local_command(&s, &opts, ev.as_ref(), &output)?;
             eprintln!(
@@ -459,17 +452,11 @@ fn run(cli: Cli) -> Result<()> {
             );
         }
         Command::SeedingStudy { problems, seed, batch, out, force } => {
-            if problems == 0 {
-                bail!("--problems must be at least 1");
-            }
             let scorer = batch.scorer()?;
             let s = dexplore::commands::seeding_study(problems, seed, scorer.as_ref(), &output(&out, force, &[]))?;
             println!("{}", serde_json::to_string_pretty(&s)?);
         }
         Command::Bench { json, configs, seconds } => {
-            if configs == 0 || !(seconds > 0.0) {
-                bail!("--configs and --seconds must be positive");
-            }
             let rows = dexplore::commands::bench(configs, seconds)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&rows)?);

@@ -93,6 +93,12 @@ fn rate(ev: &dyn Evaluator, robot: &Robot, qs: &[f64], seconds: f64) -> Result<f
 /// Runs the benchmark: planar3 and rediestro on one CPU thread (the kernel and the reference),
 /// all threads, and every adapter.
 pub fn bench(count: usize, seconds: f64) -> Result<Vec<BenchRow>> {
+    if count == 0 {
+        return Err(crate::Error::invalid("--configs", "must be at least 1"));
+    }
+    if !(seconds > 0.0 && seconds.is_finite()) {
+        return Err(crate::Error::invalid("--seconds", format!("must be positive, got {seconds}")));
+    }
     let mut rows = Vec::new();
     let threads = rayon::current_num_threads();
     let gpus: Vec<GpuEvaluator> = GpuEvaluator::all(Precision::F32).into_iter().filter_map(|g| g.ok()).collect();

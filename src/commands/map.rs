@@ -70,6 +70,10 @@ pub enum MapDetails {
         joint_cell_rad: f64,
         /// The best value of each measure over the workspace.
         best_over_workspace: std::collections::BTreeMap<&'static str, f64>,
+        /// The least and largest distance from the base of the cells whose best cond(J) is at
+        /// most [`ISOTROPIC_COND_J`]: where the thesis's isotropic optimum is reachable (none
+        /// where no cell is).
+        isotropic_radii_m: Option<[f64; 2]>,
     },
     /// A voxel map.
     Voxel {
@@ -85,6 +89,10 @@ pub enum MapDetails {
         polish: Option<Polish>,
     },
 }
+
+/// The cond(J) up to which a planar map's cell counts as isotropic ([`MapDetails::Planar`]); for
+/// a 2 × n Jacobian M3 = 2c/(1 + c²) at c = cond(J), 0.9988 here.
+pub const ISOTROPIC_COND_J: f64 = 1.05;
 
 /// The voxel that holds the robot's home operation point.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -173,6 +181,8 @@ pub fn write_map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, dir: &Path)
                 .collect::<Vec<_>>(),
         )?;
         let mut cells = 0;
+        let mut isotropic: Option<[f64; 2]> = None;
+        let cond_j = ws.of(MapMeasure::CondJ);
         for j in 0..ws.ny {
             for i in 0..ws.nx {
                 let k = j * ws.nx + i;
@@ -180,7 +190,12 @@ pub fn write_map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, dir: &Path)
                     continue;
                 }
                 cells += 1;
-                let mut row = vec![ws.x0 + i as f64 * ws.dx, ws.y0 + j as f64 * ws.dy];
+                let (x, y) = (ws.x0 + i as f64 * ws.dx, ws.y0 + j as f64 * ws.dy);
+                if cond_j[k] <= ISOTROPIC_COND_J {
+                    let r = x.hypot(y);
+                    isotropic = Some(isotropic.map_or([r, r], |[a, b]| [a.min(r), b.max(r)]));
+                }
+                let mut row = vec![x, y];
                 row.extend(ws.values.iter().map(|v| v[k]));
                 csv.row(&row)?;
             }
@@ -239,6 +254,7 @@ pub fn write_map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, dir: &Path)
                 link_lengths: map.lengths,
                 joint_cell_rad: jm.dx,
                 best_over_workspace: MapMeasure::ALL.iter().map(|m| (m.name(), best(*m))).collect(),
+                isotropic_radii_m: isotropic,
             },
         }
     } else {

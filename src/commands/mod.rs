@@ -10,11 +10,11 @@ mod study;
 mod sweep;
 
 pub use bench::{BenchRow, bench, bench_table, cpu_peak, flops_per_config};
-pub use map::{HomeVoxel, MapConfig, MapDetails, MapSummary, Polish, VoxelBest, map, write_map};
+pub use map::{HomeVoxel, ISOTROPIC_COND_J, MapConfig, MapDetails, MapSummary, Polish, VoxelBest, map, write_map};
 pub use measures::{MeasureBatch, MeasureMatrices, MeasuresReport, measures, measures_batch};
 pub use motion::{
-    Motion, MotionRows, MotionSummary, local_command, motion_rows, perturbation, rrokm_command, run_local, run_rrokm,
-    start_configuration, start_evaluator, write_motion,
+    Motion, MotionRows, MotionSummary, local_command, local_options, motion_rows, perturbation, rrokm_command,
+    run_local, run_rrokm, start_configuration, start_evaluator, write_motion,
 };
 pub use reproduce::{Experiment, reproduce};
 pub use rrodm::{

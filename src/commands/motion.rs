@@ -379,6 +379,18 @@ pub fn rrokm_command(
     Ok(summary)
 }
 
+/// The local method to run on `s`: `method` by name where given, else the scenario's own (an
+/// error where it names none).
+pub fn local_options(s: &Scenario, method: Option<&str>) -> Result<LocalOptions> {
+    match (&s.method, method) {
+        (_, Some(name)) => {
+            Ok(LocalOptions { method: crate::resolve::local::LocalMethod::by_name(name)?, ..Default::default() })
+        }
+        (crate::scenario::Method::Local(o), None) => Ok(o.clone()),
+        _ => Err(crate::Error::invalid("--method", "required: the scenario is not a local-method scenario")),
+    }
+}
+
 /// `dexplore local`: runs and writes, atomically.
 pub fn local_command(s: &Scenario, opts: &LocalOptions, ev: &dyn Evaluator, out: &Output) -> Result<MotionSummary> {
     let dir = StagedDir::new(out, "local")?;

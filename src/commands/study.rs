@@ -106,6 +106,9 @@ pub struct SeedingSummary {
 
 /// Runs the study into `out`: problems.csv, results.csv, summary.json, solve_times.png.
 pub fn seeding_study(count: usize, seed: u64, scorer: &dyn RolloutScorer, out: &Output) -> Result<SeedingSummary> {
+    if count == 0 {
+        return Err(crate::Error::invalid("--problems", "must be at least 1"));
+    }
     let dir = StagedDir::new(out, "seeding-study")?;
     let problems = study_problems(count, seed)?;
     let mut pcsv = CsvWriter::create(&dir.path().join("problems.csv"), &["id", "x", "y", "z"].map(String::from))?;

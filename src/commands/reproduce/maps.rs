@@ -32,18 +32,16 @@ pub(super) fn section(ctx: &Context) -> Result<String> {
     )
     .ok();
     // The radii at which the best cond(J) is (numerically) 1.
-    let text = std::fs::read_to_string(d.parent().expect("maps").join("planar3/map.csv"))
-        .map_err(|e| crate::Error::io("map.csv", e))?;
-    let (mut rmin, mut rmax) = (f64::INFINITY, 0.0f64);
-    for line in text.lines().skip(1) {
-        let f: Vec<f64> = line.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect();
-        if f[3] < 1.05 {
-            let r = (f[0] * f[0] + f[1] * f[1]).sqrt();
-            rmin = rmin.min(r);
-            rmax = rmax.max(r);
-        }
+    let c = crate::commands::ISOTROPIC_COND_J;
+    match &sp.details {
+        crate::commands::MapDetails::Planar { isotropic_radii_m: Some([rmin, rmax]), .. } => writeln!(
+            s,
+            "- best cond(J) ≤ {c} (M3 ≥ {:.4}) for {rmin:.2} m ≤ r ≤ {rmax:.2} m from the base.\n",
+            2.0 * c / (1.0 + c * c)
+        ),
+        _ => writeln!(s, "- no cell has a best cond(J) ≤ {c}.\n"),
     }
-    writeln!(s, "- best cond(J) ≤ 1.05 (M3 ≥ 0.9988) for {rmin:.2} m ≤ r ≤ {rmax:.2} m from the base.\n").ok();
+    .ok();
     s +=
         "| best M3 over the self-motion | cond(J) over (q2, q3) | best cond(M) over the self-motion |\n|---|---|---|\n";
     s += "| ![](maps/planar3/map_m3.png) | ![](maps/planar3/joint_map_cond_j.png) | ![](maps/planar3/map_cond_m.png) |\n\n";
