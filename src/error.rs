@@ -53,6 +53,17 @@ pub enum Error {
         reason: String,
     },
 
+    /// A number outside its allowed range (NaN, infinite, negative, too large), with the number.
+    #[error("{what}: {reason}")]
+    BadNumber {
+        /// The value (a flag, a file key, a quantity; with the entry where it is one of several).
+        what: String,
+        /// The offending number.
+        value: f64,
+        /// What is allowed, in words with the number.
+        reason: String,
+    },
+
     /// A matrix that should be symmetric positive definite is not.
     #[error("{what} is not positive definite (pivot {pivot} = {value:e})")]
     NotPositiveDefinite {
@@ -254,6 +265,11 @@ impl Error {
         Error::InvalidValue { what: what.into(), reason: reason.into() }
     }
 
+    /// Shorthand for [`Error::BadNumber`].
+    pub fn bad_number(what: impl Into<String>, value: f64, reason: impl Into<String>) -> Self {
+        Error::BadNumber { what: what.into(), value, reason: reason.into() }
+    }
+
     /// Shorthand for [`Error::Io`].
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io { path: path.into(), error: source }
@@ -270,7 +286,7 @@ pub fn show(x: f64) -> String {
 pub fn check_finite(what: &str, values: &[f64]) -> Result<()> {
     match values.iter().position(|x| !x.is_finite()) {
         None => Ok(()),
-        Some(i) => Err(Error::invalid(what, format!("entry {} is {}", i + 1, values[i]))),
+        Some(i) => Err(Error::bad_number(what, values[i], format!("entry {} is {}", i + 1, values[i]))),
     }
 }
 

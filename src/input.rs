@@ -33,7 +33,7 @@ pub fn parse_numbers(text: &str, flag: &str) -> Result<Vec<f64>> {
             .parse()
             .map_err(|_| Error::invalid(flag, format!("entry {} `{}` is not a number", i + 1, s.trim())))?;
         if !x.is_finite() {
-            return Err(Error::invalid(flag, format!("entry {} is {x}; the values must be finite", i + 1)));
+            return Err(Error::bad_number(flag, x, format!("entry {} is {x}; the values must be finite", i + 1)));
         }
         v.push(x);
     }
@@ -84,5 +84,10 @@ mod tests {
         assert!(e.contains("--q-deg") && e.contains("expected 3 values, got 2"), "{e}");
         let e = joint_values(&robot, "1,nan,2", "--q-rad", AngleUnit::Radians).unwrap_err().to_string();
         assert!(e.contains("--q-rad") && e.contains("entry 2"), "{e}");
+        // The error carries the number itself, not only its text.
+        match parse_numbers("1, inf", "--q-rad") {
+            Err(Error::BadNumber { what, value, .. }) => assert_eq!((what.as_str(), value), ("--q-rad", f64::INFINITY)),
+            other => panic!("{other:?}"),
+        }
     }
 }

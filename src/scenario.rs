@@ -106,7 +106,7 @@ pub const MAX_NODES: usize = crate::resolve::rrodm::MAX_SEGMENTS + 1;
 pub const MAX_SUBSTEPS: usize = 10_000;
 /// `x` if it is finite, else an error naming the field and the value.
 fn finite(what: &str, x: f64) -> Result<f64> {
-    if x.is_finite() { Ok(x) } else { Err(Error::invalid(what, format!("{x} is not a finite number"))) }
+    if x.is_finite() { Ok(x) } else { Err(Error::bad_number(what, x, format!("{x} is not a finite number"))) }
 }
 
 /// Names of the built-in scenarios.
@@ -635,7 +635,7 @@ fn local_options(l: &LocalEntry, n: usize) -> Result<LocalOptions> {
     let check = |what: &str, v: Option<f64>, ok: &dyn Fn(f64) -> bool, allowed: &str| -> Result<()> {
         match v {
             Some(x) if !ok(x) => {
-                Err(Error::invalid(format!("[local] {what}"), format!("{}: {allowed}", crate::error::show(x))))
+                Err(Error::bad_number(format!("[local] {what}"), x, format!("{}: {allowed}", crate::error::show(x))))
             }
             _ => Ok(()),
         }
@@ -657,7 +657,11 @@ fn local_options(l: &LocalEntry, n: usize) -> Result<LocalOptions> {
             return Err(Error::invalid("[local] weights", format!("{} values for {n} joints", w.len())));
         }
         if let Some(x) = w.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
-            return Err(Error::invalid("[local] weights", format!("{x}: every weight must be positive and finite")));
+            return Err(Error::bad_number(
+                "[local] weights",
+                *x,
+                format!("{x}: every weight must be positive and finite"),
+            ));
         }
     }
     let name = l.method.as_deref().unwrap_or("pinv");

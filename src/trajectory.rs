@@ -117,7 +117,11 @@ impl TaskPath {
         }
         let last = *times.last().expect("two times");
         if last > MAX_DURATION {
-            return Err(Error::invalid("waypoints", format!("the last time is {last} s; at most {MAX_DURATION} s")));
+            return Err(Error::bad_number(
+                "waypoints",
+                last,
+                format!("the last time is {last} s; at most {MAX_DURATION} s"),
+            ));
         }
         let bound = crate::robot::MAX_LENGTH;
         if let Some(p) = points.iter().find(|p| p.iter().any(|x| !(x.abs() <= bound))) {

@@ -40,6 +40,11 @@ fn py_err(e: dexplore::Error) -> PyErr {
             let _ = v.setattr("iterations", iterations);
             err
         }),
+        dexplore::Error::BadNumber { value, .. } => Python::attach(|py| {
+            let err = PyValueError::new_err(message);
+            let _ = err.value(py).setattr("value", value);
+            err
+        }),
         dexplore::Error::Io { .. } => PyOSError::new_err(message),
         dexplore::Error::NoAdapter { .. } | dexplore::Error::Gpu { .. } => PyRuntimeError::new_err(message),
         _ => PyValueError::new_err(message),

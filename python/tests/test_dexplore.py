@@ -135,6 +135,10 @@ def test_shapes_and_dtypes():
     ]:
         with pytest.raises(ValueError, match=match):
             robot.measures(bad)
+    # A number out of range travels with the error.
+    with pytest.raises(ValueError) as e:
+        robot.measures([0.0, np.inf, 0.0])
+    assert e.value.value == np.inf
     with pytest.raises(ValueError, match="not one of auto, gpu, cpu"):
         robot.measures([0, 0, 0], backend="tpu")
 

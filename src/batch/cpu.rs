@@ -91,8 +91,9 @@ pub(crate) fn check_batch(robot: &Robot, qs: &[f64]) -> Result<()> {
         });
     }
     if let Some(i) = qs.iter().position(|x| !x.is_finite()) {
-        return Err(crate::Error::invalid(
+        return Err(crate::Error::bad_number(
             "batch configurations",
+            qs[i],
             format!("configuration {} joint {} is {}", i / n + 1, i % n + 1, qs[i]),
         ));
     }

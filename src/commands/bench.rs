@@ -97,7 +97,7 @@ pub fn bench(count: usize, seconds: f64) -> Result<Vec<BenchRow>> {
         return Err(crate::Error::invalid("--configs", "must be at least 1"));
     }
     if !(seconds > 0.0 && seconds.is_finite()) {
-        return Err(crate::Error::invalid("--seconds", format!("must be positive, got {seconds}")));
+        return Err(crate::Error::bad_number("--seconds", seconds, format!("must be positive, got {seconds}")));
     }
     let mut rows = Vec::new();
     let threads = rayon::current_num_threads();

@@ -49,7 +49,7 @@ pub fn rrodm_options(s: &Scenario, q_scale: Option<f64>) -> Result<RrodmOptions>
     let mut o = o.clone();
     if let Some(k) = q_scale {
         if !(k.is_finite() && k >= 0.0) {
-            return Err(Error::invalid("--q-scale", format!("must be ≥ 0, got {k}")));
+            return Err(Error::bad_number("--q-scale", k, format!("must be ≥ 0, got {k}")));
         }
         o.weights = o.weights.scaled(k, 1.0, 1.0, 1.0, 1.0);
     }

@@ -123,7 +123,7 @@ pub fn check_request(robot: &Robot, cell: f64) -> Result<()> {
 
 fn check_cell(what: &str, h: f64) -> Result<()> {
     if !(h.is_finite() && h > 0.0) {
-        return Err(Error::invalid(what, format!("must be a positive length, got {h}")));
+        return Err(Error::bad_number(what, h, format!("must be a positive length, got {h}")));
     }
     Ok(())
 }

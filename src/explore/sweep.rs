@@ -117,7 +117,11 @@ impl Grid {
             let num = |s: &str| -> Result<f64> {
                 let x: f64 = s.trim().parse().map_err(|_| bad(format!("`{s}` in `{part}` is not a number")))?;
                 if !x.is_finite() || x < 0.0 {
-                    return Err(bad(format!("`{s}` in `{part}`: multipliers must be finite and ≥ 0")));
+                    return Err(Error::bad_number(
+                        "--grid",
+                        x,
+                        format!("`{s}` in `{part}`: multipliers must be finite and ≥ 0"),
+                    ));
                 }
                 Ok(x)
             };

@@ -84,6 +84,8 @@ impl Weights {
     /// Checks sizes and definiteness: R positive definite; Q, S, W₁, W₂, V positive semi-definite.
     pub fn check(&self, n: usize, m: usize) -> Result<()> {
         let bad = |what: &str, reason: String| Err(Error::invalid(format!("weight {what}"), reason));
+        let bad_entry =
+            |what: &str, x: f64, reason: String| Err(Error::bad_number(format!("weight {what}"), x, reason));
         for (what, v, len) in [
             ("Q", &self.q, n * (n + 1) / 2),
             ("R", &self.r, n),
@@ -96,15 +98,19 @@ impl Weights {
                 return bad(what, format!("needs {len} diagonal entries, got {}", v.len()));
             }
             if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-                return bad(what, format!("entry {} is {x}", i + 1));
+                return bad_entry(what, *x, format!("entry {} is {x}", i + 1));
             }
             let (i, min) =
                 v.iter().enumerate().fold((0, f64::INFINITY), |a, (i, x)| if *x < a.1 { (i, *x) } else { a });
             if what == "R" && !(min > 0.0) {
-                return bad(what, format!("must be positive definite; entry {} is {min}", i + 1));
+                return bad_entry(what, min, format!("must be positive definite; entry {} is {min}", i + 1));
             }
             if min < 0.0 {
-                return bad(what, format!("must be positive semi-definite; entry {} is {min} (indefinite)", i + 1));
+                return bad_entry(
+                    what,
+                    min,
+                    format!("must be positive semi-definite; entry {} is {min} (indefinite)", i + 1),
+                );
             }
         }
         Ok(())
@@ -381,5 +387,26 @@ impl Boundary for RrodmProblem<'_> {
             }
         }
         Ok((r, jac))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_indefinite_weight_is_refused_with_the_entry_and_its_value() {
+        let w = Weights::scalar(3, 2, 0.01, 0.001, 1.0, 1.0, 1.0);
+        let r = Weights { r: vec![0.001, -0.002, 0.001], ..w.clone() };
+        match r.check(3, 2) {
+            Err(Error::BadNumber { what, value, reason }) => {
+                assert_eq!((what.as_str(), value), ("weight R", -0.002));
+                assert!(reason.contains("positive definite; entry 2"), "{reason}");
+            }
+            other => panic!("{other:?}"),
+        }
+        let s = Weights { s: vec![1.0, f64::NAN], ..w.clone() };
+        assert!(matches!(s.check(3, 2), Err(Error::BadNumber { value, .. }) if value.is_nan()));
+        assert!(w.check(3, 2).is_ok());
     }
 }
