@@ -39,15 +39,22 @@ impl Context {
     }
 }
 
-/// One experiment of `reproduce`: writes files under the output folder and returns its section
-/// of the report (Markdown).
+/// What an experiment measured (its typed result), which renders its section of the report:
+/// every number in the Markdown is a field of the result, or read from a file it names.
+pub trait Section {
+    /// The section's Markdown.
+    fn render(&self) -> String;
+}
+
+/// One experiment of `reproduce`: writes files under the output folder and returns what it
+/// measured.
 pub struct Experiment {
     /// Short name shown in the progress line.
     pub name: &'static str,
     /// What it reproduces.
     pub title: &'static str,
     /// Runs it.
-    pub run: fn(&Context) -> Result<String>,
+    pub run: fn(&Context) -> Result<Box<dyn Section>>,
 }
 
 /// The experiments, in report order.
@@ -56,16 +63,16 @@ pub fn experiments() -> Vec<Experiment> {
         Experiment {
             name: "core",
             title: "Robot models and measures at the reference configurations",
-            run: checks::section,
+            run: checks::run,
         },
-        Experiment { name: "maps", title: "Workspace dexterity maps", run: maps::section },
-        Experiment { name: "bench", title: "Batch evaluation throughput", run: throughput::section },
-        Experiment { name: "rrokm", title: "RROKM: chapter 3 and §5.3", run: rrokm::section },
-        Experiment { name: "rrodm", title: "RRODM: chapter 4 and §5.4", run: rrodm::section },
+        Experiment { name: "maps", title: "Workspace dexterity maps", run: maps::run },
+        Experiment { name: "bench", title: "Batch evaluation throughput", run: throughput::run },
+        Experiment { name: "rrokm", title: "RROKM: chapter 3 and §5.3", run: rrokm::run },
+        Experiment { name: "rrodm", title: "RRODM: chapter 4 and §5.4", run: rrodm::run },
         Experiment {
             name: "sweep",
             title: "Weight-space exploration: the Pareto front around the thesis's weights",
-            run: sweep::section,
+            run: sweep::run,
         },
     ]
 }
@@ -97,7 +104,7 @@ pub fn reproduce(out: &Output, backend: Backend, only: Option<&[String]>) -> Res
     for (i, e) in all.iter().enumerate() {
         eprintln!("[{}/{}] {}: {} …", i + 1, all.len(), e.name, e.title);
         let t = Instant::now();
-        let section = (e.run)(&ctx)?;
+        let section = (e.run)(&ctx)?.render();
         eprintln!("[{}/{}] {} done in {:.1} s", i + 1, all.len(), e.name, t.elapsed().as_secs_f64());
         writeln!(report, "## {}\n\n{}\n", e.title, section.trim_end()).ok();
     }

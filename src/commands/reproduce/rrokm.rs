@@ -1,6 +1,6 @@
 //! RROKM: the thesis's chapter 3 and §5.3 runs.
 
-use super::Context;
+use super::{Context, Section};
 use crate::error::Result;
 use std::fmt::Write as _;
 
@@ -19,10 +19,31 @@ fn rrokm_run(
     Ok((s, m, rows))
 }
 
-pub(super) fn section(ctx: &Context) -> Result<String> {
+/// What the RROKM runs showed: each of the thesis's claims as measured, and the solve times.
+struct Rrokm {
+    worst_constraint: f64,
+    worst_kkt: f64,
+    below: bool,
+    margin: f64,
+    dq_a: f64,
+    dq_b: f64,
+    equal: f64,
+    amplification: f64,
+    start_m3: f64,
+    dense: f64,
+    dense_samples: usize,
+    start_cond: (f64, f64),
+    cyclic: f64,
+    line_cond: (f64, f64),
+    seconds: [f64; 4],
+    samples: (usize, usize),
+    iterations_mean: (f64, f64),
+    iterations_max: usize,
+}
+
+pub(super) fn run(ctx: &Context) -> Result<Box<dyn Section>> {
     use crate::measures::Measure;
     use crate::report::plot::{Series, Stroke, line_plot, stick_figures};
-    let mut s = String::new();
     let fig = |name: &str| ctx.dir.file(format!("rrokm/{name}.png"));
     let cond = |rows: &crate::commands::MotionRows| rows.measures.iter().map(|k| k.m2).collect::<Vec<f64>>();
     let sticks = |sc: &crate::scenario::Scenario,
@@ -148,6 +169,7 @@ pub(super) fn section(ctx: &Context) -> Result<String> {
     let target = sb.path.at(0.0);
     let l = [1.0, 1.0, 1.0];
     let mut dense = f64::MIN;
+    let mut dense_samples = 0;
     for i in 0..5000 {
         for elbow in [1.0, -1.0] {
             if let Some(q) = crate::explore::map::planar3r_ik(
@@ -157,6 +179,7 @@ pub(super) fn section(ctx: &Context) -> Result<String> {
                 2.0 * std::f64::consts::PI * i as f64 / 5000.0,
                 elbow,
             ) {
+                dense_samples += 1;
                 let j = crate::kinematics::measure_jacobian(&sb.robot, &crate::kinematics::forward(&sb.robot, &q));
                 dense = dense.max(crate::measures::KinematicMeasures::of(&j).m3);
             }
@@ -214,52 +237,84 @@ pub(super) fn section(ctx: &Context) -> Result<String> {
         m.iterations.iter().skip(1).sum::<usize>() as f64 / (m.iterations.len() - 1) as f64
     };
 
-    writeln!(s, "Every run writes `trajectory.csv`, `summary.json`, `perturbation.csv` and its own plots under `rrokm/runs/`. The planar arm starts at the best point of the self-motion set of x_d(t₀) (10 000 closed-form IK samples screened on the batch evaluator, the 8 best polished by SQP); REDIESTRO starts at the M3 optimum nearest the printed home configuration (home is printed to 0.01°; the optimum is 1e-4 rad away).\n").ok();
-    s += "| thesis | dexplore |\n|---|---|\n";
-    s += "| Fig 3.2 (a) configurations, (b) M2 and M3 — objective M3, line a | ![](rrokm/fig3_2a_line_a_m3_configurations.png) ![](rrokm/fig3_2b_line_a_m3_measures.png) |\n";
-    s += "| Fig 3.3 (a) configurations, (b) M2 and M1 — objective M1, line a | ![](rrokm/fig3_3a_line_a_m1_configurations.png) ![](rrokm/fig3_3b_line_a_m1_measures.png) |\n";
-    s += "| Fig 3.4 (a) M3, (b) M1 — line b | ![](rrokm/fig3_4a_line_b_m3_configurations.png) ![](rrokm/fig3_4b_line_b_m1_configurations.png) |\n";
-    s += "| Fig 3.5 cond(J), M3 vs M1 | ![](rrokm/fig3_5_line_b_cond.png) |\n";
-    s += "| Fig 3.6 (a) δẋ = (0.001ẋ₁, 0.0001ẋ₂), (b) δẋ = 0.001ẋ | ![](rrokm/fig3_6a_perturbation_mixed.png) ![](rrokm/fig3_6b_perturbation_proportional.png) |\n";
-    s += "| Fig 5.1–5.3 REDIESTRO, line: joints, cond(J_N), M3 | ![](rrokm/fig5_1_rediestro_line_joints.png) ![](rrokm/fig5_2_rediestro_line_cond.png) ![](rrokm/fig5_3_rediestro_line_m3.png) |\n";
-    s += "| Fig 5.4–5.6 REDIESTRO, circle: joints, cond(J_N), M3 | ![](rrokm/fig5_4_rediestro_circle_joints.png) ![](rrokm/fig5_5_rediestro_circle_cond.png) ![](rrokm/fig5_6_rediestro_circle_m3.png) |\n\n";
-    s += "| claim | measured |\n|---|---|\n";
-    writeln!(s, "| the end-effector is on the path at every sample (3.13) | max ‖x_d − f(q)‖∞ over all runs = {worst_constraint:.1e} m |").ok();
-    writeln!(s, "| every sample is a local optimum | max KKT residual after the start = {worst_kkt:.1e} |").ok();
-    writeln!(s, "| cond(J) under M3 is below cond(J) under M1 along all of line b (Fig 3.5) | {} — smallest margin cond_M1 − cond_M3 = {margin:.4} |", if below { "holds" } else { "FAILS" }).ok();
-    writeln!(s, "| M2 and M3 give the same motion for the planar arm (M3 = 2κ/(1 + κ²)) | max abs(q_M2 − q_M3) = {dq_a:.1e} rad (line a), {dq_b:.1e} rad (line b) |").ok();
-    writeln!(s, "| with δẋ ∝ ẋ the relative errors in task and joint space are equal (3.26–3.31) | max abs(‖δq̇‖/‖q̇‖ − ‖δẋ‖/‖ẋ‖) = {equal:.1e} (both motions) |").ok();
-    writeln!(s, "| otherwise the M1 motion amplifies errors more (Fig 3.6 a) | joint relative error of M1 over M3: up to {amplification:.2}× |").ok();
-    writeln!(s, "| the start is optimal on the self-motion set | line b: M3 at the start = {start_m3:.9}; best of 10⁴ dense samples = {dense:.9} |").ok();
-    writeln!(
+    let line = cond(&rl);
+    Ok(Box::new(Rrokm {
+        worst_constraint,
+        worst_kkt,
+        below,
+        margin,
+        dq_a,
+        dq_b,
+        equal,
+        amplification,
+        start_m3,
+        dense,
+        dense_samples,
+        start_cond: (rl.measures[0].m2, rc.measures[0].m2),
+        cyclic,
+        line_cond: (line.iter().copied().fold(0.0, f64::max), line.iter().sum::<f64>() / rl.measures.len() as f64),
+        seconds: [ma3.seconds, mb3.seconds, ml.seconds, mc.seconds],
+        samples: (ml.q.len(), mc.q.len()),
+        iterations_mean: (it_mean(&ml), it_mean(&mc)),
+        iterations_max: ml.iterations.iter().max().copied().unwrap_or(0),
+    }))
+}
+
+impl Section for Rrokm {
+    fn render(&self) -> String {
+        let Rrokm {
+            worst_constraint, worst_kkt, below, margin, dq_a, dq_b, equal, amplification, start_m3, dense, ..
+        } = *self;
+        let mut s = String::new();
+        writeln!(s, "Every run writes `trajectory.csv`, `summary.json`, `perturbation.csv` and its own plots under `rrokm/runs/`. The planar arm starts at the best point of the self-motion set of x_d(t₀) (10 000 closed-form IK samples screened on the batch evaluator, the 8 best polished by SQP); REDIESTRO starts at the M3 optimum nearest the printed home configuration (home is printed to 0.01°; the optimum is 1e-4 rad away).\n").ok();
+        s += "| thesis | dexplore |\n|---|---|\n";
+        s += "| Fig 3.2 (a) configurations, (b) M2 and M3 — objective M3, line a | ![](rrokm/fig3_2a_line_a_m3_configurations.png) ![](rrokm/fig3_2b_line_a_m3_measures.png) |\n";
+        s += "| Fig 3.3 (a) configurations, (b) M2 and M1 — objective M1, line a | ![](rrokm/fig3_3a_line_a_m1_configurations.png) ![](rrokm/fig3_3b_line_a_m1_measures.png) |\n";
+        s += "| Fig 3.4 (a) M3, (b) M1 — line b | ![](rrokm/fig3_4a_line_b_m3_configurations.png) ![](rrokm/fig3_4b_line_b_m1_configurations.png) |\n";
+        s += "| Fig 3.5 cond(J), M3 vs M1 | ![](rrokm/fig3_5_line_b_cond.png) |\n";
+        s += "| Fig 3.6 (a) δẋ = (0.001ẋ₁, 0.0001ẋ₂), (b) δẋ = 0.001ẋ | ![](rrokm/fig3_6a_perturbation_mixed.png) ![](rrokm/fig3_6b_perturbation_proportional.png) |\n";
+        s += "| Fig 5.1–5.3 REDIESTRO, line: joints, cond(J_N), M3 | ![](rrokm/fig5_1_rediestro_line_joints.png) ![](rrokm/fig5_2_rediestro_line_cond.png) ![](rrokm/fig5_3_rediestro_line_m3.png) |\n";
+        s += "| Fig 5.4–5.6 REDIESTRO, circle: joints, cond(J_N), M3 | ![](rrokm/fig5_4_rediestro_circle_joints.png) ![](rrokm/fig5_5_rediestro_circle_cond.png) ![](rrokm/fig5_6_rediestro_circle_m3.png) |\n\n";
+        s += "| claim | measured |\n|---|---|\n";
+        writeln!(s, "| the end-effector is on the path at every sample (3.13) | max ‖x_d − f(q)‖∞ over all runs = {worst_constraint:.1e} m |").ok();
+        writeln!(s, "| every sample is a local optimum | max KKT residual after the start = {worst_kkt:.1e} |").ok();
+        writeln!(s, "| cond(J) under M3 is below cond(J) under M1 along all of line b (Fig 3.5) | {} — smallest margin cond_M1 − cond_M3 = {margin:.4} |", if below { "holds" } else { "FAILS" }).ok();
+        writeln!(s, "| M2 and M3 give the same motion for the planar arm (M3 = 2κ/(1 + κ²)) | max abs(q_M2 − q_M3) = {dq_a:.1e} rad (line a), {dq_b:.1e} rad (line b) |").ok();
+        writeln!(s, "| with δẋ ∝ ẋ the relative errors in task and joint space are equal (3.26–3.31) | max abs(‖δq̇‖/‖q̇‖ − ‖δẋ‖/‖ẋ‖) = {equal:.1e} (both motions) |").ok();
+        writeln!(s, "| otherwise the M1 motion amplifies errors more (Fig 3.6 a) | joint relative error of M1 over M3: up to {amplification:.2}× |").ok();
+        writeln!(s, "| the start is optimal on the self-motion set | line b: M3 at the start = {start_m3:.9}; best of {} dense samples = {dense:.9} |", self.dense_samples).ok();
+        writeln!(
+            s,
+            "| REDIESTRO starts at cond = 1 (Fig 5.2) | cond(J_N) at the start = {:.6} (line), {:.6} (circle) |",
+            self.start_cond.0, self.start_cond.1
+        )
+        .ok();
+        writeln!(
+            s,
+            "| RROKM generates cyclic motion on the circle (Fig 5.4) | max abs(q(4 s) − q(0)) = {:.1e} rad |",
+            self.cyclic
+        )
+        .ok();
+        writeln!(
+            s,
+            "| cond(J_N) stays low along the REDIESTRO line | max {:.3}, mean {:.3} |",
+            self.line_cond.0, self.line_cond.1
+        )
+        .ok();
+        writeln!(
         s,
-        "| REDIESTRO starts at cond = 1 (Fig 5.2) | cond(J_N) at the start = {:.6} (line), {:.6} (circle) |",
-        rl.measures[0].m2, rc.measures[0].m2
+        "\nSolve times (this run, one core): line a {:.1} ms, line b {:.1} ms, REDIESTRO line {:.1} ms ({} samples, {:.2} SQP iterations per sample, at most {}), REDIESTRO circle {:.1} ms ({} samples, {:.2} iterations per sample). `cargo bench --bench rrokm` measures them with criterion.",
+        self.seconds[0] * 1e3,
+        self.seconds[1] * 1e3,
+        self.seconds[2] * 1e3,
+        self.samples.0,
+        self.iterations_mean.0,
+        self.iterations_max,
+        self.seconds[3] * 1e3,
+        self.samples.1,
+        self.iterations_mean.1
     )
     .ok();
-    writeln!(
-        s,
-        "| RROKM generates cyclic motion on the circle (Fig 5.4) | max abs(q(4 s) − q(0)) = {cyclic:.1e} rad |"
-    )
-    .ok();
-    writeln!(
-        s,
-        "| cond(J_N) stays low along the REDIESTRO line | max {:.3}, mean {:.3} |",
-        cond(&rl).iter().copied().fold(0.0, f64::max),
-        cond(&rl).iter().sum::<f64>() / rl.measures.len() as f64
-    )
-    .ok();
-    writeln!(
-        s,
-        "\nSolve times (this run, one core): line a {:.1} ms, line b {:.1} ms, REDIESTRO line {:.1} ms (101 samples, {:.2} SQP iterations per sample, at most {}), REDIESTRO circle {:.1} ms (201 samples, {:.2} iterations per sample). `cargo bench --bench rrokm` measures them with criterion.",
-        ma3.seconds * 1e3,
-        mb3.seconds * 1e3,
-        ml.seconds * 1e3,
-        it_mean(&ml),
-        ml.iterations.iter().max().copied().unwrap_or(0),
-        mc.seconds * 1e3,
-        it_mean(&mc)
-    )
-    .ok();
-    Ok(s)
+        s
+    }
 }

@@ -3,14 +3,24 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// The committed study as its type, or why it could not be read.
+pub(super) type Seeding = std::result::Result<crate::commands::SeedingSummary, String>;
+
+/// Where the study lies, in the source tree.
+const NAME: &str = "studies/seeding/summary.json";
+
 /// The committed seeding study (`dexplore seeding-study`, ~40 min: too long for this run), read
 /// from the source tree whatever the working directory.
-pub(super) fn section(s: &mut String) {
-    let name = "studies/seeding/summary.json";
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(name);
-    let read = std::fs::read_to_string(&path).map_err(|e| e.to_string()).and_then(|t| {
+pub(super) fn read() -> Seeding {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(NAME);
+    std::fs::read_to_string(&path).map_err(|e| e.to_string()).and_then(|t| {
         serde_json::from_str::<crate::commands::SeedingSummary>(&t).map_err(|e| format!("unreadable ({e})"))
-    });
+    })
+}
+
+/// Its section of the report.
+pub(super) fn render(read: &Seeding, s: &mut String) {
+    let name = NAME;
     let v = match read {
         Ok(v) => v,
         Err(why) => {

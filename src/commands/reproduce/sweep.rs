@@ -1,6 +1,7 @@
 //! Weight-space exploration: the Pareto front around the thesis's weights.
 
-use super::Context;
+use super::{Context, Section};
+use crate::commands::{FRONT, SweepPoint, SweepSummary};
 use crate::error::Result;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -36,56 +37,85 @@ fn run_sweep(
 }
 
 /// Where the thesis's weights (every multiplier 1) sit among a sweep's points.
-fn placement(s: &mut String, d: &Path, summary: &crate::commands::SweepSummary) -> Result<()> {
+enum Placement {
+    /// The grid does not hold them.
+    Absent,
+    /// No certified minimum there (the point's id).
+    NotCertified(usize),
+    /// A certified minimum: the points that dominate it, how many are certified, and per
+    /// objective its value, rank and the front's best point.
+    Placed { id: usize, dominating: Vec<usize>, certified: usize, objectives: Vec<(f64, usize, SweepPoint)> },
+}
+
+/// The thesis's weights among the points of the sweep in `d` (its points.csv and pareto.csv).
+fn placement(d: &Path, summary: &SweepSummary) -> Result<Placement> {
     let (_, rows) = crate::commands::read_points(&d.join("points.csv"))?;
     let (_, front) = crate::commands::read_points(&d.join("pareto.csv"))?;
     // Certified minima only, as on the front.
-    let ok: Vec<_> = rows.iter().filter(|r| r.certified()).collect();
+    let ok: Vec<&SweepPoint> = rows.iter().filter(|r| r.certified()).collect();
     let Some(id) = summary.thesis_point else {
-        writeln!(s, "The grid does not hold the thesis's weights.").ok();
-        return Ok(());
+        return Ok(Placement::Absent);
     };
     let Some(t) = ok.iter().find(|r| r.id == id) else {
-        writeln!(s, "RRODM gave no certified minimum at the thesis's weights (point {id}).").ok();
-        return Ok(());
+        return Ok(Placement::NotCertified(id));
     };
-    let dominating: Vec<String> = ok
+    let dominating = ok
         .iter()
         .filter(|r| crate::explore::sweep::dominates(&r.objectives(), &t.objectives()))
-        .map(|r| r.id.to_string())
+        .map(|r| r.id)
         .collect();
-    if dominating.is_empty() {
-        writeln!(
-            s,
-            "**The thesis's weights (point {id}) are on the front**: no other certified point is at least as good \
-             in tracking RMS, ∫τᵀτ and mean cond(M) and better in one."
-        )
-        .ok();
-    } else {
-        writeln!(
-            s,
-            "**The thesis's weights (point {id}) are dominated** by {} point(s) ({}): each tracks, spends torque and \
-             conditions M at least as well, and better in one.",
-            dominating.len(),
-            dominating.join(", ")
-        )
-        .ok();
-    }
-    writeln!(
-        s,
-        "\n| objective | thesis weights | rank among {} certified | best on the front | at (q, r, s) × |",
-        ok.len()
-    )
-    .ok();
-    writeln!(s, "|---|---|---|---|---|").ok();
-    for (i, k) in crate::commands::FRONT.iter().enumerate() {
-        let v = t.objectives()[i];
-        let rank = 1 + ok.iter().filter(|r| r.objectives()[i] < v).count();
-        let best = front.iter().min_by(|a, b| a.objectives()[i].total_cmp(&b.objectives()[i]));
-        if let Some(b) = best {
+    let objectives = (0..FRONT.len())
+        .filter_map(|i| {
+            let v = t.objectives()[i];
+            let rank = 1 + ok.iter().filter(|r| r.objectives()[i] < v).count();
+            let best = front.iter().min_by(|a, b| a.objectives()[i].total_cmp(&b.objectives()[i]))?;
+            Some((v, rank, best.clone()))
+        })
+        .collect();
+    Ok(Placement::Placed { id, dominating, certified: ok.len(), objectives })
+}
+
+impl Placement {
+    fn render(&self, s: &mut String) {
+        let (id, dominating, certified, objectives) = match self {
+            Placement::Absent => {
+                writeln!(s, "The grid does not hold the thesis's weights.").ok();
+                return;
+            }
+            Placement::NotCertified(id) => {
+                writeln!(s, "RRODM gave no certified minimum at the thesis's weights (point {id}).").ok();
+                return;
+            }
+            Placement::Placed { id, dominating, certified, objectives } => (id, dominating, certified, objectives),
+        };
+        if dominating.is_empty() {
             writeln!(
                 s,
-                "| {k} | {:.4e} | {rank} | {:.4e} | ({}, {}, {}) |",
+                "**The thesis's weights (point {id}) are on the front**: no other certified point is at least as \
+                 good in tracking RMS, ∫τᵀτ and mean cond(M) and better in one."
+            )
+            .ok();
+        } else {
+            writeln!(
+                s,
+                "**The thesis's weights (point {id}) are dominated** by {} point(s) ({}): each tracks, spends torque \
+                 and conditions M at least as well, and better in one.",
+                dominating.len(),
+                dominating.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")
+            )
+            .ok();
+        }
+        writeln!(
+            s,
+            "\n| objective | thesis weights | rank among {certified} certified | best on the front | at (q, r, s) × |"
+        )
+        .ok();
+        writeln!(s, "|---|---|---|---|---|").ok();
+        for (i, (v, rank, b)) in objectives.iter().enumerate() {
+            writeln!(
+                s,
+                "| {} | {:.4e} | {rank} | {:.4e} | ({}, {}, {}) |",
+                FRONT[i],
                 v,
                 b.objectives()[i],
                 fmt_mult(b.multipliers[0]),
@@ -95,43 +125,42 @@ fn placement(s: &mut String, d: &Path, summary: &crate::commands::SweepSummary) 
             .ok();
         }
     }
-    Ok(())
 }
 
 fn fmt_mult(x: f64) -> String {
     format!("{}", (x * 1000.0).round() / 1000.0)
 }
 
-pub(super) fn section(ctx: &Context) -> Result<String> {
-    let mut s = String::new();
-    writeln!(
-        s,
-        "The thesis chose Q, R, S by trial runs. Here each robot's RRODM scenario is solved on a grid of scalar \
-         multiples of its Q (DCI), R (torque) and S (tracking), W₁ and W₂ kept, the thesis's own weights at the \
-         centre. Each point is solved by the default RRODM solve (the direct method's guess on the adapted grid, \
-         then Newton), and where that fails from its parent's solution in a tree rooted at the thesis's weights \
-         (weight steps halved where Newton fails); every solution gets the Jacobi test, and the Pareto front is \
-         taken over the certified minima in tracking RMS, ∫τᵀτ dt and mean cond(M). `dexplore sweep` writes the \
-         same files for any grid.\n"
-    )
-    .ok();
-    let mut rows = Vec::new();
+/// One sweep around a robot's thesis weights: its summary, wall time and the thesis's place.
+struct Front {
+    tag: &'static str,
+    scenario: &'static str,
+    grid: &'static str,
+    summary: SweepSummary,
+    seconds: f64,
+    placement: Placement,
+}
+
+/// The sweeps around the thesis's weights, the timed grids, and the committed seeding study.
+struct Sweeps {
+    fronts: Vec<Front>,
+    /// (robot, grid, guesses, summary, seconds) of every timed sweep.
+    timed: Vec<(&'static str, &'static str, &'static str, SweepSummary, f64)>,
+    threads: usize,
+    scorer: String,
+    seeding: super::seeding::Seeding,
+}
+
+pub(super) fn run(ctx: &Context) -> Result<Box<dyn Section>> {
+    let mut fronts = Vec::new();
+    let mut timed = Vec::new();
     for (tag, scenario, grid, _) in SWEEPS {
         let t = Instant::now();
-        let (d, sum) = run_sweep(ctx, scenario, grid, true, None, &format!("sweep/{tag}"))?;
-        let secs = t.elapsed().as_secs_f64();
-        writeln!(
-            s,
-            "### {tag} (`{scenario}`, grid `{grid}`)\n\n{} points, {} converged, {} of them certified minima \
-             (the front is taken over those), {} on the front, in {:.1} s. \
-             Files: `sweep/{tag}/points.csv`, `pareto.csv`, `summary.json`.\n\n\
-             ![front](sweep/{tag}/pareto_track_rms_torque_sq.png)\n",
-            sum.points, sum.converged, sum.certified, sum.front, secs
-        )
-        .ok();
-        placement(&mut s, &d, &sum)?;
-        writeln!(s).ok();
-        rows.push((tag, grid, "neighbours", sum, secs));
+        let (d, summary) = run_sweep(ctx, scenario, grid, true, None, &format!("sweep/{tag}"))?;
+        let seconds = t.elapsed().as_secs_f64();
+        let placement = placement(&d, &summary)?;
+        timed.push((tag, grid, "neighbours", summary.clone(), seconds));
+        fronts.push(Front { tag, scenario, grid, summary, seconds, placement });
     }
     let (scorer, why) = crate::batch::rollout_scorer(ctx.backend)?;
     eprintln!("rollouts: {why}");
@@ -141,32 +170,73 @@ pub(super) fn section(ctx: &Context) -> Result<String> {
             let t = Instant::now();
             let sc = if seeds { Some(scorer.as_ref()) } else { None };
             let (_, sum) = run_sweep(ctx, scenario, small, cont, sc, &rel)?;
-            rows.push((tag, small, mode, sum, t.elapsed().as_secs_f64()));
+            timed.push((tag, small, mode, sum, t.elapsed().as_secs_f64()));
         }
     }
-    writeln!(
-        s,
-        "### Sweep throughput on this machine ({} threads)\n\n\
-         Guesses: `neighbours` (the default) solves each point by the default solve (the direct method's guess, \
-         then Newton; the older chain where that fails) and, where that fails, from a solved neighbour by \
-         continuation in the weights; `none` without the neighbours; `GPU seeds` also from the best GPU rollouts \
-         (scorer: {}) where the default solve fails, before the neighbours. The seeding study \
-         below (run before the direct method existed) compares the guesses on 50 REDIESTRO problems.\n\n\
-         | robot | grid | guesses | points | converged | seconds | points/s |\n|---|---|---|---|---|---|---|",
-        rayon::current_num_threads(),
-        scorer.describe()
-    )
-    .ok();
-    for (tag, grid, mode, sum, secs) in &rows {
+    Ok(Box::new(Sweeps {
+        fronts,
+        timed,
+        threads: rayon::current_num_threads(),
+        scorer: scorer.describe(),
+        seeding: super::seeding::read(),
+    }))
+}
+
+impl Section for Sweeps {
+    fn render(&self) -> String {
+        let mut s = String::new();
         writeln!(
             s,
-            "| {tag} | `{grid}` | {mode} | {} | {} | {secs:.1} | {:.2} |",
-            sum.points,
-            sum.converged,
-            sum.points as f64 / secs.max(1e-9)
+            "The thesis chose Q, R, S by trial runs. Here each robot's RRODM scenario is solved on a grid of scalar \
+             multiples of its Q (DCI), R (torque) and S (tracking), W₁ and W₂ kept, the thesis's own weights at the \
+             centre. Each point is solved by the default RRODM solve (the direct method's guess on the adapted grid, \
+             then Newton), and where that fails from its parent's solution in a tree rooted at the thesis's weights \
+             (weight steps halved where Newton fails); every solution gets the Jacobi test, and the Pareto front is \
+             taken over the certified minima in tracking RMS, ∫τᵀτ dt and mean cond(M). `dexplore sweep` writes the \
+             same files for any grid.\n"
         )
         .ok();
+        for f in &self.fronts {
+            let (tag, scenario, grid, sum) = (f.tag, f.scenario, f.grid, &f.summary);
+            writeln!(
+                s,
+                "### {tag} (`{scenario}`, grid `{grid}`)\n\n{} points, {} converged, {} of them certified minima \
+                 (the front is taken over those), {} on the front, in {:.1} s. \
+                 Files: `sweep/{tag}/points.csv`, `pareto.csv`, `summary.json`.\n\n\
+                 ![front](sweep/{tag}/pareto_track_rms_torque_sq.png)\n",
+                sum.points, sum.converged, sum.certified, sum.front, f.seconds
+            )
+            .ok();
+            f.placement.render(&mut s);
+            writeln!(s).ok();
+        }
+        let study = match &self.seeding {
+            Ok(v) => format!("on {} REDIESTRO problems", v.problems),
+            Err(_) => "on REDIESTRO problems".into(),
+        };
+        writeln!(
+            s,
+            "### Sweep throughput on this machine ({} threads)\n\n\
+             Guesses: `neighbours` (the default) solves each point by the default solve (the direct method's guess, \
+             then Newton; the older chain where that fails) and, where that fails, from a solved neighbour by \
+             continuation in the weights; `none` without the neighbours; `GPU seeds` also from the best GPU rollouts \
+             (scorer: {}) where the default solve fails, before the neighbours. The seeding study \
+             below (run before the direct method existed) compares the guesses {study}.\n\n\
+             | robot | grid | guesses | points | converged | seconds | points/s |\n|---|---|---|---|---|---|---|",
+            self.threads, self.scorer
+        )
+        .ok();
+        for (tag, grid, mode, sum, secs) in &self.timed {
+            writeln!(
+                s,
+                "| {tag} | `{grid}` | {mode} | {} | {} | {secs:.1} | {:.2} |",
+                sum.points,
+                sum.converged,
+                sum.points as f64 / secs.max(1e-9)
+            )
+            .ok();
+        }
+        super::seeding::render(&self.seeding, &mut s);
+        s
     }
-    super::seeding::section(&mut s);
-    Ok(s)
 }

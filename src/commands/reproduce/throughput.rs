@@ -1,27 +1,44 @@
 //! Batch evaluation throughput (`dexplore bench`) and the Python binding's.
 
-use super::{Context, bench_file};
-use crate::commands::{bench, bench_table};
+use super::{Context, Section, bench_file};
+use crate::commands::{BenchRow, bench, bench_table};
 use crate::error::Result;
 use crate::report::write_json;
 use std::fmt::Write as _;
 
-pub(super) fn section(ctx: &Context) -> Result<String> {
+/// This run's benchmark table and the last run of the Python benchmark (read from its file).
+struct Throughput {
+    rows: Vec<BenchRow>,
+    python: std::result::Result<PythonBench, String>,
+}
+
+pub(super) fn run(ctx: &Context) -> Result<Box<dyn Section>> {
     let rows = bench(1 << 17, 2.0)?;
     write_json(&ctx.dir.file("bench/bench.json")?, &rows)?;
-    let mut s = String::from(
-        "`dexplore bench` in this run (`bench/bench.json`); the same figures as `cargo bench --bench batch`.\n\n",
-    );
-    s += &bench_table(&rows);
-    s += "\nFLOP/config counts additions, multiplications, divisions and square roots (a fused multiply–add as 2) \
+    let path = bench_file("python_measures.json");
+    let python = std::fs::read_to_string(&path)
+        .map_err(|e| e.to_string())
+        .and_then(|t| serde_json::from_str::<PythonBench>(&t).map_err(|e| e.to_string()));
+    Ok(Box::new(Throughput { rows, python }))
+}
+
+impl Section for Throughput {
+    fn render(&self) -> String {
+        let rows = &self.rows;
+        let mut s = String::from(
+            "`dexplore bench` in this run (`bench/bench.json`); the same figures as `cargo bench --bench batch`.\n\n",
+        );
+        s += &bench_table(rows);
+        s += "\nFLOP/config counts additions, multiplications, divisions and square roots (a fused multiply–add as 2) \
           of the algorithm each row ran: for the SIMD kernel (`cpu1`, `cpu`) from the Jacobi sweeps and rotations \
           it counted on this batch (`batch::Work`; the vector sine and cosine not counted); for the reference \
           and the GPU kernel, whose algorithm is the cyclic Jacobi with the two-sided update, with 5 sweeps \
           assumed for the singular values and 5 for the eigenvalues of M. The CPU peak assumes two FMA units \
           per core at the vector width of the CPU's widest ISA. lavapipe runs on the same cores as the CPU \
           path; on the fallback adapter the fraction of peak is taken against the f32 peak of those cores.\n";
-    s += &python_bench();
-    Ok(s)
+        s += &python_bench(&self.python);
+        s
+    }
 }
 
 /// The last run of `benches/python_measures.py` (the JSON it writes).
@@ -41,11 +58,15 @@ struct PythonBench {
 
 /// Batch measures through Python against the Rust API and Pinocchio (issue 15), read from
 /// `benches/python_measures.json` (not re-run here: it needs the Python package).
-fn python_bench() -> String {
-    let path = bench_file("python_measures.json");
-    let Some(b) = std::fs::read_to_string(&path).ok().and_then(|t| serde_json::from_str::<PythonBench>(&t).ok()) else {
-        return "\n**Through Python**: no `benches/python_measures.json`: run `python benches/python_measures.py`.\n"
-            .into();
+fn python_bench(read: &std::result::Result<PythonBench, String>) -> String {
+    let b = match read {
+        Ok(b) => b,
+        Err(why) => {
+            return format!(
+                "\n**Through Python**: no usable `benches/python_measures.json` ({why}): run `python \
+                 benches/python_measures.py`.\n"
+            );
+        }
     };
     let mut s = format!(
         "\n**Through Python** (`benches/python_measures.json`, written by `benches/python_measures.py` on {}, {}; \
@@ -63,7 +84,7 @@ fn python_bench() -> String {
         if b.python_over_rust <= 1.10 { "within" } else { "above" },
         b.python_us_per_config,
     );
-    match (b.pinocchio_us_per_config, b.pinocchio_configurations, b.pinocchio_version) {
+    match (b.pinocchio_us_per_config, b.pinocchio_configurations, &b.pinocchio_version) {
         (Some(us), Some(k), Some(v)) => writeln!(
             s,
             "; Pinocchio {v}'s per-configuration loop from Python (forward kinematics, frame Jacobian, CRBA and \
