@@ -657,3 +657,72 @@ fn urdf_features_that_would_be_silently_wrong_are_refused() {
     }
     std::fs::remove_file(&file).ok();
 }
+
+/// `path` read into `T`, which writes the same JSON again (NaN and ±∞ are `null` both ways).
+fn reads_back<T: serde::de::DeserializeOwned + serde::Serialize>(path: &std::path::Path) -> T {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let typed: T = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let file: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(serde_json::to_value(&typed).unwrap(), file, "{}", path.display());
+    typed
+}
+
+#[test]
+fn every_summary_reads_back_into_its_type() {
+    use dexplore::commands::{MapDetails, MapSummary, MeasuresReport, MotionSummary};
+    // RROKM, and a local method (whose SQP figures are NaN, written null).
+    let out = temp_out("readback-rrokm");
+    let (code, _, stderr) = rrokm_into(&out, &[]);
+    assert_eq!(code, 0, "{stderr}");
+    let m: MotionSummary = reads_back(&out.join("summary.json"));
+    assert_eq!((m.method.as_str(), m.samples), ("rrokm", 21));
+    let local = temp_out("readback-local");
+    let args = ["--method", "pinv", "--samples", "21", "--backend", "cpu", "--out", local.to_str().unwrap()];
+    let (code, _, stderr) = dexplore(&[&["local", "--scenario", "planar-rrokm-line-b"][..], &args].concat());
+    assert_eq!(code, 0, "{stderr}");
+    let l: MotionSummary = reads_back(&local.join("summary.json"));
+    assert!(l.iterations_mean.is_nan() && l.samples == 21);
+    // A planar map and a polished voxel map.
+    let planar = temp_out("readback-planar-map");
+    let (code, _, stderr) = dexplore(&[
+        "map",
+        "--robot",
+        "planar3",
+        "--cell",
+        "0.05",
+        "--backend",
+        "cpu",
+        "--out",
+        planar.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let p: MapSummary = reads_back(&planar.join("summary.json"));
+    assert!(matches!(p.details, MapDetails::Planar { .. }) && p.cells > 0);
+    let voxel = temp_out("readback-voxel-map");
+    let (code, _, stderr) = dexplore(&[
+        "map",
+        "--robot",
+        "rediestro",
+        "--samples",
+        "3000",
+        "--polish",
+        "--backend",
+        "cpu",
+        "--out",
+        voxel.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: MapSummary = reads_back(&voxel.join("summary.json"));
+    assert!(matches!(v.details, MapDetails::Voxel { polish: Some(_), .. }) && v.configurations == 3000);
+    // The measures' JSON on stdout.
+    let (code, stdout, stderr) = dexplore(&["measures", "--robot", "rediestro", "--q-deg", "0,0,0,0,0,0,0"]);
+    assert_eq!(code, 0, "{stderr}");
+    let file = std::env::temp_dir().join(format!("dexplore-readback-measures-{}.json", std::process::id()));
+    std::fs::write(&file, &stdout).unwrap();
+    let r: MeasuresReport = reads_back(&file);
+    assert_eq!(r.q.len(), 7);
+    for d in [&out, &local, &planar, &voxel] {
+        std::fs::remove_dir_all(d).ok();
+    }
+    std::fs::remove_file(&file).ok();
+}

@@ -212,6 +212,11 @@ fn the_pareto_front_holds_exactly_the_non_dominated_certified_points() {
     };
     let all = parse("points.csv");
     let front: BTreeSet<String> = parse("pareto.csv").into_iter().map(|r| r.0).collect();
+    // The summary reads back into its type and writes the same JSON (NaN objectives are null).
+    let text = std::fs::read_to_string(d.join("summary.json")).unwrap();
+    let summary: dexplore::commands::SweepSummary = serde_json::from_str(&text).unwrap();
+    assert_eq!(serde_json::to_value(&summary).unwrap(), serde_json::from_str::<serde_json::Value>(&text).unwrap());
+    assert_eq!(summary.front, front.len());
     // Both files read back into the library's row type, and that writes them again to the byte.
     for file in ["points.csv", "pareto.csv"] {
         let (head, points) = dexplore::commands::read_points(&d.join(file)).unwrap();

@@ -36,7 +36,7 @@ impl Default for MapConfig {
 }
 
 /// Summary of a map run (also written as `summary.json`).
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct MapSummary {
     /// `planar` or `voxel`.
     pub kind: String,
@@ -55,7 +55,7 @@ pub struct MapSummary {
 }
 
 /// The figures of a planar or a voxel map (written flat into summary.json).
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 #[serde(untagged)]
 pub enum MapDetails {
     /// A planar 3R map.
@@ -69,7 +69,7 @@ pub enum MapDetails {
         /// The (q₂, q₃) map's cell (rad).
         joint_cell_rad: f64,
         /// The best value of each measure over the workspace.
-        best_over_workspace: std::collections::BTreeMap<&'static str, f64>,
+        best_over_workspace: std::collections::BTreeMap<String, f64>,
         /// The least and largest distance from the base of the cells whose best cond(J) is at
         /// most [`ISOTROPIC_COND_J`]: where the thesis's isotropic optimum is reachable (none
         /// where no cell is).
@@ -95,7 +95,7 @@ pub enum MapDetails {
 pub const ISOTROPIC_COND_J: f64 = 1.05;
 
 /// The voxel that holds the robot's home operation point.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct HomeVoxel {
     /// Its integer index.
     pub index: [i32; 3],
@@ -104,7 +104,7 @@ pub struct HomeVoxel {
 }
 
 /// A voxel's sample count and best values.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct VoxelBest {
     /// Samples in the voxel.
     pub count: u64,
@@ -115,7 +115,7 @@ pub struct VoxelBest {
 }
 
 /// What `--polish` did.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Polish {
     /// The polish's report.
     pub report: crate::explore::map::PolishReport,
@@ -253,7 +253,7 @@ pub fn write_map(robot: &Robot, ev: &dyn Evaluator, cfg: &MapConfig, dir: &Path)
                 phi_samples: opts.phi_samples,
                 link_lengths: map.lengths,
                 joint_cell_rad: jm.dx,
-                best_over_workspace: MapMeasure::ALL.iter().map(|m| (m.name(), best(*m))).collect(),
+                best_over_workspace: MapMeasure::ALL.iter().map(|m| (m.name().to_string(), best(*m))).collect(),
                 isotropic_radii_m: isotropic,
             },
         }

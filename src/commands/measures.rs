@@ -11,7 +11,7 @@ use nalgebra::DMatrix;
 use serde::Serialize;
 
 /// The JSON object of `dexplore measures` (SPEC §7). Non-finite numbers are written as `null`.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct MeasuresReport {
     /// Robot name.
     pub robot: String,
@@ -28,18 +28,24 @@ pub struct MeasuresReport {
     /// Singular values of `jacobian`, descending.
     pub singular_values: Vec<f64>,
     /// Manipulability (3.7).
+    #[serde(deserialize_with = "crate::report::nullable::f64")]
     pub m1: f64,
     /// Condition number σ₁/σ_m (3.9).
+    #[serde(deserialize_with = "crate::report::nullable::f64")]
     pub m2: f64,
     /// Kim–Khosla isotropy (3.10).
+    #[serde(deserialize_with = "crate::report::nullable::f64")]
     pub m3: f64,
     /// Smallest singular value (3.11).
+    #[serde(deserialize_with = "crate::report::nullable::f64")]
     pub m4: f64,
     /// Mass matrix M(q), rows (kg·m², kg·m, kg).
     pub mass_matrix: Vec<Vec<f64>>,
     /// λmax/λmin of M.
+    #[serde(deserialize_with = "crate::report::nullable::f64")]
     pub cond_m: f64,
     /// Dynamic conditioning index with Q = I (4.9).
+    #[serde(deserialize_with = "crate::report::nullable::f64")]
     pub dci: f64,
     /// Gravity torques g(q) (N·m, N).
     pub gravity: Vec<f64>,

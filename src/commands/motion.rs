@@ -185,7 +185,7 @@ pub fn perturbation(robot: &Robot, s: &Scenario, m: &Motion, scale: &[f64]) -> V
 }
 
 /// The `summary.json` of a kinematic motion (RROKM or a local method). NaN is written null.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct MotionSummary {
     /// Scenario name.
     pub scenario: String,
@@ -212,10 +212,12 @@ pub struct MotionSummary {
     /// Most SQP iterations at one sample.
     pub iterations_max: Option<usize>,
     /// Mean SQP iterations per sample after the start (NaN for local methods).
+    #[serde(deserialize_with = "crate::report::nullable::f64")]
     pub iterations_mean: f64,
     /// KKT residual at the start.
     pub kkt_start: Option<f64>,
     /// Largest KKT residual after the start (NaN for local methods).
+    #[serde(deserialize_with = "crate::report::nullable::f64")]
     pub kkt_max_after_start: f64,
     /// Largest joint rate (rad/s or m/s).
     pub joint_rate_max: f64,

@@ -209,7 +209,7 @@ fn objectives(rows: &[SweepPoint]) -> Vec<Vec<f64>> {
 }
 
 /// A sweep's (or a merge's) `summary.json`.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct SweepSummary {
     /// What was swept.
     pub sweep: SweepIdentity,
@@ -228,6 +228,7 @@ pub struct SweepSummary {
     /// Whether that point is on the front.
     pub thesis_on_front: Option<bool>,
     /// Its objectives ([`FRONT`]; NaN, written null, where it is not a certified minimum).
+    #[serde(deserialize_with = "crate::report::nullable::option_vec")]
     pub thesis_objectives: Option<Vec<f64>>,
     /// Wall time of the run, or the points' summed solve time for a merged or resumed sweep (s).
     pub seconds: f64,

@@ -559,7 +559,7 @@ impl crate::solver::Nlp for InVoxel<'_> {
 }
 
 /// What [`polish`] did.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct PolishReport {
     /// Voxels polished.
     pub voxels: usize,
@@ -574,6 +574,7 @@ pub struct PolishReport {
     /// SQP solves in all passes.
     pub solves: usize,
     /// Median relative gain of best M3 over the improved voxels.
+    #[serde(deserialize_with = "crate::report::nullable::f64")]
     pub median_gain: f64,
 }
 

@@ -47,7 +47,7 @@ pub fn self_motion_samples(robot: &Robot, target: &Target, count: usize, seed: u
 }
 
 /// How the starting configuration was found.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct StartReport {
     /// Self-motion samples screened.
     pub screened: usize,

@@ -2,6 +2,22 @@
 
 pub mod plot;
 
+/// Reading back what JSON cannot hold: NaN and ±∞ are written `null` (serde_json), and these
+/// read `null` as NaN, so that a summary reads back into its type.
+pub mod nullable {
+    use serde::{Deserialize, Deserializer};
+
+    /// An f64 that may be `null`.
+    pub fn f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+
+    /// A list of f64 whose entries may be `null`, itself possibly absent.
+    pub fn option_vec<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Vec<f64>>, D::Error> {
+        Ok(Option::<Vec<Option<f64>>>::deserialize(d)?.map(|v| v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect()))
+    }
+}
+
 use crate::error::{Error, Result};
 use std::fs;
 use std::io::Write;
@@ -35,9 +51,12 @@ pub fn mark_output(dir: &Path, command: &str) -> Result<()> {
 
 /// The command whose output `dir` is, from its [`OUTPUT_MARKER`].
 pub fn output_of(dir: &Path) -> Option<String> {
+    #[derive(serde::Deserialize)]
+    struct Marker {
+        command: String,
+    }
     let text = fs::read_to_string(dir.join(OUTPUT_MARKER)).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v.get("command")?.as_str().map(str::to_string)
+    serde_json::from_str::<Marker>(&text).ok().map(|m| m.command)
 }
 
 /// The staging folders of running commands, removed by the SIGINT/SIGTERM handler.
