@@ -469,8 +469,12 @@ fn run(cli: Cli) -> Result<()> {
             // (anything else is refused). A partial one (--only) would leave only its own
             // experiments, so it replaces one only with --force.
             let output = dexplore::report::Output { path: out, replace: only.is_none() || force, inputs: Vec::new() };
-            let dir =
-                dexplore::commands::reproduce(&output, dexplore::batch::Backend::parse(&backend)?, only.as_deref())?;
+            let dir = dexplore::commands::reproduce(
+                &output,
+                dexplore::batch::Backend::parse(&backend)?,
+                only.as_deref(),
+                &|m| eprintln!("{m}"),
+            )?;
             eprintln!("results in {}", dir.display());
         }
     }

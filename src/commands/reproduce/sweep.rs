@@ -163,7 +163,7 @@ pub(super) fn run(ctx: &Context) -> Result<Box<dyn Section>> {
         fronts.push(Front { tag, scenario, grid, summary, seconds, placement });
     }
     let (scorer, why) = crate::batch::rollout_scorer(ctx.backend)?;
-    eprintln!("rollouts: {why}");
+    (ctx.say)(&format!("rollouts: {why}"));
     for (tag, scenario, _, small) in SWEEPS {
         for (mode, cont, seeds) in [("neighbours", true, false), ("none", false, false), ("GPU seeds", false, true)] {
             let rel = format!("sweep/throughput/{tag}_{}", mode.replace(' ', "_").to_lowercase());
