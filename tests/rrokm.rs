@@ -5,10 +5,11 @@ mod common;
 
 use common::*;
 use dexplore::batch::CpuEvaluator;
-use dexplore::commands::{Motion, motion_rows, perturbation, run_rrokm};
+use dexplore::commands::{Motion, motion_rows, run_rrokm};
 use dexplore::explore::map::planar3r_ik;
 use dexplore::kinematics::{forward, measure_jacobian};
 use dexplore::measures::{KinematicMeasures, Measure};
+use dexplore::resolve::rrokm::velocity_perturbation;
 use dexplore::scenario::{Scenario, builtin_scenario, builtin_scenario_names};
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
@@ -172,14 +173,14 @@ fn m2_and_m3_give_the_same_planar_motion() {
 fn proportional_perturbations_give_equal_relative_errors() {
     for m in [Measure::M3, Measure::M1] {
         let (_, _, s, motion) = get("planar-rrokm-line-b", m);
-        let p = perturbation(&s.robot, s, motion, &[1e-3]);
+        let p = velocity_perturbation(&s.robot, &s.path, &motion.t, &motion.q, &[1e-3]);
         // At rest (t = 0 here) the ratios are 0/0: those samples are left out, the rest finite.
         assert!(!p.is_empty() && p.len() < motion.t.len() && p.iter().all(|x| x.1.is_finite() && x.2.is_finite()));
         for (_, task, joint) in &p {
             assert!((task - 1e-3).abs() < 1e-12 && (joint - task).abs() < 1e-12, "{task} vs {joint}");
         }
         // The mixed perturbation does not: the joint error differs from the task error.
-        let p = perturbation(&s.robot, s, motion, &[1e-3, 1e-4]);
+        let p = velocity_perturbation(&s.robot, &s.path, &motion.t, &motion.q, &[1e-3, 1e-4]);
         assert!(p.iter().any(|(_, a, b)| (a - b).abs() > 1e-6));
     }
 }

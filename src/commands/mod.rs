@@ -13,13 +13,13 @@ pub use bench::{BenchRow, bench, bench_table, cpu_peak, flops_per_config};
 pub use map::{HomeVoxel, ISOTROPIC_COND_J, MapConfig, MapDetails, MapSummary, Polish, VoxelBest, map, write_map};
 pub use measures::{MeasureBatch, MeasureMatrices, MeasuresReport, measures, measures_batch};
 pub use motion::{
-    Motion, MotionRows, MotionSummary, local_command, local_options, motion_rows, perturbation, rrokm_command,
-    run_local, run_rrokm, start_configuration, start_evaluator, write_motion,
+    Motion, MotionRows, MotionSummary, local_command, local_options, motion_rows, rrokm_command, run_local, run_rrokm,
+    start_configuration, start_evaluator, write_motion,
 };
 pub use reproduce::{Experiment, reproduce};
 pub use rrodm::{
-    Attempt, GridSummary, Refinement, RrodmResult, RrodmSummary, Step, acceleration_perturbation, continue_from,
-    describe_certificate, rrodm_command, rrodm_options, solve_rrodm, solve_rrodm_with, write_rrodm,
+    Attempt, GridSummary, Refinement, RrodmResult, RrodmSummary, Step, continue_from, describe_certificate,
+    rrodm_command, rrodm_options, solve_rrodm, solve_rrodm_with, write_rrodm,
 };
 pub use study::{SeedingSummary, StudyOutcome, StudyProblem, seeding_study, study_problems};
 pub use sweep::{

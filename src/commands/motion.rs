@@ -7,8 +7,8 @@ use crate::kinematics::{forward, measure_jacobian};
 use crate::measures::{KinematicMeasures, Measure};
 use crate::report::plot::{Series, Stroke, line_plot, stick_figures};
 use crate::report::{CsvWriter, Output, StagedDir, write_json};
-use crate::resolve::local::{LocalOptions, local, target_velocity};
-use crate::resolve::rrokm::{RrokmOptions, rrokm};
+use crate::resolve::local::{LocalOptions, local};
+use crate::resolve::rrokm::{RrokmOptions, rrokm, velocity_perturbation};
 use crate::resolve::task::{coordinates, desired_coordinates};
 use crate::robot::{Robot, Task};
 use crate::scenario::{Initial, Method, Scenario};
@@ -160,30 +160,6 @@ pub fn motion_rows(robot: &Robot, s: &Scenario, m: &Motion) -> MotionRows {
     rows
 }
 
-/// The perturbation study of (3.26)–(3.31): at each sample, ẋ = ẋ_d, q̇ = J⁺ẋ, δq̇ = J⁺δẋ;
-/// returns (t, ‖δẋ‖/‖ẋ‖, ‖δq̇‖/‖q̇‖) for δẋ = diag(scale)·ẋ at every sample where the path
-/// moves (at rest, ẋ = 0, both ratios are 0/0: those samples are left out).
-pub fn perturbation(robot: &Robot, s: &Scenario, m: &Motion, scale: &[f64]) -> Vec<(f64, f64, f64)> {
-    m.t.iter()
-        .zip(&m.q)
-        .filter_map(|(t, q)| {
-            let j = measure_jacobian(robot, &forward(robot, q));
-            // ẋ in the coordinates of J_N: (ṗ, L·ω) / L for a pose.
-            let mut xd = target_velocity(robot, &s.path.at(*t));
-            if robot.task == Task::Pose {
-                xd /= robot.length_scale();
-            }
-            let dx = DVector::from_iterator(xd.len(), xd.iter().enumerate().map(|(i, v)| v * scale[i % scale.len()]));
-            if xd.norm() < 1e-12 {
-                return None;
-            }
-            let pinv = j.clone().pseudo_inverse(1e-14).unwrap_or_else(|_| j.transpose());
-            let (qd, dqd) = (&pinv * &xd, &pinv * &dx);
-            Some((*t, dx.norm() / xd.norm(), dqd.norm() / qd.norm()))
-        })
-        .collect()
-}
-
 /// The `summary.json` of a kinematic motion (RROKM or a local method). NaN is written null.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct MotionSummary {
@@ -303,7 +279,10 @@ pub fn write_motion(s: &Scenario, m: &Motion, dir: &Path) -> Result<MotionSummar
         stick_figures(&dir.join("configurations.png"), &title("configurations"), &arms, &desired)?;
     }
     let mixed: Vec<f64> = (0..dim).map(|i| if i % 2 == 0 { 1e-3 } else { 1e-4 }).collect();
-    let (pa, pb) = (perturbation(robot, s, m, &mixed), perturbation(robot, s, m, &[1e-3]));
+    let (pa, pb) = (
+        velocity_perturbation(robot, &s.path, &m.t, &m.q, &mixed),
+        velocity_perturbation(robot, &s.path, &m.t, &m.q, &[1e-3]),
+    );
     let mut pcsv = CsvWriter::create(
         &dir.join("perturbation.csv"),
         &["t", "task_rel_mixed", "joint_rel_mixed", "task_rel_proportional", "joint_rel_proportional"]

@@ -213,27 +213,6 @@ pub fn continue_from(s: &Scenario, from: &RrodmResult, options: RrodmOptions) ->
     Ok(r)
 }
 
-/// The perturbation study of (4.62)–(4.63): relative errors ‖δq̈‖/‖q̈‖ and ‖δτ̃‖/‖τ̃‖ for
-/// δτ̃ = scale ∘ τ̃, τ̃ = τ − b, δq̈ = M⁻¹δτ̃.
-pub fn acceleration_perturbation(s: &Scenario, samples: &[RrodmSample], scale: &[f64]) -> Vec<(f64, f64)> {
-    samples
-        .iter()
-        .map(|x| {
-            let tt: Vec<f64> = x.tau.iter().zip(&x.bias).map(|(a, b)| a - b).collect();
-            let dt: Vec<f64> = tt.iter().enumerate().map(|(i, v)| v * scale[i % scale.len()]).collect();
-            let m = crate::dynamics::mass_matrix(&s.robot, &x.q);
-            let Some(ch) = m.cholesky() else { return (f64::NAN, f64::NAN) };
-            let dq = ch.solve(&nalgebra::DVector::from_column_slice(&dt));
-            let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
-            let qdd = norm(&x.qdd);
-            if qdd < 1e-12 {
-                return (f64::NAN, f64::NAN);
-            }
-            (norm(&dt) / norm(&tt), dq.norm() / qdd)
-        })
-        .collect()
-}
-
 /// Writes trajectory.csv, summary.json and the plots of a solved RRODM scenario into `dir`.
 pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<()> {
     let robot = &s.robot;
@@ -333,7 +312,7 @@ pub fn write_rrodm(s: &Scenario, r: &RrodmResult, dir: &Path) -> Result<()> {
         stick_figures(&dir.join("configurations.png"), &title("configurations"), &arms, &desired)?;
     }
     let scale: Vec<f64> = (0..n).map(|i| if i + 1 == n { 1e-4 } else { 1e-3 }).collect();
-    let pert = acceleration_perturbation(s, &r.samples, &scale);
+    let pert = crate::resolve::rrodm::acceleration_perturbation(&s.robot, &r.samples, &scale);
     line_plot(
         &dir.join("perturbation.png"),
         &title("relative errors, δτ̃ = (0.001, …, 0.0001)∘τ̃"),

@@ -3,11 +3,10 @@
 
 use crate::batch::rollout::RolloutScorer;
 use crate::error::{Error, Result};
-use crate::explore::seed::RrodmSeedOptions;
-use crate::explore::sweep::{Grid, pareto_front, shard_plan};
+use crate::explore::sweep::{Grid, pareto_front, shard_plan, solve_point};
 use crate::report::plot::scatter;
 use crate::report::{fmt_number, write_json, write_text};
-use crate::resolve::rrodm::{RrodmOptions, RrodmProblem, RrodmRun, Seeds, Weights, continue_in_weights, grid_times};
+use crate::resolve::rrodm::{RrodmOptions, RrodmProblem};
 use crate::scenario::{Initial, Method, Scenario};
 use nalgebra::DVector;
 use rayon::prelude::*;
@@ -313,27 +312,6 @@ fn load_nodes(dir: &Path, id: usize) -> Option<Vec<DVector<f64>>> {
     Some(v.into_iter().map(DVector::from_vec).collect())
 }
 
-/// Iteration limit of a continuation step from a neighbour: Newton from a nearby solution
-/// converges in a few iterations or not at all, and the step is then halved.
-const STEP_ITERATIONS: usize = 30;
-
-/// Continuation in weight space from a solved neighbour (weights `from`) to `opts.weights`.
-fn continue_from(
-    s: &Scenario,
-    q0: &[f64],
-    qd0: &[f64],
-    opts: &RrodmOptions,
-    from: &Weights,
-    nodes: &[DVector<f64>],
-    label: &str,
-) -> Result<RrodmRun> {
-    let times = grid_times(s.path.duration, opts.segments);
-    let mut shooting = opts.shooting.clone();
-    shooting.max_iterations = shooting.max_iterations.min(STEP_ITERATIONS);
-    let target = RrodmProblem::new(&s.robot, &s.path, opts.weights.clone(), q0, qd0);
-    continue_in_weights(&target, times, &shooting, from, nodes.to_vec(), label)
-}
-
 /// A checked sweep request ([`check_sweep`]).
 pub struct SweepPlan<'a> {
     /// The scenario's RRODM options, whose weights the grid scales.
@@ -488,39 +466,19 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                 let t = Instant::now();
                 let mut opts = base.clone();
                 opts.weights = grid.weights(&base.weights, p)?;
-                // The default solve (the direct method's guess on the adapted grid): on REDIESTRO it
-                // reaches the same minima as continuation in the weights from a neighbour, faster,
-                // and solves points continuation cannot (R × 0.1 and S × 10 stiffen the problem
-                // beyond the scenario's grid). Where it fails: GPU seeds when asked (first they
-                // cost 25× the default solve on REDIESTRO with lavapipe: 59.6 s for 3 points in
-                // the report of 2026-12-16, against 2.4 s), then the nearest solved ancestor,
-                // reached by Newton in weight steps.
-                let mut run = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &Seeds::NONE);
-                if run.is_err()
-                    && let (true, Some(sc)) = (cfg.gpu_seeds, scorer)
-                {
-                    let so = RrodmSeedOptions { reference: Some(opts.seed), ..Default::default() };
-                    if let Ok((seeds, _)) =
-                        crate::explore::seed::rrodm_seeds(&s.robot, &s.path, q0, &opts.weights, opts.segments, sc, &so)
-                    {
-                        let only = Seeds { guesses: &seeds, accept: 1, fallback: false };
-                        let seeded = crate::resolve::rrodm::rrodm_with(&s.robot, &s.path, q0, &qd0, &opts, &only);
-                        if seeded.is_ok() {
-                            run = seeded;
-                        }
+                // The nearest solved ancestor, for continuation where the default solve fails.
+                let mut neighbour = None;
+                let mut a = if cfg.continuation { grid.parent(p) } else { None };
+                while let Some(x) = a {
+                    if let Some(n) = solved.get(&x) {
+                        neighbour = Some((grid.weights(&base.weights, x)?, n.as_slice(), x));
+                        break;
                     }
+                    a = grid.parent(x);
                 }
-                if run.is_err() && cfg.continuation {
-                    let mut a = grid.parent(p);
-                    while let Some(x) = a {
-                        if let Some(n) = solved.get(&x) {
-                            let from = grid.weights(&base.weights, x)?;
-                            run = continue_from(s, q0, &qd0, &opts, &from, n, &format!("neighbour {x}"));
-                            break;
-                        }
-                        a = grid.parent(x);
-                    }
-                }
+                let problem = RrodmProblem::new(&s.robot, &s.path, opts.weights.clone(), q0, &qd0);
+                let seeding = if cfg.gpu_seeds { scorer } else { None };
+                let run = solve_point(&problem, &opts, seeding, neighbour.as_ref().map(|(w, n, x)| (w, *n, *x)));
                 let seconds = t.elapsed().as_secs_f64();
                 let (whole, entries) = grid.multipliers(p);
                 let mut point = SweepPoint {

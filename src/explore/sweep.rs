@@ -7,8 +7,13 @@
 //! owns the points whose first coordinate is ≡ i (mod N) and also solves (without writing) the
 //! ancestors it needs; a resumed sweep reloads the solved nodes it saved.
 
+use crate::batch::rollout::RolloutScorer;
 use crate::error::{Error, Result};
-use crate::resolve::rrodm::Weights;
+use crate::explore::seed::{RrodmSeedOptions, rrodm_seeds};
+use crate::resolve::rrodm::{
+    RrodmOptions, RrodmProblem, RrodmRun, Seeds, Weights, continue_in_weights, grid_times, rrodm_with,
+};
+use nalgebra::DVector;
 
 /// The weight blocks a grid dimension can scale.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -315,6 +320,48 @@ pub fn shard_plan(grid: &Grid, shard: usize, shards: usize) -> (Vec<usize>, Vec<
         levels[d].push(p);
     }
     (owned, levels)
+}
+
+/// Iteration limit of a continuation step from a neighbour: Newton from a nearby solution
+/// converges in a few iterations or not at all, and the step is then halved.
+const STEP_ITERATIONS: usize = 30;
+
+/// One grid point's solve (`problem` holds its weights, `opts` its options): the default solve
+/// (the direct method's guess on the adapted grid; on REDIESTRO it reaches the same minima as
+/// continuation in the weights from a neighbour, faster, and solves points continuation cannot:
+/// R × 0.1 and S × 10 stiffen the problem beyond the scenario's grid). Where it fails: GPU seeds
+/// when a scorer is given (first they cost 25× the default solve on REDIESTRO with lavapipe: 59.6 s
+/// for 3 points in the report of 2026-12-16, against 2.4 s), then the solved `neighbour` (its
+/// weights, nodes and point id), reached by Newton in weight steps.
+pub fn solve_point(
+    problem: &RrodmProblem,
+    opts: &RrodmOptions,
+    scorer: Option<&dyn RolloutScorer>,
+    neighbour: Option<(&Weights, &[DVector<f64>], usize)>,
+) -> Result<RrodmRun> {
+    let (robot, path, q0, qd0) = (problem.robot, problem.path, &problem.q0[..], &problem.qd0[..]);
+    let mut run = rrodm_with(robot, path, q0, qd0, opts, &Seeds::NONE);
+    if run.is_err()
+        && let Some(sc) = scorer
+    {
+        let so = RrodmSeedOptions { reference: Some(opts.seed), ..Default::default() };
+        if let Ok((seeds, _)) = rrodm_seeds(robot, path, q0, &opts.weights, opts.segments, sc, &so) {
+            let only = Seeds { guesses: &seeds, accept: 1, fallback: false };
+            let seeded = rrodm_with(robot, path, q0, qd0, opts, &only);
+            if seeded.is_ok() {
+                run = seeded;
+            }
+        }
+    }
+    if run.is_err()
+        && let Some((from, nodes, id)) = neighbour
+    {
+        let times = grid_times(path.duration, opts.segments);
+        let mut shooting = opts.shooting.clone();
+        shooting.max_iterations = shooting.max_iterations.min(STEP_ITERATIONS);
+        run = continue_in_weights(problem, times, &shooting, from, nodes.to_vec(), &format!("neighbour {id}"));
+    }
+    run
 }
 
 /// Whether `a` dominates `b` (all objectives minimized): no worse in any, better in one.

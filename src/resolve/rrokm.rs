@@ -190,3 +190,34 @@ pub fn rrokm(robot: &Robot, path: &TaskPath, times: &[f64], q0: &[f64], opts: &R
     }
     Ok(RrokmRun { samples, seconds: start.elapsed().as_secs_f64() })
 }
+
+/// The perturbation study of (3.26)–(3.31) along a motion (`qs` at `times` on `path`): at each
+/// sample ẋ = ẋ_d, q̇ = J⁺ẋ, δq̇ = J⁺δẋ; (t, ‖δẋ‖/‖ẋ‖, ‖δq̇‖/‖q̇‖) for δẋ = diag(scale)·ẋ at every
+/// sample where the path moves (at rest, ẋ = 0, both ratios are 0/0: those samples are left out).
+pub fn velocity_perturbation(
+    robot: &Robot,
+    path: &TaskPath,
+    times: &[f64],
+    qs: &[Vec<f64>],
+    scale: &[f64],
+) -> Vec<(f64, f64, f64)> {
+    times
+        .iter()
+        .zip(qs)
+        .filter_map(|(t, q)| {
+            let j = measure_jacobian(robot, &forward(robot, q));
+            // ẋ in the coordinates of J_N: (ṗ, L·ω) / L for a pose.
+            let mut xd = super::local::target_velocity(robot, &path.at(*t));
+            if robot.task == crate::robot::Task::Pose {
+                xd /= robot.length_scale();
+            }
+            let dx = DVector::from_iterator(xd.len(), xd.iter().enumerate().map(|(i, v)| v * scale[i % scale.len()]));
+            if xd.norm() < 1e-12 {
+                return None;
+            }
+            let pinv = j.clone().pseudo_inverse(1e-14).unwrap_or_else(|_| j.transpose());
+            let (qd, dqd) = (&pinv * &xd, &pinv * &dx);
+            Some((*t, dx.norm() / xd.norm(), dqd.norm() / qd.norm()))
+        })
+        .collect()
+}

@@ -142,7 +142,9 @@ pub(super) fn run(ctx: &Context) -> Result<Box<dyn Section>> {
     let margin = c3.iter().zip(&c1).map(|(a, b)| b - a).fold(f64::INFINITY, f64::min);
     let dq_b: f64 =
         mb3.q.iter().zip(&mb2.q).flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs())).fold(0.0, f64::max);
-    let pert = |scale: &[f64], m: &crate::commands::Motion| crate::commands::perturbation(&sb.robot, &sb, m, scale);
+    let pert = |scale: &[f64], m: &crate::commands::Motion| {
+        crate::resolve::rrokm::velocity_perturbation(&sb.robot, &sb.path, &m.t, &m.q, scale)
+    };
     let (pm3, pm1) = (pert(&[1e-3, 1e-4], &mb3), pert(&[1e-3, 1e-4], &mb1));
     let (pp3, pp1) = (pert(&[1e-3], &mb3), pert(&[1e-3], &mb1));
     let fig36 = |name: &str, title: &str, a: &[(f64, f64, f64)], b: &[(f64, f64, f64)]| -> Result<()> {

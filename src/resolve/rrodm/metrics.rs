@@ -85,6 +85,32 @@ pub fn integrate(t: &[f64], y: &[f64]) -> f64 {
     }
 }
 
+/// The perturbation study of (4.62)–(4.63) along a motion's samples: relative errors
+/// ‖δτ̃‖/‖τ̃‖ and ‖δq̈‖/‖q̈‖ for δτ̃ = scale ∘ τ̃, τ̃ = τ − b, δq̈ = M⁻¹δτ̃ (NaN where M is not positive
+/// definite or q̈ = 0).
+pub fn acceleration_perturbation(
+    robot: &crate::robot::Robot,
+    samples: &[RrodmSample],
+    scale: &[f64],
+) -> Vec<(f64, f64)> {
+    samples
+        .iter()
+        .map(|x| {
+            let tt: Vec<f64> = x.tau.iter().zip(&x.bias).map(|(a, b)| a - b).collect();
+            let dt: Vec<f64> = tt.iter().enumerate().map(|(i, v)| v * scale[i % scale.len()]).collect();
+            let m = crate::dynamics::mass_matrix(robot, &x.q);
+            let Some(ch) = m.cholesky() else { return (f64::NAN, f64::NAN) };
+            let dq = ch.solve(&DVector::from_column_slice(&dt));
+            let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+            let qdd = norm(&x.qdd);
+            if qdd < 1e-12 {
+                return (f64::NAN, f64::NAN);
+            }
+            (norm(&dt) / norm(&tt), dq.norm() / qdd)
+        })
+        .collect()
+}
+
 impl RrodmProblem<'_> {
     /// The samples of a solution's trajectory.
     pub fn samples(&self, trajectory: &[(f64, DVector<f64>)]) -> Result<Vec<RrodmSample>> {

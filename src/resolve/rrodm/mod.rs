@@ -30,7 +30,7 @@ pub use grid::{
     grid_times,
 };
 pub use guess::{descent_guess, guess_from_motion, kinematic_guess, kinematic_motion, refine_descent};
-pub use metrics::{RrodmMetrics, RrodmSample, integrate};
+pub use metrics::{RrodmMetrics, RrodmSample, acceleration_perturbation, integrate};
 pub use problem::{RrodmProblem, Weights};
 pub use saddle::{ESCAPE_STEP, escape_saddle};
 
