@@ -190,18 +190,6 @@ const HANDOFF_ITERATIONS: usize = 12;
 /// taken to have found another stationary point.
 const HANDOFF_OBJECTIVE: f64 = 1e-3;
 
-/// The direct method (and the kinematic motion it starts from) runs on a grid this many times
-/// coarser than the scenario's RK4 grid: its result is only Newton's guess, and Newton solves on
-/// the full grid. Where the scenario's grid has |λ|h ≤ 0.6 for the state–costate system's
-/// eigenvalues ([`MAX_STEP_EXPONENT`](super::MAX_STEP_EXPONENT)), this one has |λ|h ≤ 1.8, inside
-/// RK4's stability interval (2.78). Measured (callgrind, whole `dexplore rrodm` command without
-/// its plots, one thread, at 338fa9b): planar-rrodm 1.156e9 → 0.787e9 instructions, rediestro-rrodm
-/// 8.16e9 → 5.65e9, each with the same P (to 1e-11 relative), certificate and margin, one more
-/// Newton iteration; 2 saves 29 % / 26 %, 5 (|λ|h up to 3, beyond the stability interval) 45 % /
-/// 38 %. Where the adapted grid is finer than the scenario's, the descent is run again on it
-/// ([`refine_descent`]).
-pub const DESCENT_COARSENING: usize = 3;
-
 /// The default solve: the direct method ([`descent_guess`]) from the configured seed's kinematic
 /// motion and Newton from its states and discrete costates; where that gives no certified
 /// minimum, the same from the other seed's motion; where neither does, the older chain
@@ -217,11 +205,9 @@ fn solve_coarse(problem: &RrodmProblem, opts: &RrodmOptions) -> Result<RrodmRun>
     // Weights too stiff for any grid within the limits, told before any solve: the fastest mode
     // along the pseudoinverse guess (the eigenvalues depend on the state far more than on the
     // costates).
-    // The direct method's RK4 grid: ⌈substeps / DESCENT_COARSENING⌉ steps per segment.
-    let ds = opts.shooting.substeps.div_ceil(DESCENT_COARSENING);
-    let fine = grid_times(path.duration, opts.segments * ds);
+    let fine = grid_times(path.duration, opts.segments * opts.shooting.substeps);
     let pinv_motion = kinematic_motion(robot, path, q0, SeedKind::Pinv, &fine)?;
-    let kinematic = guess_from_motion(robot, &opts.weights, &pinv_motion, fine[1] - fine[0], ds)?;
+    let kinematic = guess_from_motion(robot, &opts.weights, &pinv_motion, fine[1] - fine[0], opts.shooting.substeps)?;
     if let Err(e) = adapted_grid(problem, &times, &kinematic, opts.segments, opts.shooting.substeps)
         && matches!(e, Error::TooStiff { .. })
     {
@@ -303,7 +289,7 @@ fn solve_coarse(problem: &RrodmProblem, opts: &RrodmOptions) -> Result<RrodmRun>
         let outcome = motion.and_then(|qs| {
             let handoff = HANDOFF_DECREASE.max(opts.descent.relative_decrease);
             let loose = DescentOptions { relative_decrease: handoff, ..opts.descent.clone() };
-            let (mut nodes, mut d) = descent_guess(problem, &qs, &times, ds, &loose)?;
+            let (mut nodes, mut d) = descent_guess(problem, &qs, &times, opts.shooting.substeps, &loose)?;
             if handoff > opts.descent.relative_decrease && d.iterations < loose.max_iterations {
                 let early = ShootingOptions {
                     max_iterations: HANDOFF_ITERATIONS.min(opts.shooting.max_iterations),
@@ -329,7 +315,7 @@ fn solve_coarse(problem: &RrodmProblem, opts: &RrodmOptions) -> Result<RrodmRun>
                 // The descent goes on from where it stopped, on the same RK4 grid.
                 let d2 = descend(problem, &fine, d.torques.clone(), &opts.descent)?;
                 d = Descent { iterations: d.iterations + d2.iterations, ..d2 };
-                nodes = direct::nodes(&d, ds);
+                nodes = direct::nodes(&d, opts.shooting.substeps);
             }
             for y in &d.states {
                 for (j, w) in y.rows(n, n).iter().map(|x| x.abs()).enumerate() {
@@ -443,7 +429,7 @@ pub(super) fn newton_from_descent(
     substeps: usize,
     newton: impl Fn(Vec<DVector<f64>>) -> Result<ShootingSolution>,
 ) -> Result<(ShootingSolution, &'static str)> {
-    let torques = torque_nodes(problem, descent, descent.torques.len() / (times.len() - 1));
+    let torques = torque_nodes(problem, descent, substeps);
     let residual = |g: &[DVector<f64>]| crate::solver::scaled_residual(problem, problem, times, g, substeps);
     let mut guesses = [(nodes, "adjoint costates"), (torques, "costates from its torques")];
     if residual(&guesses[1].0) < residual(&guesses[0].0) {

@@ -23,7 +23,7 @@ pub mod metrics;
 pub mod problem;
 pub mod saddle;
 
-pub use chain::{DESCENT_COARSENING, HANDOFF_DECREASE, Seeds, refine, rrodm, rrodm_with};
+pub use chain::{HANDOFF_DECREASE, Seeds, refine, rrodm, rrodm_with};
 pub use continuation::{HALVINGS, continue_in_weights, weight_homotopy, weights_between};
 pub use grid::{
     Grid, MAX_REFINE_STEP_EXPONENT, MAX_SEGMENT_GROWTH_EXPONENT, MAX_SEGMENTS, MAX_STEP_EXPONENT, adapted_grid,
