@@ -44,17 +44,21 @@ impl Output {
 /// The file that marks a folder as a dexplore command's output: `{"command": …, "version": …}`.
 pub const OUTPUT_MARKER: &str = ".dexplore-output.json";
 
+/// The content of an [`OUTPUT_MARKER`].
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Marker {
+    command: String,
+    version: String,
+}
+
 /// Marks `dir` as an output of `command` ([`OUTPUT_MARKER`]).
 pub fn mark_output(dir: &Path, command: &str) -> Result<()> {
-    write_json(&dir.join(OUTPUT_MARKER), &serde_json::json!({"command": command, "version": env!("CARGO_PKG_VERSION")}))
+    let marker = Marker { command: command.into(), version: env!("CARGO_PKG_VERSION").into() };
+    write_json(&dir.join(OUTPUT_MARKER), &marker)
 }
 
 /// The command whose output `dir` is, from its [`OUTPUT_MARKER`].
 pub fn output_of(dir: &Path) -> Option<String> {
-    #[derive(serde::Deserialize)]
-    struct Marker {
-        command: String,
-    }
     let text = fs::read_to_string(dir.join(OUTPUT_MARKER)).ok()?;
     serde_json::from_str::<Marker>(&text).ok().map(|m| m.command)
 }

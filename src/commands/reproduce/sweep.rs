@@ -144,7 +144,8 @@ struct Front {
 /// The sweeps around the thesis's weights, the timed grids, and the committed seeding study.
 struct Sweeps {
     fronts: Vec<Front>,
-    /// (robot, grid, guesses, summary, seconds) of every timed sweep.
+    /// (robot, grid, guesses, summary, seconds) of the timed small grids (the fronts' own sweeps
+    /// are the table's first rows).
     timed: Vec<(&'static str, &'static str, &'static str, SweepSummary, f64)>,
     threads: usize,
     scorer: String,
@@ -159,7 +160,6 @@ pub(super) fn run(ctx: &Context) -> Result<Box<dyn Section>> {
         let (d, summary) = run_sweep(ctx, scenario, grid, true, None, &format!("sweep/{tag}"))?;
         let seconds = t.elapsed().as_secs_f64();
         let placement = placement(&d, &summary)?;
-        timed.push((tag, grid, "neighbours", summary.clone(), seconds));
         fronts.push(Front { tag, scenario, grid, summary, seconds, placement });
     }
     let (scorer, why) = crate::batch::rollout_scorer(ctx.backend)?;
@@ -226,7 +226,9 @@ impl Section for Sweeps {
             self.threads, self.scorer
         )
         .ok();
-        for (tag, grid, mode, sum, secs) in &self.timed {
+        let fronts = self.fronts.iter().map(|f| (f.tag, f.grid, "neighbours", &f.summary, f.seconds));
+        let timed = self.timed.iter().map(|(tag, grid, mode, sum, secs)| (*tag, *grid, *mode, sum, *secs));
+        for (tag, grid, mode, sum, secs) in fronts.chain(timed) {
             writeln!(
                 s,
                 "| {tag} | `{grid}` | {mode} | {} | {} | {secs:.1} | {:.2} |",
