@@ -667,9 +667,17 @@ fn reads_back<T: serde::de::DeserializeOwned + serde::Serialize>(path: &std::pat
     typed
 }
 
+/// The stdout of a command that must succeed.
+fn succeeds(args: &[&str]) -> String {
+    let (code, stdout, stderr) = dexplore(args);
+    assert_eq!(code, 0, "{args:?}: {stderr}");
+    stdout
+}
+
 #[test]
 fn every_summary_reads_back_into_its_type() {
     use dexplore::commands::{MapDetails, MapSummary, MeasuresReport, MotionSummary};
+    let path = |d: &std::path::Path| d.to_str().unwrap().to_string();
     // RROKM, and a local method (whose SQP figures are NaN, written null).
     let out = temp_out("readback-rrokm");
     let (code, _, stderr) = rrokm_into(&out, &[]);
@@ -677,46 +685,25 @@ fn every_summary_reads_back_into_its_type() {
     let m: MotionSummary = reads_back(&out.join("summary.json"));
     assert_eq!((m.method.as_str(), m.samples), ("rrokm", 21));
     let local = temp_out("readback-local");
-    let args = ["--method", "pinv", "--samples", "21", "--backend", "cpu", "--out", local.to_str().unwrap()];
-    let (code, _, stderr) = dexplore(&[&["local", "--scenario", "planar-rrokm-line-b"][..], &args].concat());
-    assert_eq!(code, 0, "{stderr}");
+    let (scenario, backend) = (["--scenario", "planar-rrokm-line-b"], ["--backend", "cpu"]);
+    succeeds(
+        &[&["local"][..], &scenario, &["--method", "pinv", "--samples", "21"], &backend, &["--out", &path(&local)]]
+            .concat(),
+    );
     let l: MotionSummary = reads_back(&local.join("summary.json"));
     assert!(l.iterations_mean.is_nan() && l.samples == 21);
     // A planar map and a polished voxel map.
     let planar = temp_out("readback-planar-map");
-    let (code, _, stderr) = dexplore(&[
-        "map",
-        "--robot",
-        "planar3",
-        "--cell",
-        "0.05",
-        "--backend",
-        "cpu",
-        "--out",
-        planar.to_str().unwrap(),
-    ]);
-    assert_eq!(code, 0, "{stderr}");
+    succeeds(&[&["map", "--robot", "planar3", "--cell", "0.05"][..], &backend, &["--out", &path(&planar)]].concat());
     let p: MapSummary = reads_back(&planar.join("summary.json"));
     assert!(matches!(p.details, MapDetails::Planar { .. }) && p.cells > 0);
     let voxel = temp_out("readback-voxel-map");
-    let (code, _, stderr) = dexplore(&[
-        "map",
-        "--robot",
-        "rediestro",
-        "--samples",
-        "3000",
-        "--polish",
-        "--backend",
-        "cpu",
-        "--out",
-        voxel.to_str().unwrap(),
-    ]);
-    assert_eq!(code, 0, "{stderr}");
+    let polished = ["map", "--robot", "rediestro", "--samples", "3000", "--polish"];
+    succeeds(&[&polished[..], &backend, &["--out", &path(&voxel)]].concat());
     let v: MapSummary = reads_back(&voxel.join("summary.json"));
     assert!(matches!(v.details, MapDetails::Voxel { polish: Some(_), .. }) && v.configurations == 3000);
     // The measures' JSON on stdout.
-    let (code, stdout, stderr) = dexplore(&["measures", "--robot", "rediestro", "--q-deg", "0,0,0,0,0,0,0"]);
-    assert_eq!(code, 0, "{stderr}");
+    let stdout = succeeds(&["measures", "--robot", "rediestro", "--q-deg", "0,0,0,0,0,0,0"]);
     let file = std::env::temp_dir().join(format!("dexplore-readback-measures-{}.json", std::process::id()));
     std::fs::write(&file, &stdout).unwrap();
     let r: MeasuresReport = reads_back(&file);
