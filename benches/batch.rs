@@ -9,7 +9,7 @@ use dexplore::util::SplitMix64;
 
 /// The allocator the binary uses (src/main.rs), so that the figures are the ones a user gets.
 #[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOCATOR: dexplore::allocator::Allocator = dexplore::allocator::Allocator;
 
 fn configs(robot: &dexplore::Robot, count: usize) -> Vec<f64> {
     let mut rng = SplitMix64::new(7);

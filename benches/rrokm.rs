@@ -9,7 +9,7 @@ use dexplore::scenario::{Method, builtin_scenario, builtin_scenario_names};
 
 /// The allocator the binary uses (src/main.rs), so that the figures are the ones a user gets.
 #[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOCATOR: dexplore::allocator::Allocator = dexplore::allocator::Allocator;
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("rrokm");

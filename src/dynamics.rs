@@ -108,8 +108,8 @@ pub fn inverse_dynamics_with<T: Real>(
         let b = &bodies[i];
         let o = chain.joint[i].pos;
         let c = b.com - o;
-        let (w, dw) = (m.omega[i], m.alpha[i]);
-        let ac = m.accel[i] + dw.cross(&c) + w.cross(&w.cross(&c));
+        let (w, dw) = (m[i].omega, m[i].alpha);
+        let ac = m[i].accel + dw.cross(&c) + w.cross(&w.cross(&c));
         let fi = ac * b.mass;
         // Moment about this joint's origin; f, nn hold the wrench the next link exerts at its origin.
         let next_o = if i + 1 < n { chain.joint[i + 1].pos } else { o };
@@ -213,53 +213,54 @@ pub fn inverse_dynamics_derivatives_with(
     let n = robot.dof();
     let zero: Spatial<f64> = (Vector3::zeros(), Vector3::zeros());
     let g: Vector3<f64> = robot.gravity;
-    let axes: Vec<Spatial<f64>> = (0..n).map(|i| joint_axis(robot, chain, i)).collect();
-    // Forward sweep: V_i, A_i, I_iV_i and the net wrench F_i; c_V, c_A of each joint.
+    // Forward sweep, per joint: S_i, V_i, I_iV_i, c_V, c_A, c_V × V_{i−1} and the net wrench
+    // F_i, summed below into ΣF over links ≥ i.
+    struct Link {
+        s: Spatial<f64>,
+        vel: Spatial<f64>,
+        mom: Spatial<f64>,
+        c_v: Spatial<f64>,
+        c_a: Spatial<f64>,
+        c_vv: Spatial<f64>,
+        fc: Spatial<f64>,
+    }
     let (mut v, mut a) = (zero, (Vector3::zeros(), -g));
-    let mut vel = Vec::with_capacity(n);
-    let mut mom = Vec::with_capacity(n);
-    let mut c_v = Vec::with_capacity(n);
-    let mut c_a = Vec::with_capacity(n);
-    let mut c_vv = Vec::with_capacity(n);
-    let mut fc = vec![zero; n + 1];
+    let mut links: Vec<Link> = Vec::with_capacity(n);
     for i in 0..n {
-        let s = &axes[i];
-        let cv = cross_motion(s, &v);
-        c_v.push(cv);
-        c_a.push(cross_motion(s, &a));
-        c_vv.push(cross_motion(&cv, &v));
+        let s = joint_axis(robot, chain, i);
+        let c_v = cross_motion(&s, &v);
+        let (c_a, c_vv) = (cross_motion(&s, &a), cross_motion(&c_v, &v));
         let sv = (s.0 * qd[i], s.1 * qd[i]);
         let cvel = cross_motion(&v, &sv);
         v = add(&v, &sv);
         a = (a.0 + s.0 * qdd[i] + cvel.0, a.1 + s.1 * qdd[i] + cvel.1);
         let h = bodies[i].apply(&v);
-        fc[i] = add(&bodies[i].apply(&a), &cross_force(&v, &h));
-        vel.push(v);
-        mom.push(h);
+        let fc = add(&bodies[i].apply(&a), &cross_force(&v, &h));
+        links.push(Link { s, vel: v, mom: h, c_v, c_a, c_vv, fc });
     }
-    // ΣF over links i ≥ k.
-    for k in (0..n).rev() {
-        fc[k] = add(&fc[k], &fc[k + 1]);
+    for k in (0..n.saturating_sub(1)).rev() {
+        links[k].fc = add(&links[k].fc, &links[k + 1].fc);
     }
     let (mut dq, mut dqd) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
     for l in 0..n {
-        let u = &axes[l];
+        let u = &links[l].s;
         // Backward sums over links i ≥ max(k, l) of I_iU and of the W-term.
         let (mut pc, mut wc) = (zero, zero);
         for k in (0..n).rev() {
+            let lk = &links[k];
             if k >= l {
                 let b = &bodies[k];
                 let iu = b.apply(u);
-                let kk = cross_force(u, &mom[k]);
-                let nn = b.apply(&cross_motion(&vel[k], u));
-                let gg = cross_force(&vel[k], &iu);
+                let kk = cross_force(u, &lk.mom);
+                let nn = b.apply(&cross_motion(&lk.vel, u));
+                let gg = cross_force(&lk.vel, &iu);
                 pc = add(&pc, &iu);
                 wc = (wc.0 + kk.0 + nn.0 - gg.0, wc.1 + kk.1 + nn.1 - gg.1);
             }
             // c_U = S_k × U_{k−1}: U_{k−1} = S_l for k > l.
-            let c_u = if k > l { cross_motion(&axes[k], u) } else { zero };
-            dq[(l, k)] = pair(&c_v[k], &wc) + pair(&c_vv[k], &pc) - pair(&c_u, &fc[k]) - pair(&c_a[k], &pc);
-            dqd[(l, k)] = -pair(&axes[k], &wc) - 2.0 * pair(&c_v[k], &pc);
+            let c_u = if k > l { cross_motion(&lk.s, u) } else { zero };
+            dq[(l, k)] = pair(&lk.c_v, &wc) + pair(&lk.c_vv, &pc) - pair(&c_u, &lk.fc) - pair(&lk.c_a, &pc);
+            dqd[(l, k)] = -pair(&lk.s, &wc) - 2.0 * pair(&lk.c_v, &pc);
         }
     }
     (dq, dqd)
@@ -496,10 +497,9 @@ pub fn power_gradient<T: Real>(
     let n = robot.dof();
     let zero: Spatial<T> = (Vector3::zeros(), Vector3::zeros());
     let g: Vector3<T> = robot.gravity.map(lift);
-    // Parent quantities of each joint (X_{k−1}) and the per-link terms.
-    let mut axis = Vec::with_capacity(n);
-    let mut parent = Vec::with_capacity(n); // (V, A, U) of link k − 1
-    let mut terms = Vec::with_capacity(n); // (F, IU, W-term) of link i
+    // Per joint: its axis, the parent quantities (V, A, U of link k − 1) and the per-link terms
+    // (F, IU, W-term of link i).
+    let mut links = Vec::with_capacity(n);
     let (mut v, mut a, mut u): (Spatial<T>, Spatial<T>, Spatial<T>) = (zero, (Vector3::zeros(), -g), zero);
     for i in 0..n {
         let f = &chain.joint[i];
@@ -508,7 +508,7 @@ pub fn power_gradient<T: Real>(
             JointKind::Revolute => (z, f.pos.cross(&z)),
             JointKind::Prismatic => (Vector3::zeros(), z),
         };
-        parent.push((v, a, u));
+        let parent = (v, a, u);
         let sv = (s.0 * qd[i], s.1 * qd[i]);
         let cv = cross_motion(&v, &sv);
         v = add(&v, &sv);
@@ -523,8 +523,7 @@ pub fn power_gradient<T: Real>(
         let nn = b.apply(&cross_motion(&v, &u));
         let gg = cross_force(&v, &iu);
         let w = (k.0 + nn.0 - gg.0, k.1 + nn.1 - gg.1);
-        axis.push(s);
-        terms.push((fnet, iu, w));
+        links.push((s, parent, (fnet, iu, w)));
     }
     let mut out = PowerGradient {
         tau: DVector::zeros(n),
@@ -535,11 +534,10 @@ pub fn power_gradient<T: Real>(
     let (mut fc, mut pc, mut wc) = (zero, zero, zero);
     let two = lift::<T>(2.0);
     for k in (0..n).rev() {
-        fc = add(&fc, &terms[k].0);
-        pc = add(&pc, &terms[k].1);
-        wc = add(&wc, &terms[k].2);
-        let s = &axis[k];
-        let (vp, ap, up) = &parent[k];
+        let (s, (vp, ap, up), terms) = &links[k];
+        fc = add(&fc, &terms.0);
+        pc = add(&pc, &terms.1);
+        wc = add(&wc, &terms.2);
         let c_v = cross_motion(s, vp);
         let c_a = cross_motion(s, ap);
         let c_u = cross_motion(s, up);

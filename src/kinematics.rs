@@ -155,28 +155,28 @@ pub fn task_coordinates<T: Real>(robot: &Robot, chain: &Chain<T>, r0: &Matrix3<f
     }
 }
 
-/// Velocities and accelerations of every link for given q̇, q̈ and base acceleration: the
-/// forward pass shared by the Newton–Euler recursion and J̇q̇.
-#[derive(Clone, Debug)]
-pub(crate) struct Motion<T: Real> {
-    /// Angular velocity of link i.
-    pub omega: Vec<Vector3<T>>,
-    /// Angular acceleration of link i.
-    pub alpha: Vec<Vector3<T>>,
-    /// Linear acceleration of the origin of joint i's moving frame.
-    pub accel: Vec<Vector3<T>>,
+/// The velocity and acceleration of one link for given q̇, q̈ and base acceleration: the forward
+/// pass shared by the Newton–Euler recursion and J̇q̇.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LinkMotion<T: Real> {
+    /// Angular velocity of the link.
+    pub omega: Vector3<T>,
+    /// Angular acceleration of the link.
+    pub alpha: Vector3<T>,
+    /// Linear acceleration of the origin of its joint's moving frame.
+    pub accel: Vector3<T>,
 }
 
-/// Forward Newton–Euler pass in base coordinates.
+/// Forward Newton–Euler pass in base coordinates: every link's [`LinkMotion`].
 pub(crate) fn motion<T: Real>(
     robot: &Robot,
     chain: &Chain<T>,
     qd: &[T],
     qdd: &[T],
     base_accel: Vector3<T>,
-) -> Motion<T> {
+) -> Vec<LinkMotion<T>> {
     let n = robot.dof();
-    let mut m = Motion { omega: Vec::with_capacity(n), alpha: Vec::with_capacity(n), accel: Vec::with_capacity(n) };
+    let mut m = Vec::with_capacity(n);
     let two = lift::<T>(2.0);
     let (mut w, mut dw, mut a, mut o) = (Vector3::zeros(), Vector3::zeros(), base_accel, chain.joint[0].pos);
     for i in 0..n {
@@ -191,9 +191,7 @@ pub(crate) fn motion<T: Real>(
                 (w, dw)
             }
         };
-        m.omega.push(wi);
-        m.alpha.push(dwi);
-        m.accel.push(acc);
+        m.push(LinkMotion { omega: wi, alpha: dwi, accel: acc });
         (w, dw, a, o) = (wi, dwi, acc, f.pos);
     }
     m
@@ -206,6 +204,7 @@ pub fn jdot_qdot<T: Real>(robot: &Robot, chain: &Chain<T>, qd: &[T]) -> [Vector3
     let m = motion(robot, chain, qd, &zeros, Vector3::zeros());
     let n = robot.dof();
     let r = chain.tool.pos - chain.joint[n - 1].pos;
-    let (w, dw) = (m.omega[n - 1], m.alpha[n - 1]);
-    [m.accel[n - 1] + dw.cross(&r) + w.cross(&w.cross(&r)), dw]
+    let last = &m[n - 1];
+    let (w, dw) = (last.omega, last.alpha);
+    [last.accel + dw.cross(&r) + w.cross(&w.cross(&r)), dw]
 }

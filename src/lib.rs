@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
+pub mod allocator;
 pub mod batch;
 pub mod commands;
 pub mod dynamics;

@@ -15,22 +15,24 @@ impl<T: Real> Cholesky<T> {
     pub fn new(a: &DMatrix<T>, what: &str) -> Result<Self> {
         let n = a.nrows();
         let mut l = DMatrix::zeros(n, n);
+        // Column-major: L_ik is l[k·n + i]; row j of L read across columns, column j down.
+        let (src, lv) = (a.as_slice(), l.as_mut_slice());
         for j in 0..n {
-            let mut d = a[(j, j)];
+            let mut d = src[j * n + j];
             for k in 0..j {
-                d -= l[(j, k)] * l[(j, k)];
+                d -= lv[k * n + j] * lv[k * n + j];
             }
             if !(d.re() > 0.0) {
                 return Err(Error::NotPositiveDefinite { what: what.into(), pivot: j + 1, value: d.re() });
             }
             let d = d.sqrt();
-            l[(j, j)] = d;
+            lv[j * n + j] = d;
             for i in j + 1..n {
-                let mut s = a[(i, j)];
+                let mut s = src[j * n + i];
                 for k in 0..j {
-                    s -= l[(i, k)] * l[(j, k)];
+                    s -= lv[k * n + i] * lv[k * n + j];
                 }
-                l[(i, j)] = s / d;
+                lv[j * n + i] = s / d;
             }
         }
         Ok(Self { l })
@@ -51,19 +53,21 @@ impl<T: Real> Cholesky<T> {
     /// Solves A·x = b in place (`x` holds b on entry): forward then back substitution.
     fn solve_in_place(&self, x: &mut [T]) {
         let n = self.l.nrows();
+        let l = self.l.as_slice();
         for i in 0..n {
             let mut s = x[i];
             for k in 0..i {
-                s -= self.l[(i, k)] * x[k];
+                s -= l[k * n + i] * x[k];
             }
-            x[i] = s / self.l[(i, i)];
+            x[i] = s / l[i * n + i];
         }
         for i in (0..n).rev() {
+            let col = &l[i * n..(i + 1) * n];
             let mut s = x[i];
             for k in i + 1..n {
-                s -= self.l[(k, i)] * x[k];
+                s -= col[k] * x[k];
             }
-            x[i] = s / self.l[(i, i)];
+            x[i] = s / col[i];
         }
     }
 

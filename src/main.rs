@@ -10,7 +10,7 @@ use std::process::ExitCode;
 /// `rrodm --scenario planar-rrodm`, it runs 11 % fewer instructions than the system allocator,
 /// and REDIESTRO's solve took 1.71–2.00 s against 2.31–2.46 s (interleaved runs, one thread).
 #[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOCATOR: dexplore::allocator::Allocator = dexplore::allocator::Allocator;
 
 #[derive(Parser)]
 #[command(

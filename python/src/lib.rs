@@ -14,7 +14,7 @@ use std::sync::Arc;
 
 /// The allocator of the command line (src/main.rs), for the Rust side of every call.
 #[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOCATOR: dexplore::allocator::Allocator = dexplore::allocator::Allocator;
 
 pyo3::create_exception!(
     dexplore,

@@ -310,8 +310,16 @@ fn terminal_terms(p: &RrodmProblem, y: &DVector<f64>) -> Quadratic {
     (0.5 * rv.norm_squared(), jr.transpose() * &rv, jr.transpose() * &jr)
 }
 
-/// ∂g/∂y and ∂g/∂τ of y' = g(y, τ): ∂q̈/∂(q, q̇) = −M⁻¹∂ID/∂(q, q̇) at q̈ = FD, ∂q̈/∂τ = M⁻¹.
-fn dynamics_jacobian(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+/// One RK4 stage of y' = g(y, τ) = (q̇, q̈) and its derivative over (y, τ): with the stage point's
+/// derivative D = ∂Y/∂(y, τ) (2n × 3n, rows D_q, D_v), ∂k/∂(y, τ) = (D_v; M⁻¹([0 0 I] − ∂ID/∂q D_q
+/// − ∂ID/∂q̇ D_v)), since ∂q̈/∂(q, q̇) = −M⁻¹∂ID/∂(q, q̇) at q̈ = FD and ∂q̈/∂τ = M⁻¹: two n × n by
+/// n × 3n products and one Cholesky solve, where the full ∂g/∂y times D is a 2n × 2n product.
+fn stage_jacobian(
+    p: &RrodmProblem,
+    y: &DVector<f64>,
+    tau: &DVector<f64>,
+    d: &DMatrix<f64>,
+) -> Result<(DVector<f64>, DMatrix<f64>)> {
     let n = p.robot.dof();
     let (q, v) = (&y.as_slice()[..n], &y.as_slice()[n..]);
     let chain = forward(p.robot, q);
@@ -321,16 +329,18 @@ fn dynamics_jacobian(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>) -> 
     let a = chol.solve(&(tau - b));
     let (did_dq, did_dv) =
         crate::dynamics::inverse_dynamics_derivatives_with(p.robot, &chain, &bodies, v, a.as_slice());
-    let minv = chol.inverse();
+    let (dq, dv) = (d.rows(0, n), d.rows(n, n));
+    let mut rhs = -(did_dq * dq + did_dv * dv);
+    for i in 0..n {
+        rhs[(i, 2 * n + i)] += 1.0;
+    }
+    let mut dk = DMatrix::zeros(2 * n, d.ncols());
+    dk.rows_mut(0, n).copy_from(&dv);
+    dk.rows_mut(n, n).copy_from(&chol.solve_matrix(&rhs));
     let mut g = DVector::zeros(2 * n);
     g.rows_mut(0, n).copy_from_slice(v);
     g.rows_mut(n, n).copy_from(&a);
-    let mut jac = DMatrix::zeros(2 * n, 3 * n);
-    jac.view_mut((0, n), (n, n)).copy_from(&DMatrix::identity(n, n));
-    jac.view_mut((n, 0), (n, n)).copy_from(&-(&minv * did_dq));
-    jac.view_mut((n, n), (n, n)).copy_from(&-(&minv * did_dv));
-    jac.view_mut((n, 2 * n), (n, n)).copy_from(&minv);
-    Ok((g, jac))
+    Ok((g, dk))
 }
 
 /// One RK4 step and its Jacobian [A B] over (y, τ), through every stage.
@@ -338,19 +348,11 @@ fn step_jacobian(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>, h: f64)
     let n2 = y.len();
     let cols = n2 + tau.len();
     let mut dy = DMatrix::zeros(n2, cols);
-    dy.view_mut((0, 0), (n2, n2)).copy_from(&DMatrix::identity(n2, n2));
-    let stage = |point: &DVector<f64>, dpoint: &DMatrix<f64>| -> Result<(DVector<f64>, DMatrix<f64>)> {
-        let (k, j) = dynamics_jacobian(p, point, tau)?;
-        // ∂k/∂(y, τ) = ∂g/∂y · ∂point/∂(y, τ) + [0 ∂g/∂τ].
-        let mut dk = j.columns(0, n2) * dpoint;
-        let mut du = dk.columns_mut(n2, tau.len());
-        du += j.columns(n2, tau.len());
-        Ok((k, dk))
-    };
-    let (k1, d1) = stage(y, &dy)?;
-    let (k2, d2) = stage(&(y + &k1 * (0.5 * h)), &(&dy + &d1 * (0.5 * h)))?;
-    let (k3, d3) = stage(&(y + &k2 * (0.5 * h)), &(&dy + &d2 * (0.5 * h)))?;
-    let (_, d4) = stage(&(y + &k3 * h), &(&dy + &d3 * h))?;
+    dy.view_mut((0, 0), (n2, n2)).fill_with_identity();
+    let (k1, d1) = stage_jacobian(p, y, tau, &dy)?;
+    let (k2, d2) = stage_jacobian(p, &(y + &k1 * (0.5 * h)), tau, &(&dy + &d1 * (0.5 * h)))?;
+    let (k3, d3) = stage_jacobian(p, &(y + &k2 * (0.5 * h)), tau, &(&dy + &d2 * (0.5 * h)))?;
+    let (_, d4) = stage_jacobian(p, &(y + &k3 * h), tau, &(&dy + &d3 * h))?;
     Ok(dy + (d1 + d2 * 2.0 + d3 * 2.0 + d4) * (h / 6.0))
 }
 
@@ -399,18 +401,20 @@ pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &D
                 let (ab, (_, lx, lxx)) = &lin[i];
                 let a = ab.columns(0, 2 * n);
                 let b = ab.columns(2 * n, n);
-                let qx = lx * weight(i) + a.transpose() * &vx;
-                let qu = &r * &u[i] * h + b.transpose() * &vx;
-                let qxx = lxx * weight(i) + a.transpose() * &vxx * a;
-                let quu = &r * h + b.transpose() * &vxx * b;
-                let qux = b.transpose() * &vxx * a;
+                let (vxx_a, vxx_b) = (&vxx * a, &vxx * b);
+                let qx = lx * weight(i) + a.tr_mul(&vx);
+                let qu = &r * &u[i] * h + b.tr_mul(&vx);
+                let qxx = lxx * weight(i) + a.tr_mul(&vxx_a);
+                let quu = &r * h + b.tr_mul(&vxx_b);
+                let qux = b.tr_mul(&vxx_a);
                 let reg = &quu + DMatrix::identity(n, n) * (rho * quu.diagonal().amax().max(1e-300));
                 let chol = reg.cholesky()?;
                 let kk = -chol.solve(&qu);
                 let gg = -chol.solve(&qux);
-                expected += kk.dot(&qu) + 0.5 * kk.dot(&(&quu * &kk));
-                vx = &qx + gg.transpose() * &quu * &kk + gg.transpose() * &qu + qux.transpose() * &kk;
-                vxx = &qxx + gg.transpose() * &quu * &gg + gg.transpose() * &qux + qux.transpose() * &gg;
+                let (quu_k, quu_g) = (&quu * &kk, &quu * &gg);
+                expected += kk.dot(&qu) + 0.5 * kk.dot(&quu_k);
+                vx = &qx + gg.tr_mul(&(quu_k + &qu)) + qux.tr_mul(&kk);
+                vxx = &qxx + gg.tr_mul(&(quu_g + &qux)) + qux.tr_mul(&gg);
                 vxx = (&vxx + vxx.transpose()) * 0.5;
                 ks[i] = kk;
                 gains[i] = gg;
