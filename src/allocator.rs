@@ -82,16 +82,16 @@ mod tests {
                 // SAFETY: non-zero sizes, the blocks used only within their size and freed once.
                 unsafe {
                     let z = a.alloc_zeroed(layout);
-                    assert!(!z.is_null() && z as usize % align == 0, "zeroed {size} at {align}");
+                    assert!(!z.is_null() && (z as usize).is_multiple_of(align), "zeroed {size} at {align}");
                     assert!((0..size).all(|i| *z.add(i) == 0));
                     a.dealloc(z, layout);
                     let p = a.alloc(layout);
-                    assert!(!p.is_null() && p as usize % align == 0, "{size} at {align}");
+                    assert!(!p.is_null() && (p as usize).is_multiple_of(align), "{size} at {align}");
                     for i in 0..size {
                         *p.add(i) = (i % 251) as u8;
                     }
                     let q = a.realloc(p, layout, 3 * size);
-                    assert!(!q.is_null() && q as usize % align == 0, "realloc {size} at {align}");
+                    assert!(!q.is_null() && (q as usize).is_multiple_of(align), "realloc {size} at {align}");
                     assert!((0..size).all(|i| *q.add(i) == (i % 251) as u8));
                     a.dealloc(q, Layout::from_size_align(3 * size, align).unwrap());
                 }

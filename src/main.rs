@@ -6,9 +6,10 @@ use dexplore::robot::{LoadOptions, Task, load};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// mimalloc: the solvers allocate many small vectors and matrices; measured with callgrind on
-/// `rrodm --scenario planar-rrodm`, it runs 11 % fewer instructions than the system allocator,
-/// and REDIESTRO's solve took 1.71–2.00 s against 2.31–2.46 s (interleaved runs, one thread).
+/// mimalloc, asked for plain blocks where the alignment allows ([`dexplore::allocator`]): the
+/// solvers allocate many small vectors and matrices; measured with callgrind on
+/// `rrodm --scenario planar-rrodm`, mimalloc ran 11 % fewer instructions than the system
+/// allocator, and its plain entry point 5 % fewer again than its aligned one.
 #[global_allocator]
 static ALLOCATOR: dexplore::allocator::Allocator = dexplore::allocator::Allocator;
 
