@@ -17,10 +17,11 @@
 use super::rrodm::RrodmProblem;
 use super::task::{task_error, task_error_at};
 use crate::dynamics::{
-    inverse_dynamics_with, mass_matrix_derivatives_with, mass_matrix_with, power_gradient, seeded, world_inertias,
+    WorldInertia, inverse_dynamics_with, mass_matrix_derivatives_with, mass_matrix_with, power_gradient, seeded,
+    world_inertias,
 };
 use crate::error::{Error, Result};
-use crate::kinematics::{forward, tool_along};
+use crate::kinematics::{Chain, forward, tool_along};
 use crate::linalg::Cholesky;
 use crate::measures::{DciWeights, dci};
 use nalgebra::{DMatrix, DVector};
@@ -59,44 +60,46 @@ pub struct Descent {
     pub iterations: usize,
 }
 
-/// y' = g(y, τ) = (q̇, M⁻¹(τ − b)).
-fn dynamics(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>) -> Result<(DVector<f64>, DVector<f64>)> {
+/// What one evaluation of y' = g(y, τ) = (q̇, M⁻¹(τ − b)) finds at a stage point: the frames,
+/// the links' world inertias, the factored mass matrix and q̈. A rollout keeps them with its steps,
+/// so the linearization ([`step_jacobian`]) and the adjoint sweep ([`gradient`]) at the same
+/// points start from them instead of evaluating the dynamics again.
+struct StagePoint {
+    chain: Chain<f64>,
+    bodies: Vec<WorldInertia<f64>>,
+    chol: Cholesky<f64>,
+    /// q̈ = M⁻¹(τ − b).
+    a: DVector<f64>,
+}
+
+/// y' = g(y, τ) = (q̇, M⁻¹(τ − b)) and what it found on the way.
+fn dynamics(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>) -> Result<(DVector<f64>, StagePoint)> {
     let n = p.robot.dof();
     let (q, v) = (&y.as_slice()[..n], &y.as_slice()[n..]);
     let chain = forward(p.robot, q);
     let bodies = world_inertias(p.robot, &chain);
-    let m = mass_matrix_with(p.robot, &chain, &bodies);
+    let chol = Cholesky::new(&mass_matrix_with(p.robot, &chain, &bodies), "mass matrix")?;
     let b = inverse_dynamics_with(p.robot, &chain, &bodies, v, &vec![0.0; n], true);
-    let a = Cholesky::new(&m, "mass matrix")?.solve(&(tau - b));
+    let a = chol.solve(&(tau - b));
     let mut g = DVector::zeros(2 * n);
     g.rows_mut(0, n).copy_from_slice(v);
     g.rows_mut(n, n).copy_from(&a);
-    Ok((g, a))
+    Ok((g, StagePoint { chain, bodies, chol, a }))
 }
 
-/// The vector–Jacobian product of g at (y, τ) with w = (w_q, w_v): with ν = M⁻¹w_v and q̈ = g's
-/// acceleration, ID(q, q̇, FD(q, q̇, τ)) = τ gives ∂FD/∂(q, q̇) = −M⁻¹∂ID/∂(q, q̇) and ∂FD/∂τ =
-/// M⁻¹, so (ȳ, τ̄) = ((−[∂ID/∂q]ᵀν, w_q − [∂ID/∂q̇]ᵀν), ν) from one power-gradient sweep.
-fn dynamics_vjp(
-    p: &RrodmProblem,
-    y: &DVector<f64>,
-    tau: &DVector<f64>,
-    w: &DVector<f64>,
-) -> Result<(DVector<f64>, DVector<f64>)> {
+/// The vector–Jacobian product of g at a stage point y (with what [`dynamics`] found there) with
+/// w = (w_q, w_v): with ν = M⁻¹w_v and q̈ = g's acceleration, ID(q, q̇, FD(q, q̇, τ)) = τ gives
+/// ∂FD/∂(q, q̇) = −M⁻¹∂ID/∂(q, q̇) and ∂FD/∂τ = M⁻¹, so (ȳ, τ̄) = ((−[∂ID/∂q]ᵀν, w_q −
+/// [∂ID/∂q̇]ᵀν), ν) from one power-gradient sweep.
+fn dynamics_vjp(p: &RrodmProblem, y: &DVector<f64>, at: &StagePoint, w: &DVector<f64>) -> (DVector<f64>, DVector<f64>) {
     let n = p.robot.dof();
-    let (q, v) = (&y.as_slice()[..n], &y.as_slice()[n..]);
-    let chain = forward(p.robot, q);
-    let bodies = world_inertias(p.robot, &chain);
-    let m = mass_matrix_with(p.robot, &chain, &bodies);
-    let chol = Cholesky::new(&m, "mass matrix")?;
-    let b = inverse_dynamics_with(p.robot, &chain, &bodies, v, &vec![0.0; n], true);
-    let a = chol.solve(&(tau - b));
-    let nu = chol.solve(&w.rows(n, n).into_owned());
-    let pg = power_gradient(p.robot, &chain, &bodies, v, a.as_slice(), nu.as_slice());
+    let v = &y.as_slice()[n..];
+    let nu = at.chol.solve(&w.rows(n, n).into_owned());
+    let pg = power_gradient(p.robot, &at.chain, &at.bodies, v, at.a.as_slice(), nu.as_slice());
     let mut ybar = DVector::zeros(2 * n);
     ybar.rows_mut(0, n).copy_from(&-&pg.dq);
     ybar.rows_mut(n, n).copy_from(&(w.rows(0, n) - &pg.dqd));
-    Ok((ybar, nu))
+    (ybar, nu)
 }
 
 /// The state part of L, μ(q) + ½eᵀSe + ½q̇ᵀVq̇.
@@ -113,22 +116,23 @@ fn state_cost_value(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> f64 {
     l
 }
 
-/// The stage inputs of one RK4 step and its end.
+/// The stage inputs of one RK4 step, what the dynamics found at each, and its end.
 struct Step {
     stages: [DVector<f64>; 4],
+    points: [StagePoint; 4],
     end: DVector<f64>,
 }
 
 fn rk4_step(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>, h: f64) -> Result<Step> {
-    let k1 = dynamics(p, y, tau)?.0;
+    let (k1, p1) = dynamics(p, y, tau)?;
     let y2 = y + &k1 * (0.5 * h);
-    let k2 = dynamics(p, &y2, tau)?.0;
+    let (k2, p2) = dynamics(p, &y2, tau)?;
     let y3 = y + &k2 * (0.5 * h);
-    let k3 = dynamics(p, &y3, tau)?.0;
+    let (k3, p3) = dynamics(p, &y3, tau)?;
     let y4 = y + &k3 * h;
-    let k4 = dynamics(p, &y4, tau)?.0;
+    let (k4, p4) = dynamics(p, &y4, tau)?;
     let end = y + (&k1 + &k2 * 2.0 + &k3 * 2.0 + &k4) * (h / 6.0);
-    Ok(Step { stages: [y.clone(), y2, y3, y4], end })
+    Ok(Step { stages: [y.clone(), y2, y3, y4], points: [p1, p2, p3, p4], end })
 }
 
 /// A rollout from (q₀, q̇₀) with the torque `control(i, y_i)` on step i: P of the discretized
@@ -211,7 +215,7 @@ fn gradient(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>], steps: &[Step
         let mut out = ybar.clone();
         let mut ubar = DVector::from_iterator(u.len(), u.iter().zip(&p.weights.r).map(|(x, r)| h * r * x));
         for j in (0..4).rev() {
-            let (yb, tb) = dynamics_vjp(p, &s.stages[j], u, &kbar[j])?;
+            let (yb, tb) = dynamics_vjp(p, &s.stages[j], &s.points[j], &kbar[j]);
             out += &yb;
             ubar += tb;
             match j {
@@ -310,25 +314,16 @@ fn terminal_terms(p: &RrodmProblem, y: &DVector<f64>) -> Quadratic {
     (0.5 * rv.norm_squared(), jr.transpose() * &rv, jr.transpose() * &jr)
 }
 
-/// One RK4 stage of y' = g(y, τ) = (q̇, q̈) and its derivative over (y, τ): with the stage point's
-/// derivative D = ∂Y/∂(y, τ) (2n × 3n, rows D_q, D_v), ∂k/∂(y, τ) = (D_v; M⁻¹([0 0 I] − ∂ID/∂q D_q
-/// − ∂ID/∂q̇ D_v)), since ∂q̈/∂(q, q̇) = −M⁻¹∂ID/∂(q, q̇) at q̈ = FD and ∂q̈/∂τ = M⁻¹: two n × n by
-/// n × 3n products and one Cholesky solve, where the full ∂g/∂y times D is a 2n × 2n product.
-fn stage_jacobian(
-    p: &RrodmProblem,
-    y: &DVector<f64>,
-    tau: &DVector<f64>,
-    d: &DMatrix<f64>,
-) -> Result<(DVector<f64>, DMatrix<f64>)> {
+/// The derivative over (y, τ) of one RK4 stage k = g(Y, τ) = (q̇, q̈) at a stage point Y (with
+/// what [`dynamics`] found there) whose derivative is D = ∂Y/∂(y, τ) (2n × 3n, rows D_q, D_v):
+/// ∂k/∂(y, τ) = (D_v; M⁻¹([0 0 I] − ∂ID/∂q D_q − ∂ID/∂q̇ D_v)), since ∂q̈/∂(q, q̇) = −M⁻¹∂ID/∂(q, q̇)
+/// at q̈ = FD and ∂q̈/∂τ = M⁻¹: two n × n by n × 3n products and one Cholesky solve, where the full
+/// ∂g/∂y times D is a 2n × 2n product.
+fn stage_jacobian(p: &RrodmProblem, y: &DVector<f64>, at: &StagePoint, d: &DMatrix<f64>) -> DMatrix<f64> {
     let n = p.robot.dof();
-    let (q, v) = (&y.as_slice()[..n], &y.as_slice()[n..]);
-    let chain = forward(p.robot, q);
-    let bodies = world_inertias(p.robot, &chain);
-    let chol = Cholesky::new(&mass_matrix_with(p.robot, &chain, &bodies), "mass matrix")?;
-    let b = inverse_dynamics_with(p.robot, &chain, &bodies, v, &vec![0.0; n], true);
-    let a = chol.solve(&(tau - b));
+    let v = &y.as_slice()[n..];
     let (did_dq, did_dv) =
-        crate::dynamics::inverse_dynamics_derivatives_with(p.robot, &chain, &bodies, v, a.as_slice());
+        crate::dynamics::inverse_dynamics_derivatives_with(p.robot, &at.chain, &at.bodies, v, at.a.as_slice());
     let (dq, dv) = (d.rows(0, n), d.rows(n, n));
     let mut rhs = -(did_dq * dq + did_dv * dv);
     for i in 0..n {
@@ -336,24 +331,21 @@ fn stage_jacobian(
     }
     let mut dk = DMatrix::zeros(2 * n, d.ncols());
     dk.rows_mut(0, n).copy_from(&dv);
-    dk.rows_mut(n, n).copy_from(&chol.solve_matrix(&rhs));
-    let mut g = DVector::zeros(2 * n);
-    g.rows_mut(0, n).copy_from_slice(v);
-    g.rows_mut(n, n).copy_from(&a);
-    Ok((g, dk))
+    dk.rows_mut(n, n).copy_from(&at.chol.solve_matrix(&rhs));
+    dk
 }
 
-/// One RK4 step and its Jacobian [A B] over (y, τ), through every stage.
-fn step_jacobian(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>, h: f64) -> Result<DMatrix<f64>> {
-    let n2 = y.len();
-    let cols = n2 + tau.len();
-    let mut dy = DMatrix::zeros(n2, cols);
+/// The Jacobian [A B] over (y, τ) of an RK4 step of a rollout, through every stage.
+fn step_jacobian(p: &RrodmProblem, step: &Step, h: f64) -> DMatrix<f64> {
+    let n2 = step.end.len();
+    let mut dy = DMatrix::zeros(n2, n2 + n2 / 2);
     dy.view_mut((0, 0), (n2, n2)).fill_with_identity();
-    let (k1, d1) = stage_jacobian(p, y, tau, &dy)?;
-    let (k2, d2) = stage_jacobian(p, &(y + &k1 * (0.5 * h)), tau, &(&dy + &d1 * (0.5 * h)))?;
-    let (k3, d3) = stage_jacobian(p, &(y + &k2 * (0.5 * h)), tau, &(&dy + &d2 * (0.5 * h)))?;
-    let (_, d4) = stage_jacobian(p, &(y + &k3 * h), tau, &(&dy + &d3 * h))?;
-    Ok(dy + (d1 + d2 * 2.0 + d3 * 2.0 + d4) * (h / 6.0))
+    let stage = |j: usize, d: &DMatrix<f64>| stage_jacobian(p, &step.stages[j], &step.points[j], d);
+    let d1 = stage(0, &dy);
+    let d2 = stage(1, &(&dy + &d1 * (0.5 * h)));
+    let d3 = stage(2, &(&dy + &d2 * (0.5 * h)));
+    let d4 = stage(3, &(&dy + &d3 * h));
+    dy + (d1 + d2 * 2.0 + d3 * 2.0 + d4) * (h / 6.0)
 }
 
 /// Minimizes the discretized P over the step torques from `tau` (one per step of `times`) by
@@ -380,8 +372,8 @@ pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &D
         // Linearization and quadratization along the motion, in parallel over the steps.
         let lin: Vec<(DMatrix<f64>, Quadratic)> = (0..k)
             .into_par_iter()
-            .map(|i| Ok((step_jacobian(p, &xs[i], &u[i], times[i + 1] - times[i])?, state_terms(p, times[i], &xs[i]))))
-            .collect::<Result<_>>()?;
+            .map(|i| (step_jacobian(p, &steps[i], times[i + 1] - times[i]), state_terms(p, times[i], &xs[i])))
+            .collect();
         let weight = |i: usize| {
             let before = if i > 0 { times[i] - times[i - 1] } else { 0.0 };
             let after = if i < k { times[i + 1] - times[i] } else { 0.0 };
@@ -541,7 +533,7 @@ mod tests {
         let y = DVector::from_fn(14, |i, _| if i < 7 { q0[i] + 0.3 * rng.normal() } else { rng.normal() });
         let tau = DVector::from_fn(7, |_, _| 10.0 * rng.normal());
         let h = 0.01;
-        let jac = step_jacobian(&p, &y, &tau, h).unwrap();
+        let jac = step_jacobian(&p, &rk4_step(&p, &y, &tau, h).unwrap(), h);
         let step = |y: &DVector<f64>, tau: &DVector<f64>| rk4_step(&p, y, tau, h).unwrap().end;
         let d = 1e-6;
         for k in 0..21 {
