@@ -7,7 +7,8 @@
 //! an over-allocating path otherwise; every mimalloc block is at least 8-byte aligned, so a
 //! request for alignment ≤ 8 (every `f64` vector and matrix, every dual number) is a plain
 //! `mi_malloc`. Measured with callgrind on `examples/solve_rrodm.rs planar-rrodm`, one thread:
-//! see the doc of [`Allocator`].
+//! 1.090e9 instructions through mimalloc's `GlobalAlloc`, 1.035e9 through this one (mimalloc's
+//! own functions 141.6 M → 83.4 M).
 
 use core::alloc::{GlobalAlloc, Layout};
 use core::ffi::c_void;
