@@ -1,7 +1,7 @@
 //! The global allocator of the binary, the benches and the Python module: mimalloc, asked for
 //! plain blocks wherever their alignment is enough.
 //!
-//! The solvers allocate many small vectors and matrices (≈ 1.4 million blocks in one planar
+//! The solvers allocate many small vectors and matrices (≈ 1.8 million blocks in one planar
 //! RRODM solve). mimalloc's own `GlobalAlloc` asks for every block through its aligned entry
 //! point, whose fast path only takes a block when the page's free list is non-empty and falls to
 //! an over-allocating path otherwise; every mimalloc block is at least 8-byte aligned, so a

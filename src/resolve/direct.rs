@@ -197,7 +197,7 @@ fn objective(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>]) -> Result<(f
 type Series = Vec<DVector<f64>>;
 
 /// The adjoints ∂P/∂y_i at every grid time and the gradient ∂P/∂τ_i, by reverse mode.
-fn gradient(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>], steps: &[Step]) -> Result<(Series, Series)> {
+fn gradient(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>], steps: &[Step]) -> (Series, Series) {
     let k = tau.len();
     let mut adj = vec![DVector::zeros(0); k + 1];
     let mut grad = vec![DVector::zeros(0); k];
@@ -231,7 +231,7 @@ fn gradient(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>], steps: &[Step
         adj[i] = ybar.clone();
         grad[i] = ubar;
     }
-    Ok((adj, grad))
+    (adj, grad)
 }
 
 /// A cost's value, gradient and (Gauss–Newton) Hessian over y.
@@ -458,7 +458,7 @@ pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &D
             }
         }
     }
-    let (adjoints, _) = gradient(p, times, &u, &steps)?;
+    let (adjoints, _) = gradient(p, times, &u, &steps);
     let y0 = DVector::from_iterator(2 * n, p.q0.iter().chain(&p.qd0).copied());
     let states = std::iter::once(y0).chain(steps.iter().map(|s| s.end.clone())).collect();
     Ok(Descent { states, adjoints, torques: u, objective: f, iterations: it })
@@ -567,7 +567,7 @@ mod tests {
         let mut rng = crate::util::SplitMix64::new(5);
         let tau: Vec<DVector<f64>> = (0..k).map(|_| DVector::from_fn(3, |_, _| 20.0 * rng.normal())).collect();
         let (_, steps) = objective(&p, &times, &tau).unwrap();
-        let (_, grad) = gradient(&p, &times, &tau, &steps).unwrap();
+        let (_, grad) = gradient(&p, &times, &tau, &steps);
         let mut worst: f64 = 0.0;
         for i in 0..k {
             for j in 0..3 {
