@@ -17,7 +17,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let name = args.first().map_or("planar-rrodm", String::as_str);
     let q_scale = args.get(1).map(|s| s.parse::<f64>()).transpose()?;
     let s = builtin_scenario(name).ok_or_else(|| format!("no built-in scenario {name}"))?;
-    let r = solve_rrodm(&s, rrodm_options(&s, q_scale)?, &CpuEvaluator::new())?;
+    // Inside the pool, so that its parallel loops run on this thread and a profiler's inclusive
+    // costs (callgrind's `--toggle-collect`) follow every call.
+    let pool = rayon::ThreadPoolBuilder::new().build()?;
+    let r = pool.install(|| solve_rrodm(&s, rrodm_options(&s, q_scale)?, &CpuEvaluator::new()))?;
     println!(
         "{name}: P = {:.15e}, {} Newton iterations, {} iLQR iterations, {}, {:.4} s",
         r.metrics.objective,

@@ -46,7 +46,12 @@ pub fn kinematic_motion(
 ) -> Result<Vec<Vec<f64>>> {
     Ok(match seed {
         SeedKind::Pinv => {
-            let opts = crate::resolve::local::LocalOptions::default();
+            // One RK4 step per interval of `fine` (the shooting's RK4 grid): against ten, the
+            // motion moves by at most 1.5e-8 rad and tracks the path to 1e-8 m on the lines of
+            // planar3, REDIESTRO, the Panda, the Kinova Gen3 and the iiwa 14 (3.5e-6 rad and
+            // 1.4e-6 m on REDIESTRO's 4 s circle), far inside the O(h²) error of the central
+            // differences the guess takes of it; ten steps cost 6.5 % of the planar-rrodm solve.
+            let opts = crate::resolve::local::LocalOptions { substeps: 1, ..Default::default() };
             crate::resolve::local::local(robot, path, fine, q0, &opts)?.q
         }
         SeedKind::Rrokm => {
