@@ -52,9 +52,13 @@ impl Certificate {
 /// Hamiltonian system z = (y, λ), z' = f(t, z), whose initial conditions fix y (r₀ = y − y₀):
 /// the solutions of the linearized system δz' = (∂f/∂z) δz that satisfy the linearized terminal
 /// conditions span X(t) (from the null space of ∂r_f/∂z_f at t_f, e.g. (I; φ_yy)); a conjugate
-/// point is a time where Y(t) = (∂r₀/∂z) X(t) is singular. Integrated backward segment by
-/// segment with the discrete flow of RK4 (`substeps` per segment), re-orthonormalized at every
-/// node (the sign of det Y is tracked through the QR factors), and tested at every RK4 step.
+/// point is a time where Y(t) = (∂r₀/∂z) X(t) is singular. X is integrated backward by RK4 on
+/// the solution's RK4 steps (`substeps` per segment), ∂f/∂z taken at the step points and at
+/// midpoints interpolated by cubic Hermite ([`linearization`], as in [`negative_curvature`]), and
+/// re-orthonormalized at every step (X = QR, the sign of det Y tracked through R's diagonal), so
+/// that σ_min(Y) is the distance from a conjugate point. Against the RK4 flow's own
+/// sensitivities (∂f/∂z at all four stages of every step) this takes half the Jacobians:
+/// planar-rrodm's test 172e6 → 110e6 instructions (callgrind, one thread), the same certificate.
 pub fn conjugate_point_test(
     rhs: &dyn Rhs,
     bc: &dyn Boundary,
@@ -75,40 +79,67 @@ pub fn conjugate_point_test(
     for (c, &i) in order.iter().take(m0).enumerate() {
         x.set_column(c, &eig.eigenvectors.column(i));
     }
+    let lin = linearization(rhs, times, nodes, substeps)?;
     // Orthonormal columns; the sign of det Y relative to t_f is what counts.
     let mut sign = 1.0f64;
     let y_f = &j0 * &x;
     let reference = y_f.determinant().signum();
     let mut margin = y_f.singular_values().min();
-    let mut t_after = times[k];
-    for i in (0..k).rev() {
-        let seg = rk4(rhs, times[i], times[i + 1], &nodes[i], substeps, true, true)?;
-        let phi = seg.sensitivity.as_ref().expect("sensitivity");
-        let back = phi.clone().lu().solve(&x).ok_or_else(|| Error::Singular {
-            what: format!("the flow of segment {} (conjugate-point test)", i + 1),
-            sigma_min: 0.0,
-        })?;
+    let last = lin.steps.len() - 1;
+    let mut t_after = lin.steps[last].0;
+    for j in (0..last).rev() {
+        // RK4 backward from t_{j+1} to t_j.
+        let (t, h) = (lin.steps[j].0, lin.steps[j].0 - lin.steps[j + 1].0);
+        let (a1, am, a0) = (&lin.at[j + 1].1, &lin.mid[j], &lin.at[j].1);
+        let k1 = a1 * &x;
+        let k2 = am * (&x + &k1 * (h / 2.0));
+        let k3 = am * (&x + &k2 * (h / 2.0));
+        let k4 = a0 * (&x + &k3 * h);
+        let back = &x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
         let qr = back.qr();
         let r = qr.r();
         sign *= (0..m0).map(|d| r[(d, d)].signum()).product::<f64>();
         x = qr.q();
-        // Steps from the segment's end back to its start: X(t_j) = P_j X(t_i), orthonormalized
-        // again (X_j = Q_j R_j) so that σ_min(Y) is the distance from a conjugate point.
-        for j in (0..seg.step_sensitivities.len()).rev() {
-            let qr = (&seg.step_sensitivities[j] * &x).qr();
-            let rj = qr.r();
-            let sj = sign * (0..m0).map(|d| rj[(d, d)].signum()).product::<f64>();
-            let y = &j0 * qr.q();
-            let t = seg.samples[j].0;
-            let d = y.determinant();
-            if (d * sj).signum() != reference || d == 0.0 {
-                return Ok(Certificate::ConjugatePoint { t, t_next: t_after });
-            }
-            margin = margin.min(y.singular_values().min());
-            t_after = t;
+        let y = &j0 * &x;
+        let d = y.determinant();
+        if (d * sign).signum() != reference || d == 0.0 || !d.is_finite() {
+            return Ok(Certificate::ConjugatePoint { t, t_next: t_after });
         }
+        margin = margin.min(y.singular_values().min());
+        t_after = t;
     }
     Ok(Certificate::LocalMinimum { margin })
+}
+
+/// The solution at every RK4 step (`substeps` per segment from the nodes) with f and ∂f/∂z
+/// there, and ∂f/∂z at the step midpoints, the state there by cubic Hermite from the two ends:
+/// the linearized system the second variation reads, for an RK4 step of δz' = (∂f/∂z) δz.
+struct Linearization {
+    /// (t, z) at every step, start included.
+    steps: Vec<(f64, DVector<f64>)>,
+    /// (f, ∂f/∂z) at every step.
+    at: Vec<(DVector<f64>, DMatrix<f64>)>,
+    /// ∂f/∂z at every step's midpoint.
+    mid: Vec<DMatrix<f64>>,
+}
+
+fn linearization(rhs: &dyn Rhs, times: &[f64], nodes: &[DVector<f64>], substeps: usize) -> Result<Linearization> {
+    let mut steps: Vec<(f64, DVector<f64>)> = Vec::new();
+    for i in 0..times.len() - 1 {
+        let seg = rk4(rhs, times[i], times[i + 1], &nodes[i], substeps, false, true)?;
+        steps.extend(seg.samples.into_iter().skip(if i == 0 { 0 } else { 1 }));
+    }
+    let at: Vec<(DVector<f64>, DMatrix<f64>)> = steps.iter().map(|(t, z)| rhs.f_jac(*t, z)).collect::<Result<_>>()?;
+    let mid = (0..steps.len() - 1)
+        .map(|j| {
+            let (t0, z0) = &steps[j];
+            let (t1, z1) = &steps[j + 1];
+            let h = t1 - t0;
+            let z = (z0 + z1) * 0.5 + (&at[j].0 - &at[j + 1].0) * (h / 8.0);
+            Ok(rhs.f_jac(0.5 * (t0 + t1), &z)?.1)
+        })
+        .collect::<Result<_>>()?;
+    Ok(Linearization { steps, at, mid })
 }
 
 /// The most knots of the piecewise-linear w in [`negative_curvature`]: the cost grows with the
@@ -157,30 +188,14 @@ pub fn negative_curvature(
     nodes: &[DVector<f64>],
     substeps: usize,
 ) -> Result<CurvatureDirection> {
-    let k = times.len() - 1;
     let nz = rhs.dim();
     let ny = nz / 2;
     if bc.initial(&nodes[0])?.1.nrows() != ny {
         return Err(Error::invalid("the second variation", "it needs initial conditions that fix y = z[..dim/2]"));
     }
-    // The solution at every RK4 step, and f there.
-    let mut steps: Vec<(f64, DVector<f64>)> = Vec::new();
-    for i in 0..k {
-        let seg = rk4(rhs, times[i], times[i + 1], &nodes[i], substeps, false, true)?;
-        steps.extend(seg.samples.into_iter().skip(if i == 0 { 0 } else { 1 }));
-    }
+    // The solution at every RK4 step with ∂f/∂z there and at the Hermite midpoints.
+    let Linearization { steps, at, mid } = linearization(rhs, times, nodes, substeps)?;
     let n_steps = steps.len() - 1;
-    // ∂f/∂z at the step points and at the Hermite midpoints.
-    let at: Vec<(DVector<f64>, DMatrix<f64>)> = steps.iter().map(|(t, z)| rhs.f_jac(*t, z)).collect::<Result<_>>()?;
-    let mid: Vec<DMatrix<f64>> = (0..n_steps)
-        .map(|j| {
-            let (t0, z0) = &steps[j];
-            let (t1, z1) = &steps[j + 1];
-            let h = t1 - t0;
-            let z = (z0 + z1) * 0.5 + (&at[j].0 - &at[j + 1].0) * (h / 8.0);
-            Ok(rhs.f_jac(0.5 * (t0 + t1), &z)?.1)
-        })
-        .collect::<Result<_>>()?;
     type Blocks = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
     let blocks = |j: &DMatrix<f64>| -> Blocks {
         let a = j.view((0, 0), (ny, ny)).clone_owned();
