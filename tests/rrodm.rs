@@ -172,19 +172,24 @@ fn newton_converges_quadratically_on_all_four_builtin_runs() {
             problem.initial(&nodes[0]).unwrap().0.amax().max(problem.terminal(nodes.last().unwrap()).unwrap().0.amax());
         for i in 0..nodes.len() - 1 {
             let end =
-                dexplore::solver::rk4(&problem, times[i], times[i + 1], &nodes[i], substeps, false, false).unwrap().end;
+                dexplore::solver::rk4(&problem, times[i], times[i + 1], &nodes[i], substeps, None, false).unwrap().end;
             let scaled = (&end - &nodes[i + 1]).zip_map(&nodes[i + 1], |d, z| d.abs() / (1.0 + z.abs())).max();
             fresh = fresh.max(scaled);
         }
         assert!(fresh <= 1e-9, "{name} Q×{qs}: fresh residual {fresh:e}");
-        // The default solve keeps a Newton matrix while steps contract fast, so its rate is not
-        // the test of the Jacobian. Plain Newton (a new matrix every iteration) on the solve's
-        // grid, from that grid's own solution z* moved by ε·d (d fixed, random), must take a full
+        // The default solve keeps a Newton matrix while steps contract fast, and builds it from
+        // the linearized sensitivities, so its rate is not the test of the Jacobian. Plain Newton
+        // (a new exact matrix every iteration) on the solve's grid, from that grid's own solution z* moved by ε·d (d fixed, random), must take a full
         // first step whose residual scales as ε² while the initial one scales as ε: only an
         // exact Jacobian of the right-hand side and boundary conditions gives that.
         let o = rrodm_options(s, Some(*qs)).unwrap();
         let plain =
-            dexplore::solver::ShootingOptions { substeps: r.run.substeps, reuse_contraction: 0.0, ..o.shooting };
+            dexplore::solver::ShootingOptions {
+                substeps: r.run.substeps,
+                reuse_contraction: 0.0,
+                jacobian: dexplore::solver::Jacobian::Exact,
+                ..o.shooting
+            };
         let star = dexplore::solver::shoot(&problem, &problem, times, nodes.clone(), &plain).unwrap().nodes;
         let dir: Vec<DVector<f64>> = star.iter().map(|z| z.map(|x| (1.0 + x.abs()) * rng.normal())).collect();
         let first = |eps: f64| {

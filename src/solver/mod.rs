@@ -6,7 +6,7 @@ pub mod shooting;
 pub mod sqp;
 pub mod variation;
 
-pub use ode::{Rhs, Segment, rk4};
+pub use ode::{Jacobian, Rhs, Segment, rk4};
 pub use shooting::{
     Boundary, Damping, ShootingOptions, ShootingReport, ShootingSolution, refine_chord, scaled_residual, shoot,
 };

@@ -1,6 +1,7 @@
-//! Fixed-step classical Runge–Kutta (RK4) with exact sensitivities of the discrete map:
-//! Φ = ∂z(t₁)/∂z(t₀) propagated through every stage with the right-hand side's Jacobian, so that
-//! Newton's method on shooting equations sees the exact derivative of what it solves.
+//! Fixed-step classical Runge–Kutta (RK4) with sensitivities Φ = ∂z(t₁)/∂z(t₀): either the
+//! exact derivative of the discrete map, propagated through every stage with the right-hand
+//! side's Jacobian, or RK4 on the variational equation along the step points at half the
+//! Jacobians ([`Jacobian`]).
 
 use crate::error::Result;
 use nalgebra::{DMatrix, DVector};
@@ -15,6 +16,21 @@ pub trait Rhs: Sync {
     fn f_jac(&self, t: f64, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)>;
 }
 
+/// How [`rk4`] computes the sensitivity Φ = ∂z(t₁)/∂z(t₀) of a segment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Jacobian {
+    /// The exact derivative of the discrete RK4 map: ∂f/∂z at all four stages of every step
+    /// (Newton's quadratic rate on the shooting equations tests it).
+    Exact,
+    /// RK4 on the variational equation Φ' = (∂f/∂z) Φ along the step points, ∂f/∂z at each step
+    /// point (shared by the steps on either side) and at the step's midpoint, the state there by
+    /// cubic Hermite from the two ends: two Jacobians a step instead of four, and it differs from
+    /// the exact one by the integrator's own O(h⁴) error (the linearization the second-variation
+    /// tests read, [`conjugate_point_test`](super::conjugate_point_test)). A Newton matrix for
+    /// the simplified-Newton steps, which converge at the rate of its relative error.
+    Linearized,
+}
+
 /// The result of integrating one segment.
 #[derive(Clone, Debug)]
 pub struct Segment {
@@ -24,71 +40,91 @@ pub struct Segment {
     pub sensitivity: Option<DMatrix<f64>>,
     /// (t, z) at every step, start included, when requested.
     pub samples: Vec<(f64, DVector<f64>)>,
-    /// ∂z(t)/∂z(t₀) at every step, start included, when both sensitivities and samples are
-    /// requested (the fine grid of the conjugate-point test).
-    pub step_sensitivities: Vec<DMatrix<f64>>,
 }
 
-/// Integrates z' = f(t, z) from (t₀, z₀) to t₁ in `steps` RK4 steps.
+/// Integrates z' = f(t, z) from (t₀, z₀) to t₁ in `steps` RK4 steps, with the sensitivity when
+/// `sensitivity` says how.
 pub fn rk4(
     rhs: &dyn Rhs,
     t0: f64,
     t1: f64,
     z0: &DVector<f64>,
     steps: usize,
-    sensitivity: bool,
+    sensitivity: Option<Jacobian>,
     record: bool,
 ) -> Result<Segment> {
     let h = (t1 - t0) / steps as f64;
     let n = rhs.dim();
     let mut z = z0.clone();
-    let mut p = if sensitivity { Some(DMatrix::identity(n, n)) } else { None };
-    let (mut stage, mut acc, mut x) = if sensitivity {
+    let mut p = sensitivity.map(|_| DMatrix::identity(n, n));
+    let (mut stage, mut acc, mut x) = if sensitivity.is_some() {
         (DMatrix::zeros(n, n), DMatrix::zeros(n, n), DMatrix::zeros(n, n))
     } else {
         (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0), DMatrix::zeros(0, 0))
     };
     let mut samples = Vec::new();
-    let mut step_sensitivities = Vec::new();
     if record {
         samples.push((t0, z.clone()));
-        if let Some(pm) = &p {
-            step_sensitivities.push(pm.clone());
-        }
     }
+    // f and ∂f/∂z at the current step point (the linearized sensitivity's).
+    let mut here = if sensitivity == Some(Jacobian::Linearized) { Some(rhs.f_jac(t0, &z)?) } else { None };
     for s in 0..steps {
         let t = t0 + h * s as f64;
-        if let Some(pm) = p.as_mut() {
-            // Φ' = AΦ through the same four stages: T_i = A_i (Φ + c_i h T_{i−1}).
-            let (k1, a1) = rhs.f_jac(t, &z)?;
-            let (k2, a2) = rhs.f_jac(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
-            let (k3, a3) = rhs.f_jac(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
-            let (k4, a4) = rhs.f_jac(t + h, &(&z + &k3 * h))?;
-            gemm(&a1, pm, &mut stage);
-            acc.copy_from(&stage);
-            for (a, c) in [(&a2, 0.5), (&a3, 0.5), (&a4, 1.0)] {
-                x.copy_from(pm);
-                axpy(&mut x, c * h, &stage);
-                gemm(a, &x, &mut stage);
-                axpy(&mut acc, if c == 1.0 { 1.0 } else { 2.0 }, &stage);
+        match (sensitivity, p.as_mut()) {
+            (Some(Jacobian::Exact), Some(pm)) => {
+                // Φ' = AΦ through the same four stages: T_i = A_i (Φ + c_i h T_{i−1}).
+                let (k1, a1) = rhs.f_jac(t, &z)?;
+                let (k2, a2) = rhs.f_jac(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
+                let (k3, a3) = rhs.f_jac(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
+                let (k4, a4) = rhs.f_jac(t + h, &(&z + &k3 * h))?;
+                propagate(pm, h, [&a1, &a2, &a3, &a4], (&mut stage, &mut acc, &mut x));
+                z += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
             }
-            axpy(pm, h / 6.0, &acc);
-            z += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
-        } else {
-            let k1 = rhs.f(t, &z)?;
-            let k2 = rhs.f(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
-            let k3 = rhs.f(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
-            let k4 = rhs.f(t + h, &(&z + &k3 * h))?;
-            z += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+            (Some(Jacobian::Linearized), Some(pm)) => {
+                let (k1, a0) = here.take().expect("the step point's Jacobian");
+                let k2 = rhs.f(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
+                let k3 = rhs.f(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
+                let k4 = rhs.f(t + h, &(&z + &k3 * h))?;
+                let next = &z + (&k2 + &k3) * (h / 3.0) + (&k1 + &k4) * (h / 6.0);
+                let (f1, a1) = rhs.f_jac(t + h, &next)?;
+                let mid = (&z + &next) * 0.5 + (&k1 - &f1) * (h / 8.0);
+                let am = rhs.f_jac(t + h / 2.0, &mid)?.1;
+                propagate(pm, h, [&a0, &am, &am, &a1], (&mut stage, &mut acc, &mut x));
+                z = next;
+                here = Some((f1, a1));
+            }
+            _ => {
+                let k1 = rhs.f(t, &z)?;
+                let k2 = rhs.f(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
+                let k3 = rhs.f(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
+                let k4 = rhs.f(t + h, &(&z + &k3 * h))?;
+                z += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+            }
         }
         if record {
             samples.push((t + h, z.clone()));
-            if let Some(pm) = &p {
-                step_sensitivities.push(pm.clone());
-            }
         }
     }
-    Ok(Segment { end: z, sensitivity: p, samples, step_sensitivities })
+    Ok(Segment { end: z, sensitivity: p, samples })
+}
+
+/// Φ ← Φ + h/6 (T₁ + 2T₂ + 2T₃ + T₄), T₁ = A₁Φ, T_i = A_i (Φ + c_i h T_{i−1}) (c = ½, ½, 1): one
+/// RK4 step of Φ' = AΦ with A at the four stages; `work` holds three n × n scratch matrices.
+fn propagate(
+    pm: &mut DMatrix<f64>,
+    h: f64,
+    a: [&DMatrix<f64>; 4],
+    (stage, acc, x): (&mut DMatrix<f64>, &mut DMatrix<f64>, &mut DMatrix<f64>),
+) {
+    gemm(a[0], pm, stage);
+    acc.copy_from(stage);
+    for (ai, c) in [(a[1], 0.5), (a[2], 0.5), (a[3], 1.0)] {
+        x.copy_from(pm);
+        axpy(x, c * h, stage);
+        gemm(ai, x, stage);
+        axpy(acc, if c == 1.0 { 1.0 } else { 2.0 }, stage);
+    }
+    axpy(pm, h / 6.0, acc);
 }
 
 /// y += α·x, entrywise.
@@ -144,13 +180,57 @@ mod tests {
     #[test]
     fn rk4_sensitivity_is_the_exact_flow_derivative_of_a_linear_system() {
         let z0 = DVector::from_vec(vec![0.3, -0.2]);
-        let seg = rk4(&Linear, 0.0, 1.0, &z0, 200, true, false).unwrap();
-        // Flow of the homogeneous part: rotation-like with ω = 2.
+        // Flow of the homogeneous part: rotation-like with ω = 2; for a linear system both
+        // sensitivities are RK4 of the same variational equation.
         let (c, s) = (2.0f64.cos(), 2.0f64.sin());
         let phi = DMatrix::from_row_slice(2, 2, &[c, s / 2.0, -2.0 * s, c]);
-        assert!((seg.sensitivity.unwrap() - phi).amax() < 1e-8);
-        // Particular solution by variation of constants, checked against a fine reference run.
-        let fine = rk4(&Linear, 0.0, 1.0, &z0, 4000, false, false).unwrap();
-        assert!((seg.end - fine.end).amax() < 1e-9);
+        for jac in [Jacobian::Exact, Jacobian::Linearized] {
+            let seg = rk4(&Linear, 0.0, 1.0, &z0, 200, Some(jac), false).unwrap();
+            assert!((seg.sensitivity.unwrap() - &phi).amax() < 1e-8, "{jac:?}");
+            // Particular solution by variation of constants, checked against a fine reference run.
+            let fine = rk4(&Linear, 0.0, 1.0, &z0, 4000, None, false).unwrap();
+            assert!((seg.end - fine.end).amax() < 1e-9);
+        }
+    }
+
+    /// The pendulum z' = (z₁, −sin z₀), whose flow derivative has no closed form.
+    struct Pendulum;
+    impl Rhs for Pendulum {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn f(&self, _t: f64, z: &DVector<f64>) -> Result<DVector<f64>> {
+            Ok(DVector::from_vec(vec![z[1], -z[0].sin()]))
+        }
+        fn f_jac(&self, t: f64, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+            Ok((self.f(t, z)?, DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -z[0].cos(), 0.0])))
+        }
+    }
+
+    #[test]
+    fn both_sensitivities_are_fourth_order_in_the_step_on_a_nonlinear_system() {
+        // Against central differences of a 4000-step run (the flow to 1e-13), over a swing of
+        // 2 rad: the exact sensitivity is the derivative of its own discrete map (to the
+        // differences' 1e-9), the linearized one converges to the flow's derivative at h⁴
+        // (16× less error at half the step).
+        let z0 = DVector::from_vec(vec![2.0, 0.0]);
+        let flow = |z: &DVector<f64>, steps| rk4(&Pendulum, 0.0, 3.0, z, steps, None, false).unwrap().end;
+        let derivative = |steps| {
+            let d = 1e-6;
+            DMatrix::from_fn(2, 2, |i, k| {
+                let mut e = DVector::zeros(2);
+                e[k] = d;
+                (flow(&(&z0 + &e), steps)[i] - flow(&(&z0 - &e), steps)[i]) / (2.0 * d)
+            })
+        };
+        let exact = rk4(&Pendulum, 0.0, 3.0, &z0, 30, Some(Jacobian::Exact), false).unwrap().sensitivity.unwrap();
+        assert!((&exact - derivative(30)).amax() < 1e-8, "{exact}");
+        let truth = derivative(4000);
+        let error = |steps| {
+            let lin = rk4(&Pendulum, 0.0, 3.0, &z0, steps, Some(Jacobian::Linearized), false).unwrap();
+            (lin.sensitivity.unwrap() - &truth).amax()
+        };
+        let (e30, e60) = (error(30), error(60));
+        assert!(e30 < 1e-3 && (12.0..20.0).contains(&(e30 / e60)), "{e30:e} {e60:e}");
     }
 }

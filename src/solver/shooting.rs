@@ -5,7 +5,7 @@
 //! is unstable for the exponentially dichotomous state–costate systems of optimal control).
 
 use super::banded::{BandLu, BandMatrix};
-use super::ode::{Rhs, Segment, rk4};
+use super::ode::{Jacobian, Rhs, Segment, rk4};
 use crate::error::{Error, Result, Solver, Stop};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -37,6 +37,12 @@ pub struct ShootingOptions {
     /// much, θ = ‖J⁻¹F(s + Δ)‖/‖Δ‖ ≤ this; 0 builds it at every iteration (plain Newton, whose
     /// quadratic rate tests the Jacobian).
     pub reuse_contraction: f64,
+    /// The segments' sensitivities in the Newton matrix. [`Jacobian::Linearized`] (the default)
+    /// takes half the right-hand-side Jacobians, and Newton converges at the rate of its relative
+    /// error from the exact matrix (the integrator's O(h⁴)): planar-rrodm's solve
+    /// 848.0e6 → 794.9e6 instructions (callgrind, one thread), the same iterations.
+    /// [`Jacobian::Exact`] makes plain Newton quadratic, the test of the derivatives.
+    pub jacobian: Jacobian,
 }
 
 /// The acceptance test of a damped Newton step.
@@ -57,6 +63,7 @@ impl Default for ShootingOptions {
             min_damping: 1.0 / 4096.0,
             damping: Damping::Natural,
             reuse_contraction: 0.2,
+            jacobian: Jacobian::Linearized,
         }
     }
 }
@@ -105,7 +112,7 @@ fn evaluate(
     times: &[f64],
     s: &[DVector<f64>],
     substeps: usize,
-    jac: bool,
+    jac: Option<Jacobian>,
     record: bool,
 ) -> Result<Eval> {
     let k = times.len() - 1;
@@ -143,7 +150,7 @@ fn evaluate(
 /// (the measure [`shoot`]'s convergence test uses), from one integration without sensitivities;
 /// +∞ where the integration fails.
 pub fn scaled_residual(rhs: &dyn Rhs, bc: &dyn Boundary, times: &[f64], s: &[DVector<f64>], substeps: usize) -> f64 {
-    evaluate(rhs, bc, times, s, substeps, false, false).map_or(f64::INFINITY, |e| e.scaled)
+    evaluate(rhs, bc, times, s, substeps, None, false).map_or(f64::INFINITY, |e| e.scaled)
 }
 
 /// Solves the TPBVP by damped Newton on the multiple-shooting equations from the node guess `s`
@@ -167,7 +174,7 @@ pub fn shoot(
     let mut s = guess;
     // A guess whose integration fails (e.g. a motion that blows up to NaN, where the mass
     // matrix is no longer positive definite) is a solver failure from that guess, said as such.
-    let mut ev = evaluate(rhs, bc, times, &s, opts.substeps, true, false).map_err(|e| Error::NotConverged {
+    let mut ev = evaluate(rhs, bc, times, &s, opts.substeps, Some(opts.jacobian), false).map_err(|e| Error::NotConverged {
         solver: Solver::MultipleShooting,
         why: Stop::Diverged,
         iterations: 0,
@@ -202,7 +209,7 @@ pub fn shoot(
         }
         if matrix.is_none() {
             if ev.segments.iter().any(|g| g.sensitivity.is_none()) {
-                ev = evaluate(rhs, bc, times, &s, opts.substeps, true, false)?;
+                ev = evaluate(rhs, bc, times, &s, opts.substeps, Some(opts.jacobian), false)?;
             }
             let lu = newton_matrix(&ev, n, k).factor().map_err(|_| fail(&report, Stop::SingularMatrix))?;
             report.matrices += 1;
@@ -224,7 +231,7 @@ pub fn shoot(
         let mut alpha = (2.0 * previous).min(1.0);
         let accepted = loop {
             let trial = trial_at(alpha);
-            if let Ok(e) = evaluate(rhs, bc, times, &trial, opts.substeps, false, true) {
+            if let Ok(e) = evaluate(rhs, bc, times, &trial, opts.substeps, None, true) {
                 // The simplified-Newton correction at the trial, ‖J⁻¹F(s + αΔ)‖.
                 let bar = lu.solve(&e.residual.iter().map(|x| -x).collect::<Vec<_>>());
                 let bar = bar.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -313,7 +320,7 @@ fn trajectory(
     let fine = if at.segments.iter().all(|g| !g.samples.is_empty()) {
         at
     } else {
-        evaluate(rhs, bc, times, s, substeps, false, true)?
+        evaluate(rhs, bc, times, s, substeps, None, true)?
     };
     let mut trajectory = Vec::new();
     for (i, seg) in fine.segments.into_iter().enumerate() {
@@ -361,12 +368,12 @@ pub fn refine_chord(
     let lu = match matrix {
         Some(lu) => lu,
         None => {
-            built = newton_matrix(&evaluate(rhs, bc, times, &s, coarse_substeps, true, false)?, n, k).factor()?;
+            built = newton_matrix(&evaluate(rhs, bc, times, &s, coarse_substeps, Some(opts.jacobian), false)?, n, k).factor()?;
             &built
         }
     };
     let mut s = s;
-    let mut ev = evaluate(rhs, bc, times, &s, opts.substeps, false, true)?;
+    let mut ev = evaluate(rhs, bc, times, &s, opts.substeps, None, true)?;
     let matrices = usize::from(matrix.is_none());
     let mut report =
         ShootingReport { iterations: 0, residuals: vec![ev.scaled], damping: Vec::new(), matrices, seconds: 0.0 };
@@ -376,7 +383,7 @@ pub fn refine_chord(
         let step = delta.iter().map(|x| x * x).sum::<f64>().sqrt();
         let trial: Vec<DVector<f64>> =
             (0..=k).map(|i| &s[i] + DVector::from_column_slice(&delta[n * i..n * (i + 1)])).collect();
-        let next = evaluate(rhs, bc, times, &trial, opts.substeps, false, true).ok().filter(|e| e.scaled < ev.scaled);
+        let next = evaluate(rhs, bc, times, &trial, opts.substeps, None, true).ok().filter(|e| e.scaled < ev.scaled);
         let contracting = step.is_finite() && step <= 0.5 * last_step;
         match next {
             Some(e) if contracting && report.iterations < opts.max_iterations => {

@@ -126,7 +126,7 @@ struct Linearization {
 fn linearization(rhs: &dyn Rhs, times: &[f64], nodes: &[DVector<f64>], substeps: usize) -> Result<Linearization> {
     let mut steps: Vec<(f64, DVector<f64>)> = Vec::new();
     for i in 0..times.len() - 1 {
-        let seg = rk4(rhs, times[i], times[i + 1], &nodes[i], substeps, false, true)?;
+        let seg = rk4(rhs, times[i], times[i + 1], &nodes[i], substeps, None, true)?;
         steps.extend(seg.samples.into_iter().skip(if i == 0 { 0 } else { 1 }));
     }
     let at: Vec<(DVector<f64>, DMatrix<f64>)> = steps.iter().map(|(t, z)| rhs.f_jac(*t, z)).collect::<Result<_>>()?;
