@@ -411,7 +411,7 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
     // conjugate point (within a segment) and the same minimum margins.
     let finer = |r: &RrodmResult| {
         let p = r.problem(s);
-        dexplore::solver::conjugate_point_test(&p, &p, &r.run.times, &r.run.solution.nodes, 4 * r.run.substeps).unwrap()
+        dexplore::solver::conjugate_point_test(&p, &p, &r.run.times, &r.run.solution.nodes, 4 * r.run.substeps, None).unwrap()
     };
     let segment = best.run.times[1] - best.run.times[0];
     match (saddle.certificate, finer(&saddle)) {

@@ -155,8 +155,7 @@ fn finish(
         Some(c) => c,
         None => {
             let t = std::time::Instant::now();
-            let c =
-                crate::solver::conjugate_point_test(&problem, &problem, &run.times, &run.solution.nodes, run.substeps)?;
+            let c = run.jacobi_test(&problem)?;
             run.certificate_seconds = t.elapsed().as_secs_f64();
             c
         }

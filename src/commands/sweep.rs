@@ -507,13 +507,7 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                     let m = problem.metrics(&problem.samples(&r.solution.trajectory)?);
                     let certificate = match r.certificate {
                         Some(c) => c,
-                        None => crate::solver::conjugate_point_test(
-                            &problem,
-                            &problem,
-                            &r.times,
-                            &r.solution.nodes,
-                            r.substeps,
-                        )?,
+                        None => r.jacobi_test(&problem)?,
                     };
                     point = SweepPoint {
                         converged: true,

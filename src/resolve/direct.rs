@@ -61,12 +61,13 @@ pub struct Descent {
 }
 
 /// What one evaluation of y' = g(y, τ) = (q̇, M⁻¹(τ − b)) finds at a stage point: the frames,
-/// the links' world inertias, the factored mass matrix and q̈. A rollout keeps them with its steps,
-/// so the linearization ([`step_jacobian`]) and the adjoint sweep ([`gradient`]) at the same
-/// points start from them instead of evaluating the dynamics again.
+/// the links' world inertias, the mass matrix, its factor and q̈. A rollout keeps them with its
+/// steps, so its state cost, the linearization ([`step_jacobian`]) and the adjoint sweep
+/// ([`gradient`]) at the same points start from them instead of evaluating the dynamics again.
 struct StagePoint {
     chain: Chain<f64>,
     bodies: Vec<WorldInertia<f64>>,
+    mass: DMatrix<f64>,
     chol: Cholesky<f64>,
     /// q̈ = M⁻¹(τ − b).
     a: DVector<f64>,
@@ -78,13 +79,14 @@ fn dynamics(p: &RrodmProblem, y: &DVector<f64>, tau: &DVector<f64>) -> Result<(D
     let (q, v) = (&y.as_slice()[..n], &y.as_slice()[n..]);
     let chain = forward(p.robot, q);
     let bodies = world_inertias(p.robot, &chain);
-    let chol = Cholesky::new(&mass_matrix_with(p.robot, &chain, &bodies), "mass matrix")?;
+    let mass = mass_matrix_with(p.robot, &chain, &bodies);
+    let chol = Cholesky::new(&mass, "mass matrix")?;
     let b = inverse_dynamics_with(p.robot, &chain, &bodies, v, &vec![0.0; n], true);
     let a = chol.solve(&(tau - b));
     let mut g = DVector::zeros(2 * n);
     g.rows_mut(0, n).copy_from_slice(v);
     g.rows_mut(n, n).copy_from(&a);
-    Ok((g, StagePoint { chain, bodies, chol, a }))
+    Ok((g, StagePoint { chain, bodies, mass, chol, a }))
 }
 
 /// The vector–Jacobian product of g at a stage point y (with what [`dynamics`] found there) with
@@ -106,12 +108,20 @@ fn dynamics_vjp(p: &RrodmProblem, y: &DVector<f64>, at: &StagePoint, w: &DVector
 fn state_cost_value(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> f64 {
     let n = p.robot.dof();
     let c = forward(p.robot, &y.as_slice()[..n]);
-    let e = task_error(p.robot, &c, &p.path.at(t));
+    let with_dci = p.weights.q.iter().any(|x| *x != 0.0);
+    let mass = if with_dci { mass_matrix_with(p.robot, &c, &world_inertias(p.robot, &c)) } else { DMatrix::zeros(0, 0) };
+    state_cost_with(p, t, y, &c, &mass)
+}
+
+/// [`state_cost_value`] with the frames and (where Q ≠ 0) the mass matrix at y known.
+fn state_cost_with(p: &RrodmProblem, t: f64, y: &DVector<f64>, chain: &Chain<f64>, mass: &DMatrix<f64>) -> f64 {
+    let n = p.robot.dof();
+    let e = task_error(p.robot, chain, &p.path.at(t));
     let w = &p.weights;
     let mut l = e.iter().zip(&w.s).map(|(x, s)| 0.5 * s * x * x).sum::<f64>()
         + y.as_slice()[n..].iter().zip(&w.v).map(|(x, v)| 0.5 * v * x * x).sum::<f64>();
     if w.q.iter().any(|x| *x != 0.0) {
-        l += dci(&mass_matrix_with(p.robot, &c, &world_inertias(p.robot, &c)), &DciWeights(Some(w.q.clone())));
+        l += dci(mass, &DciWeights(Some(w.q.clone())));
     }
     l
 }
@@ -145,22 +155,25 @@ fn rollout(
     let k = times.len() - 1;
     let mut y = DVector::from_iterator(2 * p.q0.len(), p.q0.iter().chain(&p.qd0).copied());
     let (mut steps, mut taus) = (Vec::with_capacity(k), Vec::with_capacity(k));
-    let mut total = 0.0;
-    let mut l_prev = state_cost_value(p, times[0], &y);
+    // The state cost at each step's start, from its first stage point.
+    let mut costs = Vec::with_capacity(k + 1);
     for i in 0..k {
         let h = times[i + 1] - times[i];
         let u = control(i, &y);
         let s = rk4_step(p, &y, &u, h)?;
+        costs.push(state_cost_with(p, times[i], &y, &s.points[0].chain, &s.points[0].mass));
         y = s.end.clone();
         if !y.iter().all(|x| x.is_finite()) {
             return Err(Error::invalid("direct method", "the motion blows up"));
         }
-        let l_next = state_cost_value(p, times[i + 1], &y);
-        let torque: f64 = u.iter().zip(&p.weights.r).map(|(x, r)| 0.5 * r * x * x).sum();
-        total += h * (0.5 * (l_prev + l_next) + torque);
-        l_prev = l_next;
         steps.push(s);
         taus.push(u);
+    }
+    costs.push(state_cost_value(p, times[k], &y));
+    let mut total = 0.0;
+    for (i, u) in taus.iter().enumerate() {
+        let torque: f64 = u.iter().zip(&p.weights.r).map(|(x, r)| 0.5 * r * x * x).sum();
+        total += (times[i + 1] - times[i]) * (0.5 * (costs[i] + costs[i + 1]) + torque);
     }
     let n = p.q0.len();
     Ok((total + p.terminal_cost(&y.as_slice()[..n], &y.as_slice()[n..]), steps, taus))

@@ -59,12 +59,15 @@ impl Certificate {
 /// that σ_min(Y) is the distance from a conjugate point. Against the RK4 flow's own
 /// sensitivities (∂f/∂z at all four stages of every step) this takes half the Jacobians:
 /// planar-rrodm's test 172e6 → 110e6 instructions (callgrind, one thread), the same certificate.
+/// `trajectory`: the solution at every one of those RK4 steps where the caller has it (a
+/// shooting solve's on the same grid), else it is integrated from the nodes.
 pub fn conjugate_point_test(
     rhs: &dyn Rhs,
     bc: &dyn Boundary,
     times: &[f64],
     nodes: &[DVector<f64>],
     substeps: usize,
+    trajectory: Option<&[(f64, DVector<f64>)]>,
 ) -> Result<Certificate> {
     let k = times.len() - 1;
     let n = rhs.dim();
@@ -79,7 +82,7 @@ pub fn conjugate_point_test(
     for (c, &i) in order.iter().take(m0).enumerate() {
         x.set_column(c, &eig.eigenvectors.column(i));
     }
-    let lin = linearization(rhs, times, nodes, substeps)?;
+    let lin = linearization(rhs, times, nodes, substeps, trajectory)?;
     // Orthonormal columns; the sign of det Y relative to t_f is what counts.
     let mut sign = 1.0f64;
     let y_f = &j0 * &x;
@@ -111,8 +114,8 @@ pub fn conjugate_point_test(
     Ok(Certificate::LocalMinimum { margin })
 }
 
-/// The solution at every RK4 step (`substeps` per segment from the nodes) with f and ∂f/∂z
-/// there, and ∂f/∂z at the step midpoints, the state there by cubic Hermite from the two ends:
+/// The solution at every RK4 step (`substeps` per segment from the nodes, or `known`, where it
+/// has one entry a step) with f and ∂f/∂z there, and ∂f/∂z at the step midpoints, the state there by cubic Hermite from the two ends:
 /// the linearized system the second variation reads, for an RK4 step of δz' = (∂f/∂z) δz.
 struct Linearization {
     /// (t, z) at every step, start included.
@@ -123,12 +126,25 @@ struct Linearization {
     mid: Vec<DMatrix<f64>>,
 }
 
-fn linearization(rhs: &dyn Rhs, times: &[f64], nodes: &[DVector<f64>], substeps: usize) -> Result<Linearization> {
-    let mut steps: Vec<(f64, DVector<f64>)> = Vec::new();
-    for i in 0..times.len() - 1 {
-        let seg = rk4(rhs, times[i], times[i + 1], &nodes[i], substeps, None, true)?;
-        steps.extend(seg.samples.into_iter().skip(if i == 0 { 0 } else { 1 }));
-    }
+fn linearization(
+    rhs: &dyn Rhs,
+    times: &[f64],
+    nodes: &[DVector<f64>],
+    substeps: usize,
+    known: Option<&[(f64, DVector<f64>)]>,
+) -> Result<Linearization> {
+    let k = times.len() - 1;
+    let steps: Vec<(f64, DVector<f64>)> = match known.filter(|s| s.len() == k * substeps + 1) {
+        Some(s) => s.to_vec(),
+        None => {
+            let mut steps = Vec::new();
+            for i in 0..k {
+                let seg = rk4(rhs, times[i], times[i + 1], &nodes[i], substeps, None, true)?;
+                steps.extend(seg.samples.into_iter().skip(if i == 0 { 0 } else { 1 }));
+            }
+            steps
+        }
+    };
     let at: Vec<(DVector<f64>, DMatrix<f64>)> = steps.iter().map(|(t, z)| rhs.f_jac(*t, z)).collect::<Result<_>>()?;
     let mid = (0..steps.len() - 1)
         .map(|j| {
@@ -194,7 +210,7 @@ pub fn negative_curvature(
         return Err(Error::invalid("the second variation", "it needs initial conditions that fix y = z[..dim/2]"));
     }
     // The solution at every RK4 step with ∂f/∂z there and at the Hermite midpoints.
-    let Linearization { steps, at, mid } = linearization(rhs, times, nodes, substeps)?;
+    let Linearization { steps, at, mid } = linearization(rhs, times, nodes, substeps, None)?;
     let n_steps = steps.len() - 1;
     type Blocks = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
     let blocks = |j: &DMatrix<f64>| -> Blocks {
@@ -385,13 +401,13 @@ mod tests {
         let nodes = vec![DVector::zeros(2); 11];
         // ωT = 1 < π/2: a minimum, with the margin cos(ωT) = cos 1 (the unit Jacobi field
         // (cos ω(T − t), −ω sin ω(T − t)) at t = 0).
-        match conjugate_point_test(&Lq(1.0), &LqBc, &times, &nodes, 20).unwrap() {
+        match conjugate_point_test(&Lq(1.0), &LqBc, &times, &nodes, 20, None).unwrap() {
             Certificate::LocalMinimum { margin } => assert!((margin - 1.0f64.cos()).abs() < 1e-6, "{margin}"),
             c => panic!("ωT = 1: {c:?}"),
         }
         // ωT = 2, 4: conjugate points at 1 − π/4 and 1 − π/8 (the last one met going back).
         for (w, tc) in [(2.0, 1.0 - std::f64::consts::PI / 4.0), (4.0, 1.0 - std::f64::consts::PI / 8.0)] {
-            match conjugate_point_test(&Lq(w), &LqBc, &times, &nodes, 20).unwrap() {
+            match conjugate_point_test(&Lq(w), &LqBc, &times, &nodes, 20, None).unwrap() {
                 Certificate::ConjugatePoint { t, t_next } => {
                     assert!(
                         t <= tc + 1e-12 && tc <= t_next + 1e-12 && t_next - t < 0.0051,

@@ -155,8 +155,7 @@ impl Candidate {
     pub(super) fn of(problem: &RrodmProblem, opts: &RrodmOptions, mut run: RrodmRun) -> Result<Self> {
         refine(problem, opts, &mut run)?;
         let t = std::time::Instant::now();
-        let certificate =
-            crate::solver::conjugate_point_test(problem, problem, &run.times, &run.solution.nodes, run.substeps)?;
+        let certificate = run.jacobi_test(problem)?;
         run.certificate = Some(certificate);
         run.certificate_seconds = t.elapsed().as_secs_f64();
         let certified = matches!(certificate, crate::solver::Certificate::LocalMinimum { .. });

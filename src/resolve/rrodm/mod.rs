@@ -135,6 +135,14 @@ impl RrodmRun {
         }
     }
 
+    /// The Jacobi test of the second variation at the run's nodes on its own RK4 grid
+    /// (`substeps` per segment), reading the solution's trajectory where it is on that grid (no
+    /// refinement since).
+    pub fn jacobi_test(&self, problem: &RrodmProblem) -> crate::error::Result<crate::solver::Certificate> {
+        let known = self.refinement.is_none().then_some(&self.solution.trajectory[..]);
+        crate::solver::conjugate_point_test(problem, problem, &self.times, &self.solution.nodes, self.substeps, known)
+    }
+
     /// The same run reached by continuation `steps` (label, Newton iterations), which count
     /// towards its iterations.
     pub fn continued(self, steps: Vec<(String, usize)>) -> Self {
