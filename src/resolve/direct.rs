@@ -239,7 +239,7 @@ fn gradient(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>], steps: &[Step
             }
         }
         let h_prev = if i > 0 { times[i] - times[i - 1] } else { 0.0 };
-        out += state_terms(p, times[i], &s.stages[0]).1 * (0.5 * (h + h_prev));
+        out += state_terms_with(p, times[i], &s.stages[0], &(&s.points[0]).into()).1 * (0.5 * (h + h_prev));
         ybar = out;
         adj[i] = ybar.clone();
         grad[i] = ubar;
@@ -254,7 +254,28 @@ type Quadratic = (f64, DVector<f64>, DMatrix<f64>);
 /// (η the DCI's entries, (4.12)), and the exact ½q̇ᵀVq̇.
 fn state_terms(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> Quadratic {
     let n = p.robot.dof();
-    let q = &y.as_slice()[..n];
+    let chain = forward(p.robot, &y.as_slice()[..n]);
+    let bodies = world_inertias(p.robot, &chain);
+    let mass = mass_matrix_with(p.robot, &chain, &bodies);
+    state_terms_with(p, t, y, &StageFrames { chain: &chain, bodies: &bodies, mass: &mass })
+}
+
+/// The frames, world inertias and mass matrix at a state, as a rollout's stage point keeps them.
+struct StageFrames<'a> {
+    chain: &'a Chain<f64>,
+    bodies: &'a [WorldInertia<f64>],
+    mass: &'a DMatrix<f64>,
+}
+
+impl<'a> From<&'a StagePoint> for StageFrames<'a> {
+    fn from(s: &'a StagePoint) -> Self {
+        Self { chain: &s.chain, bodies: &s.bodies, mass: &s.mass }
+    }
+}
+
+/// [`state_terms`] at a state whose frames, world inertias and mass matrix are known.
+fn state_terms_with(p: &RrodmProblem, t: f64, y: &DVector<f64>, at: &StageFrames) -> Quadratic {
+    let n = p.robot.dof();
     let target = p.path.at(t);
     let w = &p.weights;
     let m = p.robot.task_dim();
@@ -263,9 +284,8 @@ fn state_terms(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> Quadratic {
     let mut res = DVector::zeros(rows);
     let mut jr = DMatrix::zeros(rows, n);
     // √S e and its Jacobian, the operation point moved along each joint.
-    let chain = forward(p.robot, q);
     for k in 0..n {
-        let e = task_error_at(p.robot, &tool_along(p.robot, &chain, k), &target);
+        let e = task_error_at(p.robot, &tool_along(p.robot, at.chain, k), &target);
         for (i, x) in e.iter().enumerate() {
             res[i] = x.re * w.s[i].sqrt();
             jr[(i, k)] = x.eps * w.s[i].sqrt();
@@ -273,9 +293,7 @@ fn state_terms(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> Quadratic {
     }
     // √Q η and its Jacobian from the closed-form ∂M/∂q_k.
     if with_dci {
-        let bodies = world_inertias(p.robot, &chain);
-        let mass = mass_matrix_with(p.robot, &chain, &bodies);
-        let dm = mass_matrix_derivatives_with(p.robot, &chain, &bodies);
+        let (mass, dm) = (at.mass, mass_matrix_derivatives_with(p.robot, at.chain, at.bodies));
         let mean = mass.trace() / n as f64;
         let dmean: Vec<f64> = dm.iter().map(|d| d.trace() / n as f64).collect();
         let mut row = m;
@@ -386,7 +404,10 @@ pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &D
         // Linearization and quadratization along the motion, in parallel over the steps.
         let lin: Vec<(DMatrix<f64>, Quadratic)> = (0..k)
             .into_par_iter()
-            .map(|i| (step_jacobian(p, &steps[i], times[i + 1] - times[i]), state_terms(p, times[i], &xs[i])))
+            .map(|i| {
+                let s = &steps[i];
+                (step_jacobian(p, s, times[i + 1] - times[i]), state_terms_with(p, times[i], &xs[i], &(&s.points[0]).into()))
+            })
             .collect();
         let weight = |i: usize| {
             let before = if i > 0 { times[i] - times[i - 1] } else { 0.0 };
