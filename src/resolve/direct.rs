@@ -346,23 +346,35 @@ fn terminal_terms(p: &RrodmProblem, y: &DVector<f64>) -> Quadratic {
 }
 
 /// The derivative over (y, τ) of one RK4 stage k = g(Y, τ) = (q̇, q̈) at a stage point Y (with
-/// what [`dynamics`] found there) whose derivative is D = ∂Y/∂(y, τ) (2n × 3n, rows D_q, D_v):
-/// ∂k/∂(y, τ) = (D_v; M⁻¹([0 0 I] − ∂ID/∂q D_q − ∂ID/∂q̇ D_v)), since ∂q̈/∂(q, q̇) = −M⁻¹∂ID/∂(q, q̇)
-/// at q̈ = FD and ∂q̈/∂τ = M⁻¹: three n × n by n × 3n products (M⁻¹ from the factor: n
-/// substitutions and one product ran 2.3 % fewer instructions on REDIESTRO's solve than 3n
-/// substitutions), where the full ∂g/∂y times D is a 2n × 2n product.
-fn stage_jacobian(p: &RrodmProblem, y: &DVector<f64>, at: &StagePoint, d: &DMatrix<f64>) -> DMatrix<f64> {
+/// what [`dynamics`] found there) whose derivative is D = ∂Y/∂(y, τ) (2n × 3n, rows D_q, D_v;
+/// `None`: the first stage's D = [I 0]): since ∂q̈/∂(q, q̇) = −M⁻¹∂ID/∂(q, q̇) at q̈ = FD and
+/// ∂q̈/∂τ = M⁻¹, ∂k/∂(y, τ) = (D_v; M⁻¹([0 0 I] − W D)) with W = [∂ID/∂q ∂ID/∂q̇], M⁻¹ from the
+/// factor: two products (n × 2n by 2n × 3n, n × n by n × 3n), one at the first stage
+/// (M⁻¹[−W I]), where the full ∂g/∂y times D is a 2n × 2n product. Against three products at
+/// every stage, planar-rrodm's solve 749.0e6 → 742.4e6 instructions, rediestro-rrodm's 6.21e9 → 6.06e9 (callgrind, one thread).
+fn stage_jacobian(p: &RrodmProblem, y: &DVector<f64>, at: &StagePoint, d: Option<&DMatrix<f64>>) -> DMatrix<f64> {
     let n = p.robot.dof();
     let v = &y.as_slice()[n..];
     let (did_dq, did_dv) =
         crate::dynamics::inverse_dynamics_derivatives_with(p.robot, &at.chain, &at.bodies, v, at.a.as_slice());
-    let (dq, dv) = (d.rows(0, n), d.rows(n, n));
-    let mut rhs = -(did_dq * dq + did_dv * dv);
+    let mut w = DMatrix::zeros(n, 3 * n);
+    w.columns_mut(0, n).copy_from(&did_dq);
+    w.columns_mut(n, n).copy_from(&did_dv);
+    let mut dk = DMatrix::zeros(2 * n, 3 * n);
+    let mut rhs = match d {
+        None => {
+            dk.view_mut((0, n), (n, n)).fill_with_identity();
+            w.neg_mut();
+            w
+        }
+        Some(d) => {
+            dk.rows_mut(0, n).copy_from(&d.rows(n, n));
+            -(w.columns(0, 2 * n) * d)
+        }
+    };
     for i in 0..n {
         rhs[(i, 2 * n + i)] += 1.0;
     }
-    let mut dk = DMatrix::zeros(2 * n, d.ncols());
-    dk.rows_mut(0, n).copy_from(&dv);
     dk.rows_mut(n, n).copy_from(&(at.chol.inverse() * rhs));
     dk
 }
@@ -372,11 +384,11 @@ fn step_jacobian(p: &RrodmProblem, step: &Step, h: f64) -> DMatrix<f64> {
     let n2 = step.end.len();
     let mut dy = DMatrix::zeros(n2, n2 + n2 / 2);
     dy.view_mut((0, 0), (n2, n2)).fill_with_identity();
-    let stage = |j: usize, d: &DMatrix<f64>| stage_jacobian(p, &step.stages[j], &step.points[j], d);
-    let d1 = stage(0, &dy);
-    let d2 = stage(1, &(&dy + &d1 * (0.5 * h)));
-    let d3 = stage(2, &(&dy + &d2 * (0.5 * h)));
-    let d4 = stage(3, &(&dy + &d3 * h));
+    let stage = |j: usize, d: Option<&DMatrix<f64>>| stage_jacobian(p, &step.stages[j], &step.points[j], d);
+    let d1 = stage(0, None);
+    let d2 = stage(1, Some(&(&dy + &d1 * (0.5 * h))));
+    let d3 = stage(2, Some(&(&dy + &d2 * (0.5 * h))));
+    let d4 = stage(3, Some(&(&dy + &d3 * h)));
     dy + (d1 + d2 * 2.0 + d3 * 2.0 + d4) * (h / 6.0)
 }
 

@@ -1,7 +1,7 @@
 //! Multiple shooting with Newton's method for two-point boundary-value problems
 //! z' = f(t, z), r₀(z(t₀)) = 0, r_f(z(t_f)) = 0 — the method of IMSL's BVPMS that the thesis
-//! used (§4.3). Segments are integrated by RK4 with exact sensitivities; the almost block
-//! diagonal Newton system is solved by banded LU with partial pivoting (no condensing, which
+//! used (§4.3). Segments are integrated by RK4 with sensitivities ([`Jacobian`]); the almost
+//! block diagonal Newton system is solved by banded LU with partial pivoting (no condensing, which
 //! is unstable for the exponentially dichotomous state–costate systems of optimal control).
 
 use super::banded::{BandLu, BandMatrix};
