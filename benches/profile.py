@@ -40,7 +40,7 @@ def classify(frames):
     text = " ".join(chain)
     if re.search(ALLOC, leaf):
         kind = "allocation"
-    elif re.search(r"ode::rk4", chain[-1] if chain else ""):
+    elif re.search(r"ode::rk4|ode::propagate", chain[-1] if chain else ""):
         kind = "sensitivity propagation (RK4 stages; Φ products)"
     elif re.search(KERNELS, text) or "Dual" in text:
         kind = "right-hand side and derivatives (kinematics; dynamics; dual numbers)"
