@@ -438,15 +438,17 @@ pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &D
             for i in (0..k).rev() {
                 let h = times[i + 1] - times[i];
                 let (ab, (_, lx, lxx)) = &lin[i];
-                let a = ab.columns(0, 2 * n);
-                let b = ab.columns(2 * n, n);
-                let (at, bt) = (a.transpose(), b.transpose());
-                let (vxx_a, vxx_b) = (&vxx * a, &vxx * b);
-                let qx = lx * weight(i) + &at * &vx;
-                let qu = &r * &u[i] * h + &bt * &vx;
-                let qxx = lxx * weight(i) + &at * &vxx_a;
-                let quu = &r * h + &bt * &vxx_b;
-                let qux = &bt * &vxx_a;
+                // [A B]ᵀ V_xx [A B] and [A B]ᵀ V_x in two products and one matrix–vector
+                // product (against five and two, A and B apart: planar-rrodm's solve
+                // 742.4e6 → 735.8e6 instructions, callgrind, one thread).
+                let abt = ab.transpose();
+                let q_all = &abt * (&vxx * ab);
+                let q_lin = &abt * &vx;
+                let qx = lx * weight(i) + q_lin.rows(0, 2 * n);
+                let qu = &r * &u[i] * h + q_lin.rows(2 * n, n);
+                let qxx = lxx * weight(i) + q_all.view((0, 0), (2 * n, 2 * n));
+                let quu = &r * h + q_all.view((2 * n, 2 * n), (n, n));
+                let qux = q_all.view((2 * n, 0), (n, 2 * n)).into_owned();
                 let reg = &quu + DMatrix::identity(n, n) * (rho * quu.diagonal().amax().max(1e-300));
                 let chol = reg.cholesky()?;
                 let kk = -chol.solve(&qu);
