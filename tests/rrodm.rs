@@ -183,13 +183,12 @@ fn newton_converges_quadratically_on_all_four_builtin_runs() {
         // first step whose residual scales as ε² while the initial one scales as ε: only an
         // exact Jacobian of the right-hand side and boundary conditions gives that.
         let o = rrodm_options(s, Some(*qs)).unwrap();
-        let plain =
-            dexplore::solver::ShootingOptions {
-                substeps: r.run.substeps,
-                reuse_contraction: 0.0,
-                jacobian: dexplore::solver::Jacobian::Exact,
-                ..o.shooting
-            };
+        let plain = dexplore::solver::ShootingOptions {
+            substeps: r.run.substeps,
+            reuse_contraction: 0.0,
+            jacobian: dexplore::solver::Jacobian::Exact,
+            ..o.shooting
+        };
         let star = dexplore::solver::shoot(&problem, &problem, times, nodes.clone(), &plain).unwrap().nodes;
         let dir: Vec<DVector<f64>> = star.iter().map(|z| z.map(|x| (1.0 + x.abs()) * rng.normal())).collect();
         let first = |eps: f64| {
@@ -411,7 +410,8 @@ fn the_certificate_tells_the_saddle_from_the_minimum() {
     // conjugate point (within a segment) and the same minimum margins.
     let finer = |r: &RrodmResult| {
         let p = r.problem(s);
-        dexplore::solver::conjugate_point_test(&p, &p, &r.run.times, &r.run.solution.nodes, 4 * r.run.substeps, None).unwrap()
+        dexplore::solver::conjugate_point_test(&p, &p, &r.run.times, &r.run.solution.nodes, 4 * r.run.substeps, None)
+            .unwrap()
     };
     let segment = best.run.times[1] - best.run.times[0];
     match (saddle.certificate, finer(&saddle)) {

@@ -109,7 +109,8 @@ fn state_cost_value(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> f64 {
     let n = p.robot.dof();
     let c = forward(p.robot, &y.as_slice()[..n]);
     let with_dci = p.weights.q.iter().any(|x| *x != 0.0);
-    let mass = if with_dci { mass_matrix_with(p.robot, &c, &world_inertias(p.robot, &c)) } else { DMatrix::zeros(0, 0) };
+    let mass =
+        if with_dci { mass_matrix_with(p.robot, &c, &world_inertias(p.robot, &c)) } else { DMatrix::zeros(0, 0) };
     state_cost_with(p, t, y, &c, &mass)
 }
 
@@ -418,7 +419,10 @@ pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &D
             .into_par_iter()
             .map(|i| {
                 let s = &steps[i];
-                (step_jacobian(p, s, times[i + 1] - times[i]), state_terms_with(p, times[i], &xs[i], &(&s.points[0]).into()))
+                (
+                    step_jacobian(p, s, times[i + 1] - times[i]),
+                    state_terms_with(p, times[i], &xs[i], &(&s.points[0]).into()),
+                )
             })
             .collect();
         let weight = |i: usize| {

@@ -174,14 +174,15 @@ pub fn shoot(
     let mut s = guess;
     // A guess whose integration fails (e.g. a motion that blows up to NaN, where the mass
     // matrix is no longer positive definite) is a solver failure from that guess, said as such.
-    let mut ev = evaluate(rhs, bc, times, &s, opts.substeps, Some(opts.jacobian), false).map_err(|e| Error::NotConverged {
-        solver: Solver::MultipleShooting,
-        why: Stop::Diverged,
-        iterations: 0,
-        residual: f64::INFINITY,
-        tolerance: opts.tolerance,
-        context: format!(" (the initial guess cannot be integrated: {e})"),
-    })?;
+    let mut ev =
+        evaluate(rhs, bc, times, &s, opts.substeps, Some(opts.jacobian), false).map_err(|e| Error::NotConverged {
+            solver: Solver::MultipleShooting,
+            why: Stop::Diverged,
+            iterations: 0,
+            residual: f64::INFINITY,
+            tolerance: opts.tolerance,
+            context: format!(" (the initial guess cannot be integrated: {e})"),
+        })?;
     let mut report =
         ShootingReport { iterations: 0, residuals: vec![ev.scaled], damping: Vec::new(), matrices: 0, seconds: 0.0 };
     let fail = |report: &ShootingReport, why: Stop| Error::NotConverged {
@@ -368,7 +369,8 @@ pub fn refine_chord(
     let lu = match matrix {
         Some(lu) => lu,
         None => {
-            built = newton_matrix(&evaluate(rhs, bc, times, &s, coarse_substeps, Some(opts.jacobian), false)?, n, k).factor()?;
+            built = newton_matrix(&evaluate(rhs, bc, times, &s, coarse_substeps, Some(opts.jacobian), false)?, n, k)
+                .factor()?;
             &built
         }
     };

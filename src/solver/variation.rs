@@ -54,7 +54,7 @@ impl Certificate {
 /// conditions span X(t) (from the null space of ∂r_f/∂z_f at t_f, e.g. (I; φ_yy)); a conjugate
 /// point is a time where Y(t) = (∂r₀/∂z) X(t) is singular. X is integrated backward by RK4 on
 /// the solution's RK4 steps (`substeps` per segment), ∂f/∂z taken at the step points and at
-/// midpoints interpolated by cubic Hermite ([`linearization`], as in [`negative_curvature`]), and
+/// midpoints interpolated by cubic Hermite (`linearization`, as in [`negative_curvature`]), and
 /// re-orthonormalized at every step (X = QR, the sign of det Y tracked through R's diagonal), so
 /// that σ_min(Y) is the distance from a conjugate point. Against the RK4 flow's own
 /// sensitivities (∂f/∂z at all four stages of every step) this takes half the Jacobians:
