@@ -179,9 +179,10 @@ fn newton_converges_quadratically_on_all_four_builtin_runs() {
         assert!(fresh <= 1e-9, "{name} Q×{qs}: fresh residual {fresh:e}");
         // The default solve keeps a Newton matrix while steps contract fast, and builds it from
         // the linearized sensitivities, so its rate is not the test of the Jacobian. Plain Newton
-        // (a new exact matrix every iteration) on the solve's grid, from that grid's own solution z* moved by ε·d (d fixed, random), must take a full
-        // first step whose residual scales as ε² while the initial one scales as ε: only an
-        // exact Jacobian of the right-hand side and boundary conditions gives that.
+        // (a new exact matrix every iteration) on the solve's grid, from that grid's own solution
+        // z* moved by ε·d (d fixed, random), must take a full first step whose residual scales
+        // as ε² while the initial one scales as ε: only an exact Jacobian of the right-hand side
+        // and boundary conditions gives that.
         let o = rrodm_options(s, Some(*qs)).unwrap();
         let plain = dexplore::solver::ShootingOptions {
             substeps: r.run.substeps,

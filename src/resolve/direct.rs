@@ -108,13 +108,10 @@ fn dynamics_vjp(p: &RrodmProblem, y: &DVector<f64>, at: &StagePoint, w: &DVector
 fn state_cost_value(p: &RrodmProblem, t: f64, y: &DVector<f64>) -> f64 {
     let n = p.robot.dof();
     let c = forward(p.robot, &y.as_slice()[..n]);
-    let with_dci = p.weights.q.iter().any(|x| *x != 0.0);
-    let mass =
-        if with_dci { mass_matrix_with(p.robot, &c, &world_inertias(p.robot, &c)) } else { DMatrix::zeros(0, 0) };
-    state_cost_with(p, t, y, &c, &mass)
+    state_cost_with(p, t, y, &c, &mass_matrix_with(p.robot, &c, &world_inertias(p.robot, &c)))
 }
 
-/// [`state_cost_value`] with the frames and (where Q ≠ 0) the mass matrix at y known.
+/// [`state_cost_value`] with the frames and the mass matrix at y known.
 fn state_cost_with(p: &RrodmProblem, t: f64, y: &DVector<f64>, chain: &Chain<f64>, mass: &DMatrix<f64>) -> f64 {
     let n = p.robot.dof();
     let e = task_error(p.robot, chain, &p.path.at(t));
@@ -352,7 +349,9 @@ fn terminal_terms(p: &RrodmProblem, y: &DVector<f64>) -> Quadratic {
 /// ∂q̈/∂τ = M⁻¹, ∂k/∂(y, τ) = (D_v; M⁻¹([0 0 I] − W D)) with W = [∂ID/∂q ∂ID/∂q̇], M⁻¹ from the
 /// factor: two products (n × 2n by 2n × 3n, n × n by n × 3n), one at the first stage
 /// (M⁻¹[−W I]), where the full ∂g/∂y times D is a 2n × 2n product. Against three products at
-/// every stage, planar-rrodm's solve 749.0e6 → 742.4e6 instructions, rediestro-rrodm's 6.21e9 → 6.06e9 (callgrind, one thread).
+/// every stage: planar-rrodm's solve 749.0e6 → 742.4e6 instructions (callgrind, one thread;
+/// rediestro-rrodm's 6.214e9 before this and the state-cost reuse of [`state_terms_with`],
+/// 6.058e9 after both).
 fn stage_jacobian(p: &RrodmProblem, y: &DVector<f64>, at: &StagePoint, d: Option<&DMatrix<f64>>) -> DMatrix<f64> {
     let n = p.robot.dof();
     let v = &y.as_slice()[n..];

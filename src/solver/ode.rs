@@ -85,7 +85,7 @@ pub fn rk4(
                 let k2 = rhs.f(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
                 let k3 = rhs.f(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
                 let k4 = rhs.f(t + h, &(&z + &k3 * h))?;
-                let next = &z + (&k2 + &k3) * (h / 3.0) + (&k1 + &k4) * (h / 6.0);
+                let next = &z + (&k1 + &k2 * 2.0 + &k3 * 2.0 + &k4) * (h / 6.0);
                 let (f1, a1) = rhs.f_jac(t + h, &next)?;
                 let mid = (&z + &next) * 0.5 + (&k1 - &f1) * (h / 8.0);
                 let am = rhs.f_jac(t + h / 2.0, &mid)?.1;
@@ -231,6 +231,7 @@ mod tests {
             (lin.sensitivity.unwrap() - &truth).amax()
         };
         let (e30, e60) = (error(30), error(60));
+        eprintln!("linearized sensitivity: error {e30:.3e} at 30 steps, {e60:.3e} at 60, ratio {:.2}", e30 / e60);
         assert!(e30 < 1e-3 && (12.0..20.0).contains(&(e30 / e60)), "{e30:e} {e60:e}");
     }
 }

@@ -14,6 +14,7 @@ use super::ode::{Rhs, rk4};
 use super::shooting::Boundary;
 use crate::error::{Error, Result};
 use nalgebra::{DMatrix, DVector};
+use std::borrow::Cow;
 
 /// The outcome of the Jacobi test of the second variation ([`conjugate_point_test`]).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -93,6 +94,8 @@ pub fn conjugate_point_test(
     for j in (0..last).rev() {
         // RK4 backward from t_{j+1} to t_j.
         let (t, h) = (lin.steps[j].0, lin.steps[j].0 - lin.steps[j + 1].0);
+        // The step of `ode::propagate` on n × m₀ fields (its square kernel, generalized, ran 7.8e6
+        // more instructions in planar-rrodm's test).
         let (a1, am, a0) = (&lin.at[j + 1].1, &lin.mid[j], &lin.at[j].1);
         let k1 = a1 * &x;
         let k2 = am * (&x + &k1 * (h / 2.0));
@@ -115,34 +118,35 @@ pub fn conjugate_point_test(
 }
 
 /// The solution at every RK4 step (`substeps` per segment from the nodes, or `known`, where it
-/// has one entry a step) with f and ∂f/∂z there, and ∂f/∂z at the step midpoints, the state there by cubic Hermite from the two ends:
-/// the linearized system the second variation reads, for an RK4 step of δz' = (∂f/∂z) δz.
-struct Linearization {
+/// has one entry a step) with f and ∂f/∂z there, and ∂f/∂z at the step midpoints, the state
+/// there by cubic Hermite from the two ends: the linearized system the second variation reads,
+/// for an RK4 step of δz' = (∂f/∂z) δz.
+struct Linearization<'a> {
     /// (t, z) at every step, start included.
-    steps: Vec<(f64, DVector<f64>)>,
+    steps: Cow<'a, [(f64, DVector<f64>)]>,
     /// (f, ∂f/∂z) at every step.
     at: Vec<(DVector<f64>, DMatrix<f64>)>,
     /// ∂f/∂z at every step's midpoint.
     mid: Vec<DMatrix<f64>>,
 }
 
-fn linearization(
+fn linearization<'a>(
     rhs: &dyn Rhs,
     times: &[f64],
     nodes: &[DVector<f64>],
     substeps: usize,
-    known: Option<&[(f64, DVector<f64>)]>,
-) -> Result<Linearization> {
+    known: Option<&'a [(f64, DVector<f64>)]>,
+) -> Result<Linearization<'a>> {
     let k = times.len() - 1;
-    let steps: Vec<(f64, DVector<f64>)> = match known.filter(|s| s.len() == k * substeps + 1) {
-        Some(s) => s.to_vec(),
+    let steps = match known.filter(|s| s.len() == k * substeps + 1) {
+        Some(s) => Cow::Borrowed(s),
         None => {
             let mut steps = Vec::new();
             for i in 0..k {
                 let seg = rk4(rhs, times[i], times[i + 1], &nodes[i], substeps, None, true)?;
                 steps.extend(seg.samples.into_iter().skip(if i == 0 { 0 } else { 1 }));
             }
-            steps
+            Cow::Owned(steps)
         }
     };
     let at: Vec<(DVector<f64>, DMatrix<f64>)> = steps.iter().map(|(t, z)| rhs.f_jac(*t, z)).collect::<Result<_>>()?;
@@ -358,7 +362,7 @@ pub fn negative_curvature(
     let coef = linv.transpose() * e.eigenvectors.column(i);
     Ok(CurvatureDirection {
         times: steps.iter().map(|(t, _)| *t).collect(),
-        states: steps.into_iter().map(|(_, z)| z).collect(),
+        states: steps.into_owned().into_iter().map(|(_, z)| z).collect(),
         dy: dy.iter().map(|m| m * &coef).collect(),
         dy_rate: rate.iter().map(|m| m * &coef).collect(),
         second_variation: e.eigenvalues[i],

@@ -314,8 +314,9 @@ impl Section for Rrodm {
           method's motion ask for (table), a Newton matrix from the linearized sensitivities (RK4 on the variational \
           equation with ∂f/∂z at the step points and midpoints; the exact derivative of the discrete map is what the \
           tests' plain Newton checks), damped Newton that keeps its matrix for the next step while full steps \
-          contract the correction fast (θ ≤ 0.2, a simplified-Newton step), banded LU factored once per matrix; the refinement to a finer integrator by the chord method (the coarse matrix, fine residuals); \
-          the Jacobi test on the solve's own grid.\n\n";
+          contract the correction fast (θ ≤ 0.2, a simplified-Newton step), banded LU factored once per matrix; \
+          the refinement to a finer integrator by the chord method (the coarse matrix, fine residuals); the Jacobi \
+          test on the solve's own grid.\n\n";
         s += "| thesis | dexplore |\n|---|---|\n";
         s += "| Fig 4.2 configurations, 4.3 tracking error, 4.4 DCI, 4.5 torques (Q = 0.01) | ![](rrodm/fig4_2_configurations.png) ![](rrodm/fig4_3_tracking_error.png) ![](rrodm/fig4_4_dci.png) ![](rrodm/fig4_5_torques.png) |\n";
         s += "| Fig 4.6–4.8 without DCI (Q = 0) | ![](rrodm/fig4_6_configurations_without_dci.png) ![](rrodm/fig4_7_tracking_error_without_dci.png) ![](rrodm/fig4_8_torques_without_dci.png) |\n";
