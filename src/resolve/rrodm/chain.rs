@@ -180,6 +180,17 @@ impl Candidate {
 /// 10.94 / 11.88 / 10.34 / 10.61 e9, each with the same P and a certified minimum.
 pub const HANDOFF_DECREASE: f64 = 1e-7;
 
+/// The descent to [`HANDOFF_DECREASE`] runs on a grid this many times coarser than the
+/// shooting's RK4 grid (where its substeps divide), each torque held over that many steps; where
+/// the early attempt is not taken, the descent goes on on the full grid from those torques. The
+/// guess only has to be in Newton's basin, and the piecewise-constant torques are first-order
+/// accurate either way. Measured (callgrind, solve only, one thread; the same P to 1e-12, the
+/// same certificates and Newton iterations): planar-rrodm 735.8e6 → 539.4e6 instructions, its
+/// Q = 0 run 544.4e6 → 400.8e6, rediestro-rrodm 6.041e9 → 4.480e9, its Q = 0 run
+/// 5.116e9 → 3.618e9. At 5 the Q = 0 REDIESTRO run lands on another minimum (P = 53.08, not
+/// 23.79).
+const DESCENT_COARSENING: usize = 2;
+
 /// Newton iterations of the early attempt at [`HANDOFF_DECREASE`]: from a guess in its basin
 /// Newton converges in under 10 (2–4 on the built-in runs); where it does not, the descent goes on.
 const HANDOFF_ITERATIONS: usize = 12;
@@ -275,7 +286,9 @@ fn solve_coarse(problem: &RrodmProblem, opts: &RrodmOptions) -> Result<RrodmRun>
                     shoot_either(problem, &times, g, &shooting)
                 })?,
             };
-            let stop = handoff.map_or(String::new(), |r| format!(" (to a relative decrease of {r:.0e})"));
+            let every = (shooting.substeps * (times.len() - 1)) / d.torques.len().max(1);
+            let on = if every > 1 { format!(", each torque over {every} RK4 steps") } else { String::new() };
+            let stop = handoff.map_or(String::new(), |r| format!(" (to a relative decrease of {r:.0e}{on})"));
             let guess = format!("{label}, {} iterations{stop}, {costates}", d.iterations);
             let run = RrodmRun {
                 seed_seconds: seconds,
@@ -288,8 +301,15 @@ fn solve_coarse(problem: &RrodmProblem, opts: &RrodmOptions) -> Result<RrodmRun>
         let outcome = motion.and_then(|qs| {
             let handoff = HANDOFF_DECREASE.max(opts.descent.relative_decrease);
             let loose = DescentOptions { relative_decrease: handoff, ..opts.descent.clone() };
-            let (mut nodes, mut d) = descent_guess(problem, &qs, &times, opts.shooting.substeps, &loose)?;
-            if handoff > opts.descent.relative_decrease && d.iterations < loose.max_iterations {
+            let early_attempt = handoff > opts.descent.relative_decrease;
+            let coarse = early_attempt && opts.shooting.substeps % DESCENT_COARSENING == 0;
+            let (mut nodes, mut d) = if coarse {
+                let qc: Vec<Vec<f64>> = qs.iter().step_by(DESCENT_COARSENING).cloned().collect();
+                descent_guess(problem, &qc, &times, opts.shooting.substeps / DESCENT_COARSENING, &loose)?
+            } else {
+                descent_guess(problem, &qs, &times, opts.shooting.substeps, &loose)?
+            };
+            if early_attempt {
                 let early = ShootingOptions {
                     max_iterations: HANDOFF_ITERATIONS.min(opts.shooting.max_iterations),
                     damping: crate::solver::Damping::Natural,
@@ -297,9 +317,14 @@ fn solve_coarse(problem: &RrodmProblem, opts: &RrodmOptions) -> Result<RrodmRun>
                 };
                 // Accepted only as a certified minimum no higher than the descent reached: Newton
                 // from a less converged motion must not land on another stationary point.
-                match finish(nodes.clone(), d.clone(), &early, Some(handoff), &mut rate) {
-                    Ok(c) if c.certified && c.objective <= d.objective * (1.0 + HANDOFF_OBJECTIVE) => return Ok(c),
-                    Ok(c) => tried.push((
+                let outcome = (d.iterations < loose.max_iterations)
+                    .then(|| finish(nodes.clone(), d.clone(), &early, Some(handoff), &mut rate));
+                match outcome {
+                    None => {}
+                    Some(Ok(c)) if c.certified && c.objective <= d.objective * (1.0 + HANDOFF_OBJECTIVE) => {
+                        return Ok(c);
+                    }
+                    Some(Ok(c)) => tried.push((
                         c.run.guess.clone(),
                         format!(
                             "not taken: P = {:.6} against the descent's {:.6}{}",
@@ -308,11 +333,21 @@ fn solve_coarse(problem: &RrodmProblem, opts: &RrodmOptions) -> Result<RrodmRun>
                             if c.certified { "" } else { ", not a minimum" }
                         ),
                     )),
-                    Err(e) => tried
+                    Some(Err(e)) => tried
                         .push((format!("{label} (to a relative decrease of {handoff:.0e})"), format!("failed: {e}"))),
                 }
-                // The descent goes on from where it stopped, on the same RK4 grid.
-                let d2 = descend(problem, &fine, d.torques.clone(), &opts.descent)?;
+                // The descent goes on from where it stopped, on the shooting's RK4 grid, within
+                // the iteration limit left.
+                let torques = if coarse {
+                    d.torques.iter().flat_map(|u| std::iter::repeat_n(u.clone(), DESCENT_COARSENING)).collect()
+                } else {
+                    d.torques.clone()
+                };
+                let rest = DescentOptions {
+                    max_iterations: opts.descent.max_iterations.saturating_sub(d.iterations),
+                    ..opts.descent.clone()
+                };
+                let d2 = descend(problem, &fine, torques, &rest)?;
                 d = Descent { iterations: d.iterations + d2.iterations, ..d2 };
                 nodes = direct::nodes(&d, opts.shooting.substeps);
             }
