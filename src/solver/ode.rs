@@ -1,7 +1,7 @@
 //! Fixed-step classical Runge–Kutta (RK4) with sensitivities Φ = ∂z(t₁)/∂z(t₀): either the
 //! exact derivative of the discrete map, propagated through every stage with the right-hand
-//! side's Jacobian, or RK4 on the variational equation along the step points at half the
-//! Jacobians ([`Jacobian`]).
+//! side's Jacobian, or RK4 on the variational equation along the step points at a half or a
+//! quarter of the Jacobians ([`Jacobian`]).
 
 use crate::error::Result;
 use nalgebra::{DMatrix, DVector};
@@ -29,6 +29,12 @@ pub enum Jacobian {
     /// tests read, [`conjugate_point_test`](super::conjugate_point_test)). A Newton matrix for
     /// the simplified-Newton steps, which converge at the rate of its relative error.
     Linearized,
+    /// [`Linearized`](Self::Linearized) on pairs of steps where the step count is even (else as
+    /// it): RK4 on the variational equation with step 2h, ∂f/∂z at the step points only, the
+    /// pair's middle step point as the midpoint. One Jacobian a step, and 16 times the error of
+    /// `Linearized` (still O(h⁴)); a Newton matrix whose simplified-Newton steps
+    /// [`shoot`](super::shoot) checks, building a `Linearized` one where they fail.
+    Pairs,
 }
 
 /// The result of integrating one segment.
@@ -66,11 +72,34 @@ pub fn rk4(
     if record {
         samples.push((t0, z.clone()));
     }
-    // f and ∂f/∂z at the current step point (the linearized sensitivity's).
-    let mut here = if sensitivity == Some(Jacobian::Linearized) { Some(rhs.f_jac(t0, &z)?) } else { None };
+    let sensitivity = match sensitivity {
+        Some(Jacobian::Pairs) if steps % 2 != 0 => Some(Jacobian::Linearized),
+        other => other,
+    };
+    // f and ∂f/∂z at the current step point (the linearized sensitivities').
+    let mut here = if matches!(sensitivity, Some(Jacobian::Linearized | Jacobian::Pairs)) {
+        Some(rhs.f_jac(t0, &z)?)
+    } else {
+        None
+    };
+    // ∂f/∂z at the first step point of the current pair (`Pairs`).
+    let mut pair_start: Option<DMatrix<f64>> = None;
     for s in 0..steps {
         let t = t0 + h * s as f64;
         match (sensitivity, p.as_mut()) {
+            (Some(Jacobian::Pairs), Some(pm)) => {
+                let (k1, a) = here.take().expect("the step point's Jacobian");
+                let k2 = rhs.f(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
+                let k3 = rhs.f(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
+                let k4 = rhs.f(t + h, &(&z + &k3 * h))?;
+                z += (&k1 + &k2 * 2.0 + &k3 * 2.0 + &k4) * (h / 6.0);
+                let (f1, a1) = rhs.f_jac(t + h, &z)?;
+                match pair_start.take() {
+                    None => pair_start = Some(a),
+                    Some(a0) => propagate(pm, 2.0 * h, [&a0, &a, &a, &a1], (&mut stage, &mut acc, &mut x)),
+                }
+                here = Some((f1, a1));
+            }
             (Some(Jacobian::Exact), Some(pm)) => {
                 // Φ' = AΦ through the same four stages: T_i = A_i (Φ + c_i h T_{i−1}).
                 let (k1, a1) = rhs.f_jac(t, &z)?;
@@ -184,7 +213,7 @@ mod tests {
         // sensitivities are RK4 of the same variational equation.
         let (c, s) = (2.0f64.cos(), 2.0f64.sin());
         let phi = DMatrix::from_row_slice(2, 2, &[c, s / 2.0, -2.0 * s, c]);
-        for jac in [Jacobian::Exact, Jacobian::Linearized] {
+        for jac in [Jacobian::Exact, Jacobian::Linearized, Jacobian::Pairs] {
             let seg = rk4(&Linear, 0.0, 1.0, &z0, 200, Some(jac), false).unwrap();
             assert!((seg.sensitivity.unwrap() - &phi).amax() < 1e-8, "{jac:?}");
             // Particular solution by variation of constants, checked against a fine reference run.
@@ -226,12 +255,19 @@ mod tests {
         let exact = rk4(&Pendulum, 0.0, 3.0, &z0, 30, Some(Jacobian::Exact), false).unwrap().sensitivity.unwrap();
         assert!((&exact - derivative(30)).amax() < 1e-8, "{exact}");
         let truth = derivative(4000);
-        let error = |steps| {
-            let lin = rk4(&Pendulum, 0.0, 3.0, &z0, steps, Some(Jacobian::Linearized), false).unwrap();
+        let error = |steps, jac| {
+            let lin = rk4(&Pendulum, 0.0, 3.0, &z0, steps, Some(jac), false).unwrap();
             (lin.sensitivity.unwrap() - &truth).amax()
         };
-        let (e30, e60) = (error(30), error(60));
+        let (e30, e60) = (error(30, Jacobian::Linearized), error(60, Jacobian::Linearized));
         eprintln!("linearized sensitivity: error {e30:.3e} at 30 steps, {e60:.3e} at 60, ratio {:.2}", e30 / e60);
         assert!(e30 < 1e-3 && (12.0..20.0).contains(&(e30 / e60)), "{e30:e} {e60:e}");
+        // On pairs of steps: the same at twice the step (16× the error at h⁴), and on an odd
+        // step count the same as `Linearized`.
+        let (p60, p120) = (error(60, Jacobian::Pairs), error(120, Jacobian::Pairs));
+        eprintln!("on pairs: error {p60:.3e} at 60 steps, {p120:.3e} at 120, ratio {:.2}", p60 / p120);
+        assert!((12.0..20.0).contains(&(p60 / p120)), "{p60:e} {p120:e}");
+        assert!((p60 / e30 - 1.0).abs() < 0.2, "{p60:e} against {e30:e}");
+        assert_eq!(error(31, Jacobian::Pairs), error(31, Jacobian::Linearized));
     }
 }

@@ -37,10 +37,14 @@ pub struct ShootingOptions {
     /// much, θ = ‖J⁻¹F(s + Δ)‖/‖Δ‖ ≤ this; 0 builds it at every iteration (plain Newton, whose
     /// quadratic rate tests the Jacobian).
     pub reuse_contraction: f64,
-    /// The segments' sensitivities in the Newton matrix. [`Jacobian::Linearized`] (the default)
-    /// takes half the right-hand-side Jacobians, and Newton converges at the rate of its relative
-    /// error from the exact matrix (the integrator's O(h⁴)): planar-rrodm's solve
+    /// The segments' sensitivities in the Newton matrix. [`Jacobian::Linearized`] takes half the
+    /// right-hand-side Jacobians of [`Jacobian::Exact`], and Newton converges at the rate of its
+    /// relative error from the exact matrix (the integrator's O(h⁴)): planar-rrodm's solve
     /// 848.0e6 → 794.9e6 instructions (callgrind, one thread), the same iterations.
+    /// [`Jacobian::Pairs`] (the default) halves them again, and where its matrix gives no
+    /// accepted step, Newton builds a `Linearized` one: planar-rrodm 539.4e6 → 495.4e6, its
+    /// Q = 0 run 400.8e6 → 367.0e6, rediestro-rrodm 4.480e9 → 4.211e9, its Q = 0 run
+    /// 3.618e9 → 3.444e9, the same iterations on all four built-in runs.
     /// [`Jacobian::Exact`] makes plain Newton quadratic, the test of the derivatives.
     pub jacobian: Jacobian,
 }
@@ -63,7 +67,7 @@ impl Default for ShootingOptions {
             min_damping: 1.0 / 4096.0,
             damping: Damping::Natural,
             reuse_contraction: 0.2,
-            jacobian: Jacobian::Linearized,
+            jacobian: Jacobian::Pairs,
         }
     }
 }
@@ -174,8 +178,11 @@ pub fn shoot(
     let mut s = guess;
     // A guess whose integration fails (e.g. a motion that blows up to NaN, where the mass
     // matrix is no longer positive definite) is a solver failure from that guess, said as such.
+    // The sensitivities of the next Newton matrix: `Pairs` falls back to `Linearized` where its
+    // steps fail.
+    let mut jacobian = opts.jacobian;
     let mut ev =
-        evaluate(rhs, bc, times, &s, opts.substeps, Some(opts.jacobian), false).map_err(|e| Error::NotConverged {
+        evaluate(rhs, bc, times, &s, opts.substeps, Some(jacobian), false).map_err(|e| Error::NotConverged {
             solver: Solver::MultipleShooting,
             why: Stop::Diverged,
             iterations: 0,
@@ -210,7 +217,7 @@ pub fn shoot(
         }
         if matrix.is_none() {
             if ev.segments.iter().any(|g| g.sensitivity.is_none()) {
-                ev = evaluate(rhs, bc, times, &s, opts.substeps, Some(opts.jacobian), false)?;
+                ev = evaluate(rhs, bc, times, &s, opts.substeps, Some(jacobian), false)?;
             }
             let lu = newton_matrix(&ev, n, k).factor().map_err(|_| fail(&report, Stop::SingularMatrix))?;
             report.matrices += 1;
@@ -252,8 +259,13 @@ pub fn shoot(
             }
         };
         let Some((trial, e, alpha, theta)) = accepted else {
-            if !current {
-                // A kept matrix may be too far from the nodes: build a new one and try again.
+            if !current || jacobian == Jacobian::Pairs {
+                // A kept matrix may be too far from the nodes, and one from `Pairs` too coarse:
+                // build a new one (from `Linearized`) and try again.
+                if *current {
+                    jacobian = Jacobian::Linearized;
+                    ev.segments.iter_mut().for_each(|g| g.sensitivity = None);
+                }
                 matrix = None;
                 continue;
             }

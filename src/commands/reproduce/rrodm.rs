@@ -309,10 +309,12 @@ impl Section for Rrodm {
           iterations, residual history, damping factors, continuation steps, times, P and its parts) and plots under \
           `rrodm/runs/`. The conditions solved are those of SPEC §5 (the thesis's (4.52) doubles the M⁻¹R⁻¹M⁻ᵀλ₂ \
           term and (5.14) holds M constant between samples; neither erratum is used). The guess comes from a direct \
-          method (iLQR on the discretized P from the kinematic motion's torques); multiple shooting runs on the \
+          method (iLQR on the discretized P from the kinematic motion's torques, on every second RK4 step until \
+          Newton is first tried); multiple shooting runs on the \
           scenario's grid (30 segments, RK4 with 10 steps each) or the finer one the eigenvalues along the direct \
           method's motion ask for (table), a Newton matrix from the linearized sensitivities (RK4 on the variational \
-          equation with ∂f/∂z at the step points and midpoints; the exact derivative of the discrete map is what the \
+          equation over pairs of RK4 steps with ∂f/∂z at the step points, at the step points and midpoints where \
+          its steps fail; the exact derivative of the discrete map is what the \
           tests' plain Newton checks), damped Newton that keeps its matrix for the next step while full steps \
           contract the correction fast (θ ≤ 0.2, a simplified-Newton step), banded LU factored once per matrix; \
           the refinement to a finer integrator by the chord method (the coarse matrix, fine residuals); the Jacobi \
