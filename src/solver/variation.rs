@@ -55,11 +55,14 @@ impl Certificate {
 /// conditions span X(t) (from the null space of ∂r_f/∂z_f at t_f, e.g. (I; φ_yy)); a conjugate
 /// point is a time where Y(t) = (∂r₀/∂z) X(t) is singular. X is integrated backward by RK4 on
 /// the solution's RK4 steps (`substeps` per segment), ∂f/∂z taken at the step points and at
-/// midpoints interpolated by cubic Hermite (`linearization`, as in [`negative_curvature`]), and
-/// re-orthonormalized at every step (X = QR, the sign of det Y tracked through R's diagonal), so
-/// that σ_min(Y) is the distance from a conjugate point. Against the RK4 flow's own
-/// sensitivities (∂f/∂z at all four stages of every step) this takes half the Jacobians:
-/// planar-rrodm's test 172e6 → 110e6 instructions (callgrind, one thread), the same certificate.
+/// the midpoints by the cubic through the four nearest step points' (`linearization`, as in
+/// [`negative_curvature`]), and re-orthonormalized at every step (X = QR, the sign of det Y
+/// tracked through R's diagonal), so that σ_min(Y) is the distance from a conjugate point.
+/// Against the RK4 flow's own sensitivities (∂f/∂z at all four stages of every step) this takes
+/// a quarter of the Jacobians: planar-rrodm's test 172e6 → 110e6 instructions with ∂f/∂z at the
+/// midpoints' states (by cubic Hermite); later, reading the solve's trajectory, 87.3e6 with those
+/// and 51.4e6 with it interpolated (callgrind, one thread; the whole solve 495.4e6 → 459.0e6),
+/// the same certificates, the margins to 1e-11.
 /// `trajectory`: the solution at every one of those RK4 steps where the caller has it (a
 /// shooting solve's on the same grid), else it is integrated from the nodes.
 pub fn conjugate_point_test(
@@ -118,9 +121,11 @@ pub fn conjugate_point_test(
 }
 
 /// The solution at every RK4 step (`substeps` per segment from the nodes, or `known`, where it
-/// has one entry a step) with f and ∂f/∂z there, and ∂f/∂z at the step midpoints, the state
-/// there by cubic Hermite from the two ends: the linearized system the second variation reads,
-/// for an RK4 step of δz' = (∂f/∂z) δz.
+/// has one entry a step) with f and ∂f/∂z there, and ∂f/∂z at the step midpoints: on a uniform
+/// grid of at least three steps the cubic through the four nearest step points' (an O(h⁴) error,
+/// RK4's own order; ∂f/∂z varies on the motion's time scale, not its fast modes'), else at the
+/// state there by cubic Hermite from the two ends: the linearized system the second variation
+/// reads, for an RK4 step of δz' = (∂f/∂z) δz.
 struct Linearization<'a> {
     /// (t, z) at every step, start included.
     steps: Cow<'a, [(f64, DVector<f64>)]>,
@@ -150,8 +155,25 @@ fn linearization<'a>(
         }
     };
     let at: Vec<(DVector<f64>, DMatrix<f64>)> = steps.iter().map(|(t, z)| rhs.f_jac(*t, z)).collect::<Result<_>>()?;
-    let mid = (0..steps.len() - 1)
+    let intervals = steps.len() - 1;
+    let h = (steps[intervals].0 - steps[0].0) / intervals as f64;
+    let uniform = steps.windows(2).all(|w| ((w[1].0 - w[0].0) - h).abs() <= 1e-9 * h.abs());
+    let mid = (0..intervals)
         .map(|j| {
+            if uniform && intervals >= 3 {
+                // The cubic through the four nearest step points at the midpoint: weights
+                // (−1, 9, 9, −1)/16 inside, one-sided (5, 15, −5, 1)/16 in the end intervals.
+                let (first, w) = match j {
+                    0 => (0, [5.0, 15.0, -5.0, 1.0]),
+                    _ if j + 1 == intervals => (j - 2, [1.0, -5.0, 15.0, 5.0]),
+                    _ => (j - 1, [-1.0, 9.0, 9.0, -1.0]),
+                };
+                let mut a = &at[first].1 * (w[0] / 16.0);
+                for (i, wi) in w.iter().enumerate().skip(1) {
+                    a += &at[first + i].1 * (wi / 16.0);
+                }
+                return Ok(a);
+            }
             let (t0, z0) = &steps[j];
             let (t1, z1) = &steps[j + 1];
             let h = t1 - t0;
@@ -195,7 +217,8 @@ pub struct CurvatureDirection {
 /// perturbation that lowers P.
 ///
 /// The linear system δy' = A δy − G w is integrated with the same RK4 steps as the solution,
-/// ∂f/∂z taken at the step points and at midpoints interpolated by cubic Hermite; the cost by
+/// ∂f/∂z taken at the step points and interpolated at the midpoints (as in
+/// [`conjugate_point_test`]); the cost by
 /// Simpson's rule on each step. The terminal Hessian is φ_yy = −(∂r_f/∂λ_f)⁻¹ ∂r_f/∂y_f.
 /// The steps need |λ|h ≤ 0.3 for the eigenvalues λ of ∂f/∂z, twice as fine as the shooting
 /// grid's 0.6: there the quadrature of the fastest modes can turn the sign (measured on the
@@ -213,7 +236,7 @@ pub fn negative_curvature(
     if bc.initial(&nodes[0])?.1.nrows() != ny {
         return Err(Error::invalid("the second variation", "it needs initial conditions that fix y = z[..dim/2]"));
     }
-    // The solution at every RK4 step with ∂f/∂z there and at the Hermite midpoints.
+    // The solution at every RK4 step with ∂f/∂z there and at the midpoints.
     let Linearization { steps, at, mid } = linearization(rhs, times, nodes, substeps, None)?;
     let n_steps = steps.len() - 1;
     type Blocks = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
