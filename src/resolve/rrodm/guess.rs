@@ -161,14 +161,17 @@ pub fn guess_from_motion(
     let v = derivative(&q, h);
     let a = derivative(&v, h);
     let mut l2 = Vec::with_capacity(q.len());
-    let mut dv = Vec::with_capacity(q.len());
+    // [∂b/∂q̇]ᵀ M⁻¹ λ₂ at the nodes (λ₂ is needed at every sample, for its derivative).
+    let mut dv = Vec::with_capacity(k + 1);
     for i in 0..q.len() {
         let chain = forward(robot, q[i].as_slice());
         let m = mass_matrix_at(robot, &chain);
         let tau = inverse_dynamics_at(robot, &chain, v[i].as_slice(), a[i].as_slice(), true);
         let rtau = DVector::from_iterator(n, tau.iter().zip(&weights.r).map(|(t, r)| t * r));
         l2.push(-(&m * rtau));
-        // [∂b/∂q̇]ᵀ M⁻¹ λ₂.
+        if i % every != 0 || i / every > k {
+            continue;
+        }
         let nu = Cholesky::new(&m, "mass matrix")?.solve(&l2[i]);
         let chain_d: Chain<Dual64> = forward(robot, &lift::<Dual64>(q[i].as_slice()));
         let ad: Vec<Dual64> = lift(a[i].as_slice());
@@ -186,7 +189,7 @@ pub fn guess_from_motion(
             let mut z = DVector::zeros(4 * n);
             z.rows_mut(0, n).copy_from(&q[i]);
             z.rows_mut(n, n).copy_from(&v[i]);
-            z.rows_mut(2 * n, n).copy_from(&(-&dl2[i] + &dv[i]));
+            z.rows_mut(2 * n, n).copy_from(&(-&dl2[i] + &dv[node]));
             z.rows_mut(3 * n, n).copy_from(&l2[i]);
             z
         })
