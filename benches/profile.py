@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Shares of wall time by phase and by kind of work, from `perf script -F ip,sym` of a
+"""Shares of wall time by phase, by kind of work and in the line searches, from `perf script -F ip,sym` of a
 `dexplore rrodm` run recorded with `perf record -g --call-graph dwarf` (one thread).
 
 Usage: perf script -i perf.data -F ip,sym | python3 benches/profile.py LABEL >> benches/profile_rrodm.csv
@@ -20,6 +20,12 @@ PHASES = [  # outermost match wins (frames read from the root down)
 ]
 ALLOC = r"malloc|free|calloc|realloc|_int_|memmove|memcpy|memset|consolidate|alloc::raw_vec|finish_grow|^_?mi_|mimalloc"
 LINALG = r"matrixmultiply|Cholesky|cholesky|linalg::|lu::|LU<|QR|qr::|SymmetricEigen|eigen|schur|banded|BandLu|svd|determinant|Riccati"
+# The trial steps: the direct method's line search (its rollouts under a trial feedforward) and
+# the integrations without sensitivities under multiple shooting (Newton's damping test, the
+# chord refinement: segments run on rayon's workers, whose stacks do not say which), functions
+# of their own from this column on ("—" in older ones). The Jacobi test's own integration is not.
+LINE_SEARCH = r"direct::line_search|shooting::damped_step|ode::integrate"
+NOT_SEARCH = r"variation::"
 KERNELS = r"dynamics::|kinematics::|measures::|task::|spatial::|pieces|state_terms|terminal_terms|terminal_cost|task_rate|num_dual|sincos|rotated_z|\bdci\b"
 
 
@@ -48,26 +54,29 @@ def classify(frames):
         kind = "linear algebra"
     else:
         kind = "other"
-    return phase, kind
+    trial = any(re.search(LINE_SEARCH, f) for f in frames) and not any(re.search(NOT_SEARCH, f) for f in frames)
+    search = "trial steps (iLQR line search; Newton's damping test; chord refinement)" if trial else "the rest"
+    return phase, kind, search
 
 
 def main():
     label = sys.argv[1]
-    phases, kinds = Counter(), Counter()
+    phases, kinds, searches = Counter(), Counter(), Counter()
     frames, total = [], 0
     for line in list(sys.stdin) + [""]:
         line = line.strip()
         if not line:
             if frames:
-                p, k = classify(frames)
+                p, k, ls = classify(frames)
                 phases[p] += 1
                 kinds[k] += 1
+                searches[ls] += 1
                 total += 1
             frames = []
             continue
         parts = line.split(None, 1)
         frames.append(parts[1] if len(parts) > 1 else "")
-    for table, c in (("phase", phases), ("kind", kinds)):
+    for table, c in (("phase", phases), ("kind", kinds), ("search", searches)):
         for name, count in c.most_common():
             print(f"{label},{table},{name},{count / total:.4f}")
     print(f"{label},samples,all,{total}")

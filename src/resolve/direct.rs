@@ -476,24 +476,10 @@ pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &D
             rho *= 10.0;
         }
         let Some((ks, gains, expected)) = swept else { break };
-        // Forward rollout under the feedback, with a line search on the feedforward.
-        let mut alpha = 1.0;
-        let accepted = loop {
-            let trial = rollout(p, times, |i, y| &u[i] + &ks[i] * alpha + &gains[i] * (y - &xs[i]));
-            if let Ok((ft, st, taus)) = trial {
-                let predicted = -(alpha * expected).min(0.0);
-                if ft < f && (f - ft) >= 1e-4 * predicted.min(f - ft + 1.0) {
-                    break Some((taus, ft, st));
-                }
-            }
-            alpha *= 0.5;
-            if alpha < 1e-4 {
-                break None;
-            }
-        };
+        let accepted = line_search(p, times, (&u, &ks, &gains), &xs, f, expected);
         it += 1;
         match accepted {
-            Some((trial, ft, st)) => {
+            Some((trial, ft, st, alpha)) => {
                 let decrease = f - ft;
                 (u, f, steps) = (trial, ft, st);
                 rho = if alpha < 0.25 { rho * 4.0 } else { (rho / 3.0).max(1e-9) };
@@ -513,6 +499,35 @@ pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &D
     let y0 = DVector::from_iterator(2 * n, p.q0.iter().chain(&p.qd0).copied());
     let states = std::iter::once(y0).chain(steps.iter().map(|s| s.end.clone())).collect();
     Ok(Descent { states, adjoints, torques: u, objective: f, iterations: it })
+}
+
+/// The forward rollout of one iLQR iteration under the feedback, τ_i = u_i + α k_i + K_i (y − x_i),
+/// with a line search on the feedforward's α from 1, halved until P falls by at least 1e-4 of
+/// the decrease the quadratic model predicts (`expected`, negative) or α < 1e-4: the new torques,
+/// P, the steps and α; none where no α passes.
+#[inline(never)]
+fn line_search(
+    p: &RrodmProblem,
+    times: &[f64],
+    (u, ks, gains): (&[DVector<f64>], &[DVector<f64>], &[DMatrix<f64>]),
+    xs: &[DVector<f64>],
+    f: f64,
+    expected: f64,
+) -> Option<(Series, f64, Vec<Step>, f64)> {
+    let mut alpha = 1.0;
+    loop {
+        let trial = rollout(p, times, |i, y| &u[i] + &ks[i] * alpha + &gains[i] * (y - &xs[i]));
+        if let Ok((ft, st, taus)) = trial {
+            let predicted = -(alpha * expected).min(0.0);
+            if ft < f && (f - ft) >= 1e-4 * predicted.min(f - ft + 1.0) {
+                return Some((taus, ft, st, alpha));
+            }
+        }
+        alpha *= 0.5;
+        if alpha < 1e-4 {
+            return None;
+        }
+    }
 }
 
 /// Node guesses z = (y, λ) for the TPBVP at every `every`-th grid time of a [`Descent`].

@@ -59,35 +59,28 @@ pub fn rk4(
     sensitivity: Option<Jacobian>,
     record: bool,
 ) -> Result<Segment> {
+    let Some(jacobian) = sensitivity else {
+        return integrate(rhs, t0, t1, z0, steps, record);
+    };
+    // `Pairs` needs an even step count; on an odd one it is `Linearized`.
+    let jacobian = if jacobian == Jacobian::Pairs && steps % 2 != 0 { Jacobian::Linearized } else { jacobian };
     let h = (t1 - t0) / steps as f64;
     let n = rhs.dim();
     let mut z = z0.clone();
-    let mut p = sensitivity.map(|_| DMatrix::identity(n, n));
-    let (mut stage, mut acc, mut x) = if sensitivity.is_some() {
-        (DMatrix::zeros(n, n), DMatrix::zeros(n, n), DMatrix::zeros(n, n))
-    } else {
-        (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0), DMatrix::zeros(0, 0))
-    };
+    let mut pm = DMatrix::identity(n, n);
+    let (mut stage, mut acc, mut x) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n), DMatrix::zeros(n, n));
     let mut samples = Vec::new();
     if record {
         samples.push((t0, z.clone()));
     }
-    let sensitivity = match sensitivity {
-        Some(Jacobian::Pairs) if steps % 2 != 0 => Some(Jacobian::Linearized),
-        other => other,
-    };
     // f and ∂f/∂z at the current step point (the linearized sensitivities').
-    let mut here = if matches!(sensitivity, Some(Jacobian::Linearized | Jacobian::Pairs)) {
-        Some(rhs.f_jac(t0, &z)?)
-    } else {
-        None
-    };
+    let mut here = if jacobian == Jacobian::Exact { None } else { Some(rhs.f_jac(t0, &z)?) };
     // ∂f/∂z at the first step point of the current pair (`Pairs`).
     let mut pair_start: Option<DMatrix<f64>> = None;
     for s in 0..steps {
         let t = t0 + h * s as f64;
-        match (sensitivity, p.as_mut()) {
-            (Some(Jacobian::Pairs), Some(pm)) => {
+        match jacobian {
+            Jacobian::Pairs => {
                 let (k1, a) = here.take().expect("the step point's Jacobian");
                 let k2 = rhs.f(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
                 let k3 = rhs.f(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
@@ -96,20 +89,20 @@ pub fn rk4(
                 let (f1, a1) = rhs.f_jac(t + h, &z)?;
                 match pair_start.take() {
                     None => pair_start = Some(a),
-                    Some(a0) => propagate(pm, 2.0 * h, [&a0, &a, &a, &a1], (&mut stage, &mut acc, &mut x)),
+                    Some(a0) => propagate(&mut pm, 2.0 * h, [&a0, &a, &a, &a1], (&mut stage, &mut acc, &mut x)),
                 }
                 here = Some((f1, a1));
             }
-            (Some(Jacobian::Exact), Some(pm)) => {
+            Jacobian::Exact => {
                 // Φ' = AΦ through the same four stages: T_i = A_i (Φ + c_i h T_{i−1}).
                 let (k1, a1) = rhs.f_jac(t, &z)?;
                 let (k2, a2) = rhs.f_jac(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
                 let (k3, a3) = rhs.f_jac(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
                 let (k4, a4) = rhs.f_jac(t + h, &(&z + &k3 * h))?;
-                propagate(pm, h, [&a1, &a2, &a3, &a4], (&mut stage, &mut acc, &mut x));
+                propagate(&mut pm, h, [&a1, &a2, &a3, &a4], (&mut stage, &mut acc, &mut x));
                 z += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
             }
-            (Some(Jacobian::Linearized), Some(pm)) => {
+            Jacobian::Linearized => {
                 let (k1, a0) = here.take().expect("the step point's Jacobian");
                 let k2 = rhs.f(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
                 let k3 = rhs.f(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
@@ -118,23 +111,40 @@ pub fn rk4(
                 let (f1, a1) = rhs.f_jac(t + h, &next)?;
                 let mid = (&z + &next) * 0.5 + (&k1 - &f1) * (h / 8.0);
                 let am = rhs.f_jac(t + h / 2.0, &mid)?.1;
-                propagate(pm, h, [&a0, &am, &am, &a1], (&mut stage, &mut acc, &mut x));
+                propagate(&mut pm, h, [&a0, &am, &am, &a1], (&mut stage, &mut acc, &mut x));
                 z = next;
                 here = Some((f1, a1));
-            }
-            _ => {
-                let k1 = rhs.f(t, &z)?;
-                let k2 = rhs.f(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
-                let k3 = rhs.f(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
-                let k4 = rhs.f(t + h, &(&z + &k3 * h))?;
-                z += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
             }
         }
         if record {
             samples.push((t + h, z.clone()));
         }
     }
-    Ok(Segment { end: z, sensitivity: p, samples })
+    Ok(Segment { end: z, sensitivity: Some(pm), samples })
+}
+
+/// [`rk4`] without sensitivities: the residual-only integrations (Newton's damping test, the
+/// chord refinement), a function of its own so that profiles tell them apart.
+#[inline(never)]
+fn integrate(rhs: &dyn Rhs, t0: f64, t1: f64, z0: &DVector<f64>, steps: usize, record: bool) -> Result<Segment> {
+    let h = (t1 - t0) / steps as f64;
+    let mut z = z0.clone();
+    let mut samples = Vec::new();
+    if record {
+        samples.push((t0, z.clone()));
+    }
+    for s in 0..steps {
+        let t = t0 + h * s as f64;
+        let k1 = rhs.f(t, &z)?;
+        let k2 = rhs.f(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
+        let k3 = rhs.f(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
+        let k4 = rhs.f(t + h, &(&z + &k3 * h))?;
+        z += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        if record {
+            samples.push((t + h, z.clone()));
+        }
+    }
+    Ok(Segment { end: z, sensitivity: None, samples })
 }
 
 /// Φ ← Φ + h/6 (T₁ + 2T₂ + 2T₃ + T₄), T₁ = A₁Φ, T_i = A_i (Φ + c_i h T_{i−1}) (c = ½, ½, 1): one

@@ -226,38 +226,8 @@ pub fn shoot(
         let (lu, current) = matrix.as_ref().expect("a Newton matrix");
         let rhs_vec: Vec<f64> = ev.residual.iter().map(|x| -x).collect();
         let delta = lu.solve(&rhs_vec);
-        // Damped step, from twice the previous damping factor down, the first that passes:
-        // - Residual: the Armijo test on ‖F‖₂;
-        // - Natural: Deuflhard's affine-invariant ‖J⁻¹F(s + αΔ)‖ ≤ (1 − α/4)‖Δ‖.
-        let dnorm = delta.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let merit = |e: &Eval| e.residual.norm();
-        let f0 = merit(&ev);
-        let trial_at = |alpha: f64| -> Vec<DVector<f64>> {
-            (0..=k).map(|i| &s[i] + DVector::from_column_slice(&delta[n * i..n * (i + 1)]) * alpha).collect()
-        };
         let previous = report.damping.last().copied().unwrap_or(1.0);
-        let mut alpha = (2.0 * previous).min(1.0);
-        let accepted = loop {
-            let trial = trial_at(alpha);
-            if let Ok(e) = evaluate(rhs, bc, times, &trial, opts.substeps, None, true) {
-                // The simplified-Newton correction at the trial, ‖J⁻¹F(s + αΔ)‖.
-                let bar = lu.solve(&e.residual.iter().map(|x| -x).collect::<Vec<_>>());
-                let bar = bar.iter().map(|x| x * x).sum::<f64>().sqrt();
-                let ok = e.scaled.is_finite()
-                    && (e.scaled <= opts.tolerance
-                        || match opts.damping {
-                            Damping::Natural => bar <= (1.0 - alpha / 4.0) * dnorm,
-                            Damping::Residual => merit(&e) <= (1.0 - 1e-4 * alpha) * f0,
-                        });
-                if ok {
-                    break Some((trial, e, alpha, bar / dnorm));
-                }
-            }
-            alpha *= 0.5;
-            if alpha < opts.min_damping {
-                break None;
-            }
-        };
+        let accepted = damped_step(rhs, bc, times, &s, (&delta, lu), &ev, previous, opts);
         let Some((trial, e, alpha, theta)) = accepted else {
             if !current || jacobian == Jacobian::Pairs {
                 // A kept matrix may be too far from the nodes, and one from `Pairs` too coarse:
@@ -289,6 +259,58 @@ pub fn shoot(
     let trajectory = trajectory(rhs, bc, times, &s, opts.substeps, ev)?;
     report.seconds = start.elapsed().as_secs_f64();
     Ok(ShootingSolution { nodes: s, trajectory, report, newton: matrix.map(|m| m.0).or(last) })
+}
+
+/// Newton's damped step from the nodes `s` along the correction Δ (`delta`, from the factored
+/// Newton matrix `lu`) at the evaluation `ev` there: from twice the previous damping factor down,
+/// halving, the first α that passes:
+/// - Residual: the Armijo test on ‖F‖₂;
+/// - Natural: Deuflhard's affine-invariant ‖J⁻¹F(s + αΔ)‖ ≤ (1 − α/4)‖Δ‖.
+///
+/// The trial nodes, their evaluation (recorded, no sensitivities), α and the contraction
+/// θ = ‖J⁻¹F(s + αΔ)‖/‖Δ‖; none where α falls below `opts.min_damping`.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn damped_step(
+    rhs: &dyn Rhs,
+    bc: &dyn Boundary,
+    times: &[f64],
+    s: &[DVector<f64>],
+    (delta, lu): (&[f64], &BandLu),
+    ev: &Eval,
+    previous: f64,
+    opts: &ShootingOptions,
+) -> Option<(Vec<DVector<f64>>, Eval, f64, f64)> {
+    let n = rhs.dim();
+    let dnorm = delta.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let merit = |e: &Eval| e.residual.norm();
+    let f0 = merit(ev);
+    let mut alpha = (2.0 * previous).min(1.0);
+    loop {
+        let trial: Vec<DVector<f64>> = s
+            .iter()
+            .enumerate()
+            .map(|(i, si)| si + DVector::from_column_slice(&delta[n * i..n * (i + 1)]) * alpha)
+            .collect();
+        if let Ok(e) = evaluate(rhs, bc, times, &trial, opts.substeps, None, true) {
+            // The simplified-Newton correction at the trial, ‖J⁻¹F(s + αΔ)‖.
+            let bar = lu.solve(&e.residual.iter().map(|x| -x).collect::<Vec<_>>());
+            let bar = bar.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let ok = e.scaled.is_finite()
+                && (e.scaled <= opts.tolerance
+                    || match opts.damping {
+                        Damping::Natural => bar <= (1.0 - alpha / 4.0) * dnorm,
+                        Damping::Residual => merit(&e) <= (1.0 - 1e-4 * alpha) * f0,
+                    });
+            if ok {
+                return Some((trial, e, alpha, bar / dnorm));
+            }
+        }
+        alpha *= 0.5;
+        if alpha < opts.min_damping {
+            return None;
+        }
+    }
 }
 
 /// The Newton matrix of the multiple-shooting equations at an evaluation with sensitivities:

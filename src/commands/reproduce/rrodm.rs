@@ -521,7 +521,7 @@ impl SolveTimes {
                     .join(", ")
             )
             .ok();
-                for table in ["phase", "kind"] {
+                for table in ["phase", "kind", "search"] {
                     let mut cats: Vec<&String> = Vec::new();
                     for r in rows.iter().filter(|r| r.len() == 4 && r[1] == table) {
                         if !cats.contains(&&r[2]) {
