@@ -276,3 +276,25 @@ fn bad_sweeps_are_refused() {
         "holds another sweep",
     );
 }
+
+/// P is not convex: on REDIESTRO at S × 0.316 the default solve (the direct method's guess, then
+/// Newton) lands on a certified minimum with P ≈ 50.1, while Newton from the S × 1 point's
+/// solution reaches one with P ≈ 21.4. The sweep keeps the lower certified one, and says where
+/// it came from; the default solve here is the same function `dexplore rrodm` runs.
+#[test]
+fn a_point_takes_its_neighbours_minimum_where_that_is_lower() {
+    let d = tmp("neighbour");
+    let s_low = 0.316227766016838;
+    run(&["sweep", "--scenario", "rediestro-rrodm", "--grid", &format!("s={s_low},1"), "--out", d.to_str().unwrap()]);
+    let (_, points) = dexplore::commands::read_points(&d.join("points.csv")).unwrap();
+    let p = points.iter().find(|p| (p.multipliers[2] - s_low).abs() < 1e-9).expect("the S × 0.316 point");
+    let sc = dexplore::scenario::builtin_scenario("rediestro-rrodm").unwrap();
+    let mut o = dexplore::commands::rrodm_options(&sc, None).unwrap();
+    o.weights = o.weights.scaled(1.0, 1.0, s_low, 1.0, 1.0);
+    let alone = dexplore::commands::solve_rrodm(&sc, o, &dexplore::batch::CpuEvaluator::new()).unwrap();
+    eprintln!("default solve P = {}, sweep P = {} from {}", alone.metrics.objective, p.objective, p.guess);
+    assert_eq!(alone.certificate.describe(), "local minimum");
+    assert_eq!(p.certificate, "local minimum");
+    assert!(p.guess.starts_with("neighbour"), "{}", p.guess);
+    assert!(p.objective < 0.5 * alone.metrics.objective, "{} against {}", p.objective, alone.metrics.objective);
+}

@@ -201,8 +201,8 @@ pub fn continue_from(s: &Scenario, from: &RrodmResult, options: RrodmOptions) ->
         &target,
         from.run.times.clone(),
         &options.shooting,
-        &from.options.weights,
-        from.run.solution.nodes.clone(),
+        (&from.options.weights, from.run.solution.nodes.clone()),
+        crate::resolve::rrodm::HALVINGS,
         &label,
     )?;
     crate::resolve::rrodm::refine(&target, &options, &mut run)?;

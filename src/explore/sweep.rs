@@ -11,7 +11,7 @@ use crate::batch::rollout::RolloutScorer;
 use crate::error::{Error, Result};
 use crate::explore::seed::{RrodmSeedOptions, rrodm_seeds};
 use crate::resolve::rrodm::{
-    RrodmOptions, RrodmProblem, RrodmRun, Seeds, Weights, continue_in_weights, grid_times, rrodm_with,
+    HALVINGS, RrodmOptions, RrodmProblem, RrodmRun, Seeds, Weights, continue_in_weights, grid_times, rrodm_with,
 };
 use nalgebra::DVector;
 
@@ -327,12 +327,13 @@ pub fn shard_plan(grid: &Grid, shard: usize, shards: usize) -> (Vec<usize>, Vec<
 const STEP_ITERATIONS: usize = 30;
 
 /// One grid point's solve (`problem` holds its weights, `opts` its options): the default solve
-/// (the direct method's guess on the adapted grid; on REDIESTRO it reaches the same minima as
-/// continuation in the weights from a neighbour, faster, and solves points continuation cannot:
-/// R × 0.1 and S × 10 stiffen the problem beyond the scenario's grid). Where it fails: GPU seeds
-/// when a scorer is given (first they cost 25× the default solve on REDIESTRO with lavapipe: 59.6 s
-/// for 3 points in the report of 2026-12-16, against 2.4 s), then the solved `neighbour` (its
-/// weights, nodes and point id), reached by Newton in weight steps.
+/// (the direct method's guess on the adapted grid; it solves points continuation cannot: R × 0.1
+/// and S × 10 stiffen the problem beyond the scenario's grid). Where it fails: GPU seeds when a
+/// scorer is given (first they cost 25× the default solve on REDIESTRO with lavapipe: 59.6 s for
+/// 3 points in the report of 2026-12-16, against 2.4 s). And the solved `neighbour` (its weights,
+/// nodes and point id), reached by Newton in weight steps: the run where the default solve
+/// fails, and in place of its minimum where the neighbour's is a certified one with P lower by
+/// more than [`NEIGHBOUR_GAIN`].
 pub fn solve_point(
     problem: &RrodmProblem,
     opts: &RrodmOptions,
@@ -353,15 +354,58 @@ pub fn solve_point(
             }
         }
     }
-    if run.is_err()
-        && let Some((from, nodes, id)) = neighbour
-    {
-        let times = grid_times(path.duration, opts.segments);
-        let mut shooting = opts.shooting.clone();
-        shooting.max_iterations = shooting.max_iterations.min(STEP_ITERATIONS);
-        run = continue_in_weights(problem, times, &shooting, from, nodes.to_vec(), &format!("neighbour {id}"));
+    let Some((from, nodes, id)) = neighbour else { return run };
+    let times = grid_times(path.duration, opts.segments);
+    let mut shooting = opts.shooting.clone();
+    shooting.max_iterations = shooting.max_iterations.min(STEP_ITERATIONS);
+    let label = format!("neighbour {id}");
+    let Ok(mut default) = run else {
+        return continue_in_weights(problem, times, &shooting, (from, nodes.to_vec()), HALVINGS, &label);
+    };
+    // P is not convex: the default solve and the neighbour's minimum carried to these weights can
+    // be different minima (measured on REDIESTRO's 125-point sweep: at 20 points the neighbour's
+    // is 2–3× lower, e.g. P = 21.44 against 50.12 at Q × 1, R × 1, S × 0.316, both certified).
+    // One Newton run from the neighbour's nodes, at most NEIGHBOUR_ITERATIONS iterations; its
+    // minimum is taken where it is certified and lower by more than the grids' quadrature
+    // differences.
+    shooting.max_iterations = shooting.max_iterations.min(NEIGHBOUR_ITERATIONS);
+    let Ok(mut other) =
+        continue_in_weights(problem, times, &shooting, (from, nodes.to_vec()), NEIGHBOUR_HALVINGS, &label)
+    else {
+        return Ok(default);
+    };
+    let (a, b) = (certified(problem, opts, &mut default)?, certified(problem, opts, &mut other)?);
+    if b.0 && (!a.0 || b.1 < a.1 * (1.0 - NEIGHBOUR_GAIN)) {
+        other.tried = default.tried.clone();
+        other
+            .tried
+            .push((default.guess.clone(), format!("converged, P = {:.6}, above the neighbour's {:.6}", a.1, b.1)));
+        return Ok(other);
     }
-    run
+    Ok(default)
+}
+
+/// Newton iterations of the run from a neighbour beside a converged default solve: from a
+/// minimum of the same basin at nearby weights it converges in a few.
+const NEIGHBOUR_ITERATIONS: usize = 12;
+
+/// Halvings of a failed weight step in that run.
+const NEIGHBOUR_HALVINGS: u32 = 2;
+
+/// How much lower (relative) P from a neighbour must be than the default solve's to replace it:
+/// well above the quadrature and grid differences between two solves of one minimum (≈ 1e-5).
+const NEIGHBOUR_GAIN: f64 = 1e-3;
+
+/// A run refined and certified where it is not yet: whether it is a local minimum, and P.
+fn certified(problem: &RrodmProblem, opts: &RrodmOptions, run: &mut RrodmRun) -> Result<(bool, f64)> {
+    crate::resolve::rrodm::refine(problem, opts, run)?;
+    let certificate = match run.certificate {
+        Some(c) => c,
+        None => run.jacobi_test(problem)?,
+    };
+    run.certificate = Some(certificate);
+    let p = problem.metrics(&problem.samples(&run.solution.trajectory)?).objective;
+    Ok((matches!(certificate, crate::solver::Certificate::LocalMinimum { .. }), p))
 }
 
 /// Whether `a` dominates `b` (all objectives minimized): no worse in any, better in one.

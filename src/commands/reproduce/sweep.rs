@@ -190,8 +190,10 @@ impl Section for Sweeps {
             "The thesis chose Q, R, S by trial runs. Here each robot's RRODM scenario is solved on a grid of scalar \
              multiples of its Q (DCI), R (torque) and S (tracking), W₁ and W₂ kept, the thesis's own weights at the \
              centre. Each point is solved by the default RRODM solve (the direct method's guess on the adapted grid, \
-             then Newton), and where that fails from its parent's solution in a tree rooted at the thesis's weights \
-             (weight steps halved where Newton fails); every solution gets the Jacobi test, and the Pareto front is \
+             then Newton), and from its parent's solution in a tree rooted at the thesis's weights (weight steps \
+             halved where Newton fails): that one's minimum where the default solve fails, or where it is certified \
+             and its P lower by more than 0.1 % (P is not convex, and the two can be different minima); every \
+             solution gets the Jacobi test, and the Pareto front is \
              taken over the certified minima in tracking RMS, ∫τᵀτ dt and mean cond(M). `dexplore sweep` writes the \
              same files for any grid.\n"
         )
@@ -218,8 +220,9 @@ impl Section for Sweeps {
             s,
             "### Sweep throughput on this machine ({} threads)\n\n\
              Guesses: `neighbours` (the default) solves each point by the default solve (the direct method's guess, \
-             then Newton; the older chain where that fails) and, where that fails, from a solved neighbour by \
-             continuation in the weights; `none` without the neighbours; `GPU seeds` also from the best GPU rollouts \
+             then Newton; the older chain where that fails) and from a solved neighbour by continuation in the \
+             weights (the lower certified minimum kept; the neighbour's alone where the default solve fails); \
+             `none` without the neighbours; `GPU seeds` also from the best GPU rollouts \
              (scorer: {}) where the default solve fails, before the neighbours. The seeding study \
              below (run before the direct method existed) compares the guesses {study}.\n\n\
              | robot | grid | guesses | points | converged | seconds | points/s |\n|---|---|---|---|---|---|---|",

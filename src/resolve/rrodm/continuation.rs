@@ -10,16 +10,17 @@ use nalgebra::DVector;
 pub const HALVINGS: u32 = 3;
 
 /// A run for `target`'s weights by [`weight_homotopy`] from a solution (`nodes` at `times`) for
-/// the weights `from`; `label` names where the nodes came from.
+/// the weights `from`, a failed step halved up to `halvings` times; `label` names where the nodes
+/// came from.
 pub fn continue_in_weights(
     target: &RrodmProblem,
     times: Vec<f64>,
     shooting: &ShootingOptions,
-    from: &Weights,
-    nodes: Vec<DVector<f64>>,
+    (from, nodes): (&Weights, Vec<DVector<f64>>),
+    halvings: u32,
     label: &str,
 ) -> Result<RrodmRun> {
-    let (solution, steps) = weight_homotopy(target, &times, shooting, from, nodes, HALVINGS)?;
+    let (solution, steps) = weight_homotopy(target, &times, shooting, from, nodes, halvings)?;
     let guess = if steps.len() > 1 { format!("{label} in {} weight steps", steps.len()) } else { label.to_string() };
     Ok(RrodmRun::new(solution, times, shooting.substeps, guess).continued(steps))
 }
