@@ -207,6 +207,9 @@ fn objective(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>]) -> Result<(f
 /// Vectors per grid time or step.
 type Series = Vec<DVector<f64>>;
 
+/// A feedback gain K (n × 2n) of one step.
+type Gain = DMatrix<f64>;
+
 /// The adjoints ∂P/∂y_i at every grid time and the gradient ∂P/∂τ_i, by reverse mode.
 fn gradient(p: &RrodmProblem, times: &[f64], tau: &[DVector<f64>], steps: &[Step]) -> (Series, Series) {
     let k = tau.len();
@@ -509,7 +512,7 @@ pub fn descend(p: &RrodmProblem, times: &[f64], tau: Vec<DVector<f64>>, opts: &D
 fn line_search(
     p: &RrodmProblem,
     times: &[f64],
-    (u, ks, gains): (&[DVector<f64>], &[DVector<f64>], &[DMatrix<f64>]),
+    (u, ks, gains): (&[DVector<f64>], &[DVector<f64>], &[Gain]),
     xs: &[DVector<f64>],
     f: f64,
     expected: f64,

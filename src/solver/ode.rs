@@ -63,7 +63,8 @@ pub fn rk4(
         return integrate(rhs, t0, t1, z0, steps, record);
     };
     // `Pairs` needs an even step count; on an odd one it is `Linearized`.
-    let jacobian = if jacobian == Jacobian::Pairs && steps % 2 != 0 { Jacobian::Linearized } else { jacobian };
+    let jacobian =
+        if jacobian == Jacobian::Pairs && !steps.is_multiple_of(2) { Jacobian::Linearized } else { jacobian };
     let h = (t1 - t0) / steps as f64;
     let n = rhs.dim();
     let mut z = z0.clone();

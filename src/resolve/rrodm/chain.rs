@@ -302,7 +302,7 @@ fn solve_coarse(problem: &RrodmProblem, opts: &RrodmOptions) -> Result<RrodmRun>
             let handoff = HANDOFF_DECREASE.max(opts.descent.relative_decrease);
             let loose = DescentOptions { relative_decrease: handoff, ..opts.descent.clone() };
             let early_attempt = handoff > opts.descent.relative_decrease;
-            let coarse = early_attempt && opts.shooting.substeps % DESCENT_COARSENING == 0;
+            let coarse = early_attempt && opts.shooting.substeps.is_multiple_of(DESCENT_COARSENING);
             let (mut nodes, mut d) = if coarse {
                 let qc: Vec<Vec<f64>> = qs.iter().step_by(DESCENT_COARSENING).cloned().collect();
                 descent_guess(problem, &qc, &times, opts.shooting.substeps / DESCENT_COARSENING, &loose)?
