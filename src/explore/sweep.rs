@@ -333,7 +333,7 @@ const STEP_ITERATIONS: usize = 30;
 /// 3 points in the report of 2026-12-16, against 2.4 s). And the solved `neighbour` (its weights,
 /// nodes and point id), reached by Newton in weight steps: the run where the default solve
 /// fails, and in place of its minimum where the neighbour's is a certified one with P lower by
-/// more than [`NEIGHBOUR_GAIN`].
+/// more than 0.1 % (`NEIGHBOUR_GAIN`).
 pub fn solve_point(
     problem: &RrodmProblem,
     opts: &RrodmOptions,
