@@ -151,15 +151,7 @@ fn finish(
     // `adapted_grid`) at the refined nodes: a sign test that the refinement's finer integrator
     // does not change (tests/rrodm.rs checks both on a minimum and on a saddle), at a quarter of
     // its cost or less.
-    let certificate = match run.certificate {
-        Some(c) => c,
-        None => {
-            let t = std::time::Instant::now();
-            let c = run.jacobi_test(&problem)?;
-            run.certificate_seconds = t.elapsed().as_secs_f64();
-            c
-        }
-    };
+    let certificate = run.certify(&problem)?;
     let curvature = match certificate {
         crate::solver::Certificate::ConjugatePoint { .. } => {
             let t = std::time::Instant::now();

@@ -478,7 +478,7 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                 }
                 let problem = RrodmProblem::new(&s.robot, &s.path, opts.weights.clone(), q0, &qd0);
                 let seeding = if cfg.gpu_seeds { scorer } else { None };
-                let run = solve_point(&problem, &opts, seeding, neighbour.as_ref().map(|(w, n, x)| (w, *n, *x)));
+                let mut run = solve_point(&problem, &opts, seeding, neighbour.as_ref().map(|(w, n, x)| (w, *n, *x)));
                 let seconds = t.elapsed().as_secs_f64();
                 let (whole, entries) = grid.multipliers(p);
                 let mut point = SweepPoint {
@@ -499,16 +499,13 @@ pub fn sweep(cfg: &SweepConfig, scorer: Option<&dyn RolloutScorer>, out: &Path) 
                     certificate: "none".into(),
                 };
                 let mut nodes = None;
-                if let Ok(r) = &run {
+                if let Ok(r) = &mut run {
                     save_nodes(out, p, &r.solution.nodes)?;
                     // Continue from what a resumed run would read back, so both agree to the bit.
                     nodes = Some(load_nodes(out, p).unwrap_or_else(|| r.solution.nodes.clone()));
                     let problem = RrodmProblem::new(&s.robot, &s.path, opts.weights.clone(), q0, &qd0);
                     let m = problem.metrics(&problem.samples(&r.solution.trajectory)?);
-                    let certificate = match r.certificate {
-                        Some(c) => c,
-                        None => r.jacobi_test(&problem)?,
-                    };
+                    let certificate = r.certify(&problem)?;
                     point = SweepPoint {
                         converged: true,
                         iterations: r.total_iterations,

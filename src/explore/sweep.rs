@@ -363,23 +363,26 @@ pub fn solve_point(
         return continue_in_weights(problem, times, &shooting, (from, nodes.to_vec()), HALVINGS, &label);
     };
     // P is not convex: the default solve and the neighbour's minimum carried to these weights can
-    // be different minima (measured on REDIESTRO's 125-point sweep: at 20 points the neighbour's
-    // is 2–3× lower, e.g. P = 21.44 against 50.12 at Q × 1, R × 1, S × 0.316, both certified).
-    // One Newton run from the neighbour's nodes, at most NEIGHBOUR_ITERATIONS iterations; its
-    // minimum is taken where it is certified and lower by more than the grids' quadrature
-    // differences.
+    // be different minima (measured on REDIESTRO's 125-point sweep: at 17 points this run finds
+    // one 2–3× lower, e.g. P = 21.44 against 50.12 at Q × 1, R × 1, S × 0.316, both certified;
+    // uncapped continuation finds 20 in 1.3× the time). One Newton run from the neighbour's
+    // nodes, at most NEIGHBOUR_ITERATIONS iterations; its minimum is taken where it is certified
+    // and lower by more than the grids' quadrature differences (the Jacobi test only runs then).
     shooting.max_iterations = shooting.max_iterations.min(NEIGHBOUR_ITERATIONS);
     let Ok(mut other) =
         continue_in_weights(problem, times, &shooting, (from, nodes.to_vec()), NEIGHBOUR_HALVINGS, &label)
     else {
         return Ok(default);
     };
-    let (a, b) = (certified(problem, opts, &mut default)?, certified(problem, opts, &mut other)?);
-    if b.0 && (!a.0 || b.1 < a.1 * (1.0 - NEIGHBOUR_GAIN)) {
+    let (p_default, p_other) =
+        (refined_objective(problem, opts, &mut default)?, refined_objective(problem, opts, &mut other)?);
+    let default_certified = is_minimum(default.certify(problem)?);
+    if (!default_certified || p_other < p_default * (1.0 - NEIGHBOUR_GAIN)) && is_minimum(other.certify(problem)?) {
         other.tried = default.tried.clone();
-        other
-            .tried
-            .push((default.guess.clone(), format!("converged, P = {:.6}, above the neighbour's {:.6}", a.1, b.1)));
+        other.tried.push((
+            default.guess.clone(),
+            format!("converged, P = {p_default:.6}, above the neighbour's {p_other:.6}"),
+        ));
         return Ok(other);
     }
     Ok(default)
@@ -396,16 +399,14 @@ const NEIGHBOUR_HALVINGS: u32 = 2;
 /// well above the quadrature and grid differences between two solves of one minimum (≈ 1e-5).
 const NEIGHBOUR_GAIN: f64 = 1e-3;
 
-/// A run refined and certified where it is not yet: whether it is a local minimum, and P.
-fn certified(problem: &RrodmProblem, opts: &RrodmOptions, run: &mut RrodmRun) -> Result<(bool, f64)> {
+/// P of a run after its refinement (done here where it is not yet).
+fn refined_objective(problem: &RrodmProblem, opts: &RrodmOptions, run: &mut RrodmRun) -> Result<f64> {
     crate::resolve::rrodm::refine(problem, opts, run)?;
-    let certificate = match run.certificate {
-        Some(c) => c,
-        None => run.jacobi_test(problem)?,
-    };
-    run.certificate = Some(certificate);
-    let p = problem.metrics(&problem.samples(&run.solution.trajectory)?).objective;
-    Ok((matches!(certificate, crate::solver::Certificate::LocalMinimum { .. }), p))
+    Ok(problem.metrics(&problem.samples(&run.solution.trajectory)?).objective)
+}
+
+fn is_minimum(c: crate::solver::Certificate) -> bool {
+    matches!(c, crate::solver::Certificate::LocalMinimum { .. })
 }
 
 /// Whether `a` dominates `b` (all objectives minimized): no worse in any, better in one.

@@ -83,10 +83,7 @@ pub fn rk4(
         match jacobian {
             Jacobian::Pairs => {
                 let (k1, a) = here.take().expect("the step point's Jacobian");
-                let k2 = rhs.f(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
-                let k3 = rhs.f(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
-                let k4 = rhs.f(t + h, &(&z + &k3 * h))?;
-                z += (&k1 + &k2 * 2.0 + &k3 * 2.0 + &k4) * (h / 6.0);
+                z = step(rhs, t, h, &z, &k1)?;
                 let (f1, a1) = rhs.f_jac(t + h, &z)?;
                 match pair_start.take() {
                     None => pair_start = Some(a),
@@ -105,10 +102,7 @@ pub fn rk4(
             }
             Jacobian::Linearized => {
                 let (k1, a0) = here.take().expect("the step point's Jacobian");
-                let k2 = rhs.f(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
-                let k3 = rhs.f(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
-                let k4 = rhs.f(t + h, &(&z + &k3 * h))?;
-                let next = &z + (&k1 + &k2 * 2.0 + &k3 * 2.0 + &k4) * (h / 6.0);
+                let next = step(rhs, t, h, &z, &k1)?;
                 let (f1, a1) = rhs.f_jac(t + h, &next)?;
                 let mid = (&z + &next) * 0.5 + (&k1 - &f1) * (h / 8.0);
                 let am = rhs.f_jac(t + h / 2.0, &mid)?.1;
@@ -136,16 +130,20 @@ fn integrate(rhs: &dyn Rhs, t0: f64, t1: f64, z0: &DVector<f64>, steps: usize, r
     }
     for s in 0..steps {
         let t = t0 + h * s as f64;
-        let k1 = rhs.f(t, &z)?;
-        let k2 = rhs.f(t + h / 2.0, &(&z + &k1 * (h / 2.0)))?;
-        let k3 = rhs.f(t + h / 2.0, &(&z + &k2 * (h / 2.0)))?;
-        let k4 = rhs.f(t + h, &(&z + &k3 * h))?;
-        z += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        z = step(rhs, t, h, &z, &rhs.f(t, &z)?)?;
         if record {
             samples.push((t + h, z.clone()));
         }
     }
     Ok(Segment { end: z, sensitivity: None, samples })
+}
+
+/// One RK4 step of z' = f(t, z) from (t, z), given k₁ = f(t, z): z + h/6 (k₁ + 2k₂ + 2k₃ + k₄).
+fn step(rhs: &dyn Rhs, t: f64, h: f64, z: &DVector<f64>, k1: &DVector<f64>) -> Result<DVector<f64>> {
+    let k2 = rhs.f(t + h / 2.0, &(z + k1 * (h / 2.0)))?;
+    let k3 = rhs.f(t + h / 2.0, &(z + &k2 * (h / 2.0)))?;
+    let k4 = rhs.f(t + h, &(z + &k3 * h))?;
+    Ok(z + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0))
 }
 
 /// Φ ← Φ + h/6 (T₁ + 2T₂ + 2T₃ + T₄), T₁ = A₁Φ, T_i = A_i (Φ + c_i h T_{i−1}) (c = ½, ½, 1): one

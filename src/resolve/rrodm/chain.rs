@@ -154,10 +154,7 @@ impl Candidate {
     /// The run refined ([`refine`]), then certified at the nodes it returns.
     pub(super) fn of(problem: &RrodmProblem, opts: &RrodmOptions, mut run: RrodmRun) -> Result<Self> {
         refine(problem, opts, &mut run)?;
-        let t = std::time::Instant::now();
-        let certificate = run.jacobi_test(problem)?;
-        run.certificate = Some(certificate);
-        run.certificate_seconds = t.elapsed().as_secs_f64();
+        let certificate = run.certify(problem)?;
         let certified = matches!(certificate, crate::solver::Certificate::LocalMinimum { .. });
         let objective = problem.metrics(&problem.samples(&run.solution.trajectory)?).objective;
         Ok(Self { run, certified, objective })

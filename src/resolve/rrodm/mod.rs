@@ -143,6 +143,19 @@ impl RrodmRun {
         crate::solver::conjugate_point_test(problem, problem, &self.times, &self.solution.nodes, self.substeps, known)
     }
 
+    /// The run's certificate: the one it holds, else the Jacobi test's ([`Self::jacobi_test`]),
+    /// kept with its time in `certificate_seconds`.
+    pub fn certify(&mut self, problem: &RrodmProblem) -> crate::error::Result<crate::solver::Certificate> {
+        if let Some(c) = self.certificate {
+            return Ok(c);
+        }
+        let t = std::time::Instant::now();
+        let c = self.jacobi_test(problem)?;
+        self.certificate = Some(c);
+        self.certificate_seconds = t.elapsed().as_secs_f64();
+        Ok(c)
+    }
+
     /// The same run reached by continuation `steps` (label, Newton iterations), which count
     /// towards its iterations.
     pub fn continued(self, steps: Vec<(String, usize)>) -> Self {
