@@ -12,7 +12,8 @@
 //! only round differently: fused multiply–adds, a vector sine and cosine, the mass matrix from the
 //! joint twists (Mᵢⱼ = ωᵢ·n + vᵢ·f of the composite's momentum), the round-robin order of the
 //! Jacobi pairs ([`Rounds`]), the symmetric update of M (a_pp − t·a_pq, a_qq + t·a_pq and one
-//! rotation of the other rows and columns, instead of two full rotations) and t, c, s from one
+//! rotation of the other n − 2 entries of rows p and q, in the upper triangle only, instead of two
+//! full rotations of both triangles) and t, c, s from one
 //! division ([`Rotation::new`]). A lane whose rotations have converged is rotated by the identity
 //! (t = 0) while the others go on, so every lane ends where it would alone. tests/batch.rs holds
 //! the kernel to the reference at 1e-12 (10⁵ configurations of three robots, 2·10⁴ of four more,
@@ -140,11 +141,12 @@ impl Work {
         let crba = 171.0 * n + 9.0 * nr + pairs_ij;
         let dci = n * n + 4.0 * n + 2.0;
         // Eigenvalues: per sweep (and once more for the test that ends them) the off-diagonal and
-        // diagonal sums, per pair the skip test; per rotation 18 + 6n + 4; cond = λmax/λmin.
+        // diagonal sums, per pair the skip test; per rotation 18 for (t, c, s), 6 for each of the
+        // n − 2 other rows, 4 for the diagonal; cond = λmax/λmin.
         let epairs = n * (n - 1.0) / 2.0;
         let eig = (per(self.eig_sweeps) + 1.0) * (n * n + n + 2.0)
             + per(self.eig_sweeps) * epairs * 3.0
-            + per(self.eig_rotations) * (6.0 * n + 22.0)
+            + per(self.eig_rotations) * (6.0 * (n - 2.0) + 22.0)
             + 1.0;
         fk + jac + svd + crba + dci + eig
     }
@@ -296,6 +298,8 @@ struct Scratch<const W: usize, const ON: bool> {
     /// Each joint's unit twist (ω, v).
     twist: [[V3<W>; 2]; MAX_DOF],
     mass: [[Lanes<W>; MAX_DOF]; MAX_DOF],
+    /// The rotations of one Jacobi round (each round writes those it reads).
+    rot: [Rotation<W>; MAX_PAIRS],
     work: Tally<W, ON>,
 }
 
@@ -310,6 +314,7 @@ impl<const W: usize, const ON: bool> Scratch<W, ON> {
             rows: [[z; MAX_DOF]; 6],
             twist: [[[z; 3]; 2]; MAX_DOF],
             mass: [[z; MAX_DOF]; MAX_DOF],
+            rot: [Rotation::idle(); MAX_PAIRS],
             work: Tally::default(),
         }
     }
@@ -338,7 +343,7 @@ fn group<const W: usize, const ON: bool>(
         e.position = [tool[0].0[l], tool[1].0[l], tool[2].0[l]];
     }
     if outputs.kinematic {
-        let m = kinematic_measures(plan, chain, &mut s.columns, &mut s.rows, &mut s.work);
+        let m = kinematic_measures(plan, chain, &mut s.columns, &mut s.rows, &mut s.rot, &mut s.work);
         for (l, e) in out.iter_mut().enumerate() {
             e.m = [m[0].0[l], m[1].0[l], m[2].0[l], m[3].0[l]];
         }
@@ -346,7 +351,7 @@ fn group<const W: usize, const ON: bool>(
     if outputs.dynamic {
         mass_matrix(plan, chain, &mut s.twist, &mut s.mass);
         let dci = dci(&s.mass, n);
-        let (lo, hi) = eigenvalue_range(&mut s.mass, n, &plan.eig_rounds, &mut s.work);
+        let (lo, hi) = eigenvalue_range(&mut s.mass, n, &plan.eig_rounds, &mut s.rot, &mut s.work);
         let cond = lo.gt(Lanes::zero()).select(hi / lo, Lanes::splat(f64::INFINITY));
         for (l, e) in out.iter_mut().enumerate() {
             e.dci = dci.0[l];
@@ -402,6 +407,7 @@ fn kinematic_measures<const W: usize, const ON: bool>(
     f: &Frames<W>,
     col: &mut [[Lanes<W>; 6]; MAX_DOF],
     a: &mut [[Lanes<W>; MAX_DOF]; 6],
+    rot: &mut [Rotation<W>; MAX_PAIRS],
     work: &mut Tally<W, ON>,
 ) -> [Lanes<W>; 4] {
     let (n, m) = (plan.n, plan.task_rows());
@@ -425,7 +431,7 @@ fn kinematic_measures<const W: usize, const ON: bool>(
             a[i][x] = if m <= n { col[x][i] } else { col[i][x] };
         }
     }
-    let sv = singular_values(a, k, len, &plan.svd_rounds, work);
+    let sv = singular_values(a, k, len, &plan.svd_rounds, rot, work);
     let (mut smax, mut smin, mut prod, mut sum2) = (sv[0], sv[0], sv[0], sv[0] * sv[0]);
     for s in &sv[1..k] {
         smax = smax.max(*s);
@@ -513,7 +519,9 @@ impl Rounds {
 const MAX_PAIRS: usize = MAX_DOF / 2;
 
 /// A plane rotation of one round: tangent t, cosine c, sine s, and what it annihilates.
+/// Aligned to a cache line, as [`Scratch`] is, so that no vector store straddles two lines.
 #[derive(Clone, Copy)]
+#[repr(C, align(64))]
 struct Rotation<const W: usize> {
     t: Lanes<W>,
     c: Lanes<W>,
@@ -565,6 +573,7 @@ fn singular_values<const W: usize, const ON: bool>(
     k: usize,
     len: usize,
     rounds: &Rounds,
+    rot: &mut [Rotation<W>; MAX_PAIRS],
     work: &mut Tally<W, ON>,
 ) -> [Lanes<W>; 6] {
     let zero = Lanes::<W>::zero();
@@ -579,7 +588,6 @@ fn singular_values<const W: usize, const ON: bool>(
         let mut turned = super::lanes::Mask::all(false);
         let mut rotated = false;
         for round in rounds.iter() {
-            let mut rot = [Rotation::idle(); 3];
             for (r, &(p, q)) in rot.iter_mut().zip(round) {
                 let (alpha, beta) = (norms[p], norms[q]);
                 let g = row_dot(&a[p], &a[q], len);
@@ -624,7 +632,8 @@ fn singular_values<const W: usize, const ON: bool>(
 /// The mass matrix by the composite-rigid-body algorithm, as [`crate::dynamics::mass_matrix_with`]:
 /// for each joint j from the tip, the momentum (f, n about the base origin) of the composite of
 /// links j…n moving with joint j's unit twist (ω_j, v_j), projected on every joint i ≤ j:
-/// Mᵢⱼ = ωᵢ·n + vᵢ·f, with (ω, v) = (z, o × z) revolute and (0, z) prismatic.
+/// Mᵢⱼ = ωᵢ·n + vᵢ·f, with (ω, v) = (z, o × z) revolute and (0, z) prismatic. Only the upper
+/// triangle (i ≤ j) is written: the DCI and the eigenvalues read nothing else.
 #[inline(always)]
 fn mass_matrix<const W: usize>(
     plan: &Plan,
@@ -668,7 +677,6 @@ fn mass_matrix<const W: usize>(
             let [wi, vi] = &twist[i];
             let mij = if plan.revolute[i] { dot(wi, &nm) + dot(vi, &f) } else { dot(vi, &f) };
             m[i][j] = mij;
-            m[j][i] = mij;
         }
     }
 }
@@ -698,14 +706,15 @@ fn dci<const W: usize>(m: &[[Lanes<W>; MAX_DOF]; MAX_DOF], n: usize) -> Lanes<W>
     s * 0.5
 }
 
-/// The smallest and largest eigenvalue of the symmetric `m` by cyclic Jacobi rotations, the
-/// algorithm of [`crate::linalg::symmetric_eigenvalues`] in round-robin order; `m` is
-/// overwritten.
+/// The smallest and largest eigenvalue of the symmetric `m` (its upper triangle, i ≤ j) by
+/// cyclic Jacobi rotations, the algorithm of [`crate::linalg::symmetric_eigenvalues`] in
+/// round-robin order; the upper triangle is overwritten.
 #[inline(always)]
 fn eigenvalue_range<const W: usize, const ON: bool>(
     m: &mut [[Lanes<W>; MAX_DOF]; MAX_DOF],
     n: usize,
     rounds: &Rounds,
+    rot: &mut [Rotation<W>; MAX_PAIRS],
     work: &mut Tally<W, ON>,
 ) -> (Lanes<W>, Lanes<W>) {
     let zero = Lanes::<W>::zero();
@@ -723,7 +732,6 @@ fn eigenvalue_range<const W: usize, const ON: bool>(
         }
         Tally::<W, ON>::add(&mut work.eig_sweeps, done.not());
         for round in rounds.iter() {
-            let mut rot = [Rotation::idle(); MAX_PAIRS];
             for (r, &(p, q)) in rot.iter_mut().zip(round) {
                 let (app, aqq, apq) = (m[p][p], m[q][q], m[p][q]);
                 // |a_pq| ≤ 1e-16 √|a_pp a_qq|, squared.
@@ -737,20 +745,21 @@ fn eigenvalue_range<const W: usize, const ON: bool>(
                 }
                 let (app, aqq, apq) = (m[p][p], m[q][q], m[p][q]);
                 let (c, s) = (r.c, r.s);
-                for k in 0..n {
-                    let (mkp, mkq) = (m[k][p], m[k][q]);
-                    let (xp, xq) = (c.mul_add(mkp, -(s * mkq)), s.mul_add(mkp, c * mkq));
-                    m[k][p] = xp;
-                    m[p][k] = xp;
-                    m[k][q] = xq;
-                    m[q][k] = xq;
+                let turn = |x: Lanes<W>, y: Lanes<W>| (c.mul_add(x, -(s * y)), s.mul_add(x, c * y));
+                // (m_kp, m_kq) for k ∉ {p, q}, where the upper triangle holds them.
+                for k in 0..p {
+                    (m[k][p], m[k][q]) = turn(m[k][p], m[k][q]);
+                }
+                for k in p + 1..q {
+                    (m[p][k], m[k][q]) = turn(m[p][k], m[k][q]);
+                }
+                for k in q + 1..n {
+                    (m[p][k], m[q][k]) = turn(m[p][k], m[q][k]);
                 }
                 m[p][p] = (-r.t).mul_add(apq, app);
                 m[q][q] = r.t.mul_add(apq, aqq);
                 // Zero where rotated, unchanged where the lane skipped (t = 0 there).
-                let pq = r.t.eq(Lanes::zero()).select(apq, Lanes::zero());
-                m[p][q] = pq;
-                m[q][p] = pq;
+                m[p][q] = r.t.eq(Lanes::zero()).select(apq, Lanes::zero());
             }
         }
     }

@@ -12,12 +12,14 @@ mod cpu;
 mod gpu;
 mod kernel;
 mod lanes;
+mod peak;
 pub mod rollout;
 
 pub(crate) use cpu::check_batch;
 pub use cpu::{CpuEvaluator, ReferenceEvaluator, kernel_work, reference};
 pub use gpu::{GpuEvaluator, GpuParams, MAX_CHUNK, Precision, RolloutParams, rollout_source, shader_source};
 pub use kernel::{Work, lane_set};
+pub use peak::fma_peak;
 
 use crate::error::{Error, Result};
 use crate::robot::Robot;

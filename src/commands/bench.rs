@@ -1,7 +1,7 @@
 //! `dexplore bench`: configurations per second of the full measure set on every backend.
 
 use crate::batch::{
-    CpuEvaluator, Evaluator, GpuEvaluator, Outputs, Precision, ReferenceEvaluator, kernel_work, lane_set,
+    CpuEvaluator, Evaluator, GpuEvaluator, Outputs, Precision, ReferenceEvaluator, fma_peak, kernel_work, lane_set,
 };
 use crate::error::Result;
 use crate::robot::{JointKind, Robot, planar3, rediestro};
@@ -25,9 +25,14 @@ pub struct BenchRow {
     /// Floating-point operations per configuration (operation count of the algorithm, see
     /// [`flops_per_config`]).
     pub flops_per_config: f64,
-    /// Achieved FLOP/s as a fraction of the peak of the CPU cores it ran on (`None` for a
-    /// hardware GPU, whose peak is not known here).
-    pub fraction_of_cpu_peak: Option<f64>,
+    /// The FMA peak of the cores it ran on, FLOP/s, measured between the row's batches
+    /// ([`crate::batch::fma_peak`] on as many threads; f32 for the fallback adapter, whose kernel
+    /// runs in f32); `None` for a hardware GPU, whose peak is not known here.
+    pub measured_peak: Option<f64>,
+    /// Achieved FLOP/s as a fraction of [`BenchRow::measured_peak`].
+    pub fraction_of_measured_peak: Option<f64>,
+    /// Achieved FLOP/s as a fraction of the nominal peak of the same cores ([`cpu_peak`]).
+    pub fraction_of_nominal_peak: Option<f64>,
 }
 
 /// Operation count of the full measure set for one configuration as the GPU kernel
@@ -48,8 +53,10 @@ pub fn flops_per_config(robot: &Robot) -> f64 {
     fk + jac + svd + crba + dci + eig
 }
 
-/// Peak FLOP/s of `threads` cores of this CPU: frequency × vector width × 2 FMA ports × 2,
-/// read from /proc/cpuinfo (AVX-512: 8 doubles, AVX2: 4), for `f64` or (twice that) `f32`.
+/// Nominal peak FLOP/s of `threads` cores of this CPU: frequency × vector width × 2 FMA ports ×
+/// 2, read from /proc/cpuinfo (AVX-512: 8 doubles, AVX2: 4), for `f64` or (twice that) `f32`.
+/// It assumes full-width FMA ports and the stated clock; [`crate::batch::fma_peak`] measures
+/// what the cores do.
 pub fn cpu_peak(threads: usize, f32: bool) -> Option<(f64, String)> {
     let info = std::fs::read_to_string("/proc/cpuinfo").ok()?;
     let mhz: f64 = info.lines().find(|l| l.starts_with("cpu MHz"))?.split(':').nth(1)?.trim().parse().ok()?;
@@ -79,19 +86,58 @@ fn configs(robot: &Robot, count: usize, seed: u64) -> Vec<f64> {
     (0..count).flat_map(|_| ranges.iter().map(|[lo, hi]| rng.range(*lo, *hi)).collect::<Vec<_>>()).collect()
 }
 
-/// Configurations per second of `ev` on `qs`, repeated for at least `seconds`.
-fn rate(ev: &dyn Evaluator, robot: &Robot, qs: &[f64], seconds: f64) -> Result<f64> {
+/// The cores a row runs on, for its measured peak: how many threads, and f32 (`true`) or f64.
+type Cores = (usize, bool);
+
+/// Configurations per second of `ev` on `qs`, repeated for at least `seconds`; with `cores`,
+/// also their FMA peak ([`fma_peak`]) and the nominal one, the peak's chains run between the
+/// batches for as long as the batch before took, so that both see the machine at the same
+/// moments (its speed varies from second to second).
+fn rate(
+    ev: &dyn Evaluator,
+    robot: &Robot,
+    qs: &[f64],
+    seconds: f64,
+    cores: Option<Cores>,
+) -> Result<(f64, Option<Peaks>)> {
     ev.evaluate(robot, &qs[..robot.dof() * 1024.min(qs.len() / robot.dof())], Outputs::ALL)?; // warm up (shader compilation)
-    let t = Instant::now();
-    let mut done = 0usize;
-    while t.elapsed().as_secs_f64() < seconds || done == 0 {
+    let (mut done, mut busy, mut peak_flops, mut peak_seconds) = (0usize, 0.0, 0.0, 0.0);
+    while busy < seconds || done == 0 {
+        let t = Instant::now();
         done += ev.evaluate(robot, qs, Outputs::ALL)?.len();
+        let dt = t.elapsed().as_secs_f64();
+        busy += dt;
+        if let Some((threads, f32)) = cores {
+            let slice = dt.max(0.02);
+            peak_flops += fma_peak(threads, f32, slice) * slice;
+            peak_seconds += slice;
+        }
     }
-    Ok(done as f64 / t.elapsed().as_secs_f64())
+    let peaks = cores.map(|(threads, f32)| (peak_flops / peak_seconds, cpu_peak(threads, f32).map(|p| p.0)));
+    Ok((done as f64 / busy, peaks))
+}
+
+/// A row's peaks: (measured, nominal) FLOP/s of its cores.
+type Peaks = (f64, Option<f64>);
+
+/// A row whose FLOP/s (`rate` × `flops`) is set against the peaks of its cores (`None`: a
+/// hardware GPU).
+fn row(robot: &Robot, backend: &str, adapter: String, rate: f64, flops: f64, peaks: Option<Peaks>) -> BenchRow {
+    BenchRow {
+        robot: robot.name.clone(),
+        backend: backend.into(),
+        adapter,
+        configs_per_s: rate,
+        kernel_configs_per_s: None,
+        flops_per_config: flops,
+        measured_peak: peaks.map(|p| p.0),
+        fraction_of_measured_peak: peaks.map(|p| rate * flops / p.0),
+        fraction_of_nominal_peak: peaks.and_then(|p| p.1).map(|p| rate * flops / p),
+    }
 }
 
 /// Runs the benchmark: planar3 and rediestro on one CPU thread (the kernel and the reference),
-/// all threads, and every adapter.
+/// all threads, and every adapter; each CPU row with the FMA peak measured between its batches.
 pub fn bench(count: usize, seconds: f64) -> Result<Vec<BenchRow>> {
     if count == 0 {
         return Err(crate::Error::invalid("--configs", "must be at least 1"));
@@ -102,56 +148,28 @@ pub fn bench(count: usize, seconds: f64) -> Result<Vec<BenchRow>> {
     let mut rows = Vec::new();
     let threads = rayon::current_num_threads();
     let gpus: Vec<GpuEvaluator> = GpuEvaluator::all(Precision::F32).into_iter().filter_map(|g| g.ok()).collect();
+    let cores = |t: usize| cpu_peak(t, false).map_or(format!("{t} thread(s)"), |p| p.1);
     for robot in [planar3(), rediestro()] {
         let qs = configs(&robot, count, 7);
         let flops = flops_per_config(&robot);
         let cpu_flops = kernel_work(&robot, &qs)?.flops_per_config(&robot);
         let (isa, lanes) = lane_set();
-        let reference = rate(&ReferenceEvaluator, &robot, &qs, seconds)?;
-        let peak1 = cpu_peak(1, false);
-        rows.push(BenchRow {
-            robot: robot.name.clone(),
-            backend: "cpu1-reference".into(),
-            adapter: format!(
-                "{}; f64 reference, one configuration at a time",
-                peak1.as_ref().map_or("1 thread".into(), |p| p.1.clone())
-            ),
-            configs_per_s: reference,
-            kernel_configs_per_s: None,
-            flops_per_config: flops,
-            fraction_of_cpu_peak: peak1.map(|p| reference * flops / p.0),
-        });
-        for (name, ev) in [("cpu1", CpuEvaluator::with_threads(1)?), ("cpu", CpuEvaluator::with_threads(threads)?)] {
-            let t = if name == "cpu1" { 1 } else { threads };
-            let r = rate(&ev, &robot, &qs, seconds)?;
-            let peak = cpu_peak(t, false);
-            rows.push(BenchRow {
-                robot: robot.name.clone(),
-                backend: name.into(),
-                adapter: format!(
-                    "{}; kernel {isa}, {lanes} lanes",
-                    peak.as_ref().map_or(format!("{t} thread(s)"), |p| p.1.clone())
-                ),
-                configs_per_s: r,
-                kernel_configs_per_s: None,
-                flops_per_config: cpu_flops,
-                fraction_of_cpu_peak: peak.map(|p| r * cpu_flops / p.0),
-            });
+        let (reference, peak) = rate(&ReferenceEvaluator, &robot, &qs, seconds, Some((1, false)))?;
+        let adapter = format!("{}; f64 reference, one configuration at a time", cores(1));
+        rows.push(row(&robot, "cpu1-reference", adapter, reference, flops, peak));
+        for (name, t) in [("cpu1", 1), ("cpu", threads)] {
+            let ev = CpuEvaluator::with_threads(t)?;
+            let (r, peak) = rate(&ev, &robot, &qs, seconds, Some((t, false)))?;
+            let adapter = format!("{}; kernel {isa}, {lanes} lanes", cores(t));
+            rows.push(row(&robot, name, adapter, r, cpu_flops, peak));
         }
         for g in &gpus {
-            let r = rate(g, &robot, &qs, seconds)?;
+            let (r, peak) = rate(g, &robot, &qs, seconds, g.is_fallback().then_some((threads, true)))?;
             let reps = ((seconds * r / count as f64).ceil() as usize).max(2);
             let k = count.min(g.chunk_size(robot.dof())) as f64 / g.kernel_seconds(&robot, &qs, Outputs::ALL, reps)?;
-            let peak = if g.is_fallback() { cpu_peak(threads, true) } else { None };
-            rows.push(BenchRow {
-                robot: robot.name.clone(),
-                backend: "gpu".into(),
-                adapter: g.adapter().to_string(),
-                configs_per_s: r,
-                kernel_configs_per_s: Some(k),
-                flops_per_config: flops,
-                fraction_of_cpu_peak: peak.map(|p| r * flops / p.0),
-            });
+            let mut gpu = row(&robot, "gpu", g.adapter().to_string(), r, flops, peak);
+            gpu.kernel_configs_per_s = Some(k);
+            rows.push(gpu);
         }
     }
     Ok(rows)
@@ -160,18 +178,21 @@ pub fn bench(count: usize, seconds: f64) -> Result<Vec<BenchRow>> {
 /// The benchmark as a Markdown table, with the ratios the issue asks for.
 pub fn bench_table(rows: &[BenchRow]) -> String {
     let mut s = String::from(
-        "| robot | backend | adapter | configurations/s | kernel only /s | FLOP/config | fraction of CPU peak |\n|---|---|---|---|---|---|---|\n",
+        "| robot | backend | adapter | configurations/s | kernel only /s | FLOP/config | FMA peak measured (GFLOP/s) | fraction of measured peak | fraction of nominal peak |\n|---|---|---|---|---|---|---|---|---|\n",
     );
+    let percent = |f: Option<f64>| f.map_or("–".into(), |f| format!("{:.2} %", 100.0 * f));
     for r in rows {
         s += &format!(
-            "| {} | {} | {} | {:.3e} | {} | {:.0} | {} |\n",
+            "| {} | {} | {} | {:.3e} | {} | {:.0} | {} | {} | {} |\n",
             r.robot,
             r.backend,
             r.adapter,
             r.configs_per_s,
             r.kernel_configs_per_s.map_or("–".into(), |k| format!("{k:.3e}")),
             r.flops_per_config,
-            r.fraction_of_cpu_peak.map_or("–".into(), |f| format!("{:.2} %", 100.0 * f)),
+            r.measured_peak.map_or("–".into(), |p| format!("{:.1}", p / 1e9)),
+            percent(r.fraction_of_measured_peak),
+            percent(r.fraction_of_nominal_peak),
         );
     }
     s += "\nRatios (same run):\n\n";
@@ -182,7 +203,12 @@ pub fn bench_table(rows: &[BenchRow]) -> String {
                 &format!("- {robot}: the SIMD kernel / the f64 reference, one thread each = {:.2}×\n", one / reference);
         }
         if let (Some(one), Some(all)) = (get("cpu1"), get("cpu")) {
-            s += &format!("- {robot}: all CPU threads / one thread = {:.2}×\n", all / one);
+            let peak = |b: &str| rows.iter().find(|r| r.robot == robot && r.backend == b).and_then(|r| r.measured_peak);
+            let chains = match (peak("cpu1"), peak("cpu")) {
+                (Some(p1), Some(p)) => format!(" (the FMA chains alone: {:.2}×)", p / p1),
+                _ => String::new(),
+            };
+            s += &format!("- {robot}: all CPU threads / one thread = {:.2}×{chains}\n", all / one);
             for g in rows.iter().filter(|r| r.robot == robot && r.backend == "gpu") {
                 s += &format!(
                     "- {robot}: {} / all CPU threads = {:.2}× (kernel alone {:.2}×)\n",

@@ -33,9 +33,12 @@ impl Section for Throughput {
           of the algorithm each row ran: for the SIMD kernel (`cpu1`, `cpu`) from the Jacobi sweeps and rotations \
           it counted on this batch (`batch::Work`; the vector sine and cosine not counted); for the reference \
           and the GPU kernel, whose algorithm is the cyclic Jacobi with the two-sided update, with 5 sweeps \
-          assumed for the singular values and 5 for the eigenvalues of M. The CPU peak assumes two FMA units \
-          per core at the vector width of the CPU's widest ISA. lavapipe runs on the same cores as the CPU \
-          path; on the fallback adapter the fraction of peak is taken against the f32 peak of those cores.\n";
+          assumed for the singular values and 5 for the eigenvalues of M. The measured peak is the FLOP/s of \
+          independent FMA chains on the widest vectors (`batch::fma_peak`), run on as many threads just \
+          before the row. The nominal peak assumes two FMA units per core at the vector width of the CPU's \
+          widest ISA, at the clock /proc/cpuinfo states; a core whose 512-bit FMAs run on 256-bit pipes \
+          (AMD Zen 4) reaches half of it at that clock. lavapipe runs on the same cores as the CPU path; on \
+          the fallback adapter both peaks are the f32 peaks of those cores.\n";
         s += &python_bench(&self.python);
         s
     }

@@ -1,0 +1,55 @@
+//! The CPU batch kernel alone on one thread, for profilers and A/B runs:
+//! `cargo run --release --example batch_kernel -- planar3|rediestro SECONDS` prints the FMA peak
+//! measured after the run and the kernel's share of it, then nanoseconds per configuration and
+//! the kernel's counted work. `OUTPUTS=none|kin|dyn` leaves out parts of the measure set (the
+//! FLOP count stays the full set's).
+
+use dexplore::batch::{CpuEvaluator, Evaluator, Outputs, fma_peak, kernel_work};
+use dexplore::robot::{planar3, rediestro};
+use dexplore::util::SplitMix64;
+use std::time::Instant;
+
+#[global_allocator]
+static ALLOCATOR: dexplore::allocator::Allocator = dexplore::allocator::Allocator;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let robot = if args.get(1).map(String::as_str) == Some("rediestro") { rediestro() } else { planar3() };
+    let seconds: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(3.0);
+    let outputs = match std::env::var("OUTPUTS").as_deref() {
+        Ok("none") => Outputs { kinematic: false, dynamic: false },
+        Ok("kin") => Outputs::KINEMATIC,
+        Ok("dyn") => Outputs { kinematic: false, dynamic: true },
+        _ => Outputs::ALL,
+    };
+    let mut rng = SplitMix64::new(7);
+    let ranges = robot.joint_ranges();
+    let qs: Vec<f64> =
+        (0..1 << 15).flat_map(|_| ranges.iter().map(|[lo, hi]| rng.range(*lo, *hi)).collect::<Vec<_>>()).collect();
+    let work = kernel_work(&robot, &qs).expect("a valid batch");
+    let one = CpuEvaluator::with_threads(1).expect("a thread pool");
+    one.evaluate(&robot, &qs, outputs).expect("a valid batch");
+    let t = Instant::now();
+    let mut done = 0usize;
+    while t.elapsed().as_secs_f64() < seconds {
+        done += one.evaluate(&robot, &qs, outputs).expect("a valid batch").len();
+    }
+    let ns = t.elapsed().as_secs_f64() * 1e9 / done as f64;
+    let peak = fma_peak(1, false, 0.5);
+    let flops = work.flops_per_config(&robot);
+    println!(
+        "FMA peak: 1 thread {:.2} GFLOP/s; kernel {:.2} GFLOP/s = {:.1} %",
+        peak / 1e9,
+        flops / ns,
+        100.0 * flops / ns / (peak / 1e9)
+    );
+    let per = |x: u64| x as f64 / work.lanes as f64;
+    println!(
+        "{} {ns:.1} ns/config, {flops:.0} FLOP/config, svd sweeps {:.2} rotations {:.2}, eig sweeps {:.2} rotations {:.2}",
+        robot.name,
+        per(work.svd_sweeps),
+        per(work.svd_rotations),
+        per(work.eig_sweeps),
+        per(work.eig_rotations)
+    );
+}
