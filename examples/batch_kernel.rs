@@ -28,7 +28,10 @@ fn main() {
         (0..1 << 15).flat_map(|_| ranges.iter().map(|[lo, hi]| rng.range(*lo, *hi)).collect::<Vec<_>>()).collect();
     let work = kernel_work(&robot, &qs).expect("a valid batch");
     let one = CpuEvaluator::with_threads(1).expect("a thread pool");
-    one.evaluate(&robot, &qs, outputs).expect("a valid batch");
+    let first = one.evaluate(&robot, &qs, outputs).expect("a valid batch");
+    // FNV-1a over every output bit, to compare two builds' results.
+    let bits = first.iter().flat_map(|e| e.position.iter().chain(&e.m).chain([&e.dci, &e.cond_m]).map(|x| x.to_bits()));
+    let hash = bits.fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ b).wrapping_mul(0x100_0000_01b3));
     let t = Instant::now();
     let mut done = 0usize;
     while t.elapsed().as_secs_f64() < seconds {
@@ -45,7 +48,7 @@ fn main() {
     );
     let per = |x: u64| x as f64 / work.lanes as f64;
     println!(
-        "{} {ns:.1} ns/config, {flops:.0} FLOP/config, svd sweeps {:.2} rotations {:.2}, eig sweeps {:.2} rotations {:.2}",
+        "{} {ns:.1} ns/config, {flops:.0} FLOP/config, svd sweeps {:.2} rotations {:.2}, eig sweeps {:.2} rotations {:.2}, output bits {hash:016x}",
         robot.name,
         per(work.svd_sweeps),
         per(work.svd_rotations),
