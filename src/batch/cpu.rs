@@ -1,7 +1,7 @@
 //! The CPU backend: the SIMD batch kernel ([`super::kernel`], f64, several configurations per
 //! instruction) in parallel on rayon.
 
-use super::kernel::{Plan, Work, evaluate_into, lane_set};
+use super::kernel::{Plan, Work, evaluate_into, evaluate_vec, lane_set};
 use super::{Eval, Evaluator, Outputs};
 use crate::error::Result;
 use crate::robot::Robot;
@@ -56,14 +56,16 @@ impl Evaluator for CpuEvaluator {
         check_batch(robot, qs)?;
         let plan = Plan::new(robot);
         // Chunks of 1024 configurations: whole lane groups, enough work per rayon task. The
-        // output (80 bytes a configuration, fresh pages) is filled in parallel too, so that its
-        // first touch is not a serial part of the batch.
+        // kernel writes each record once, straight into the output's fresh pages, in parallel
+        // (no pass fills them first, and their first touch is not a serial part of the batch).
+        let count = qs.len() / n;
         let run = || {
-            let mut out = Vec::with_capacity(qs.len() / n);
-            out.par_extend(rayon::iter::repeat_n(Eval::empty(), qs.len() / n));
-            qs.par_chunks(n * CHUNK).zip(out.par_chunks_mut(CHUNK)).for_each(|(q, o)| {
+            let mut out = Vec::with_capacity(count);
+            out.spare_capacity_mut()[..count].par_chunks_mut(CHUNK).zip(qs.par_chunks(n * CHUNK)).for_each(|(o, q)| {
                 evaluate_into::<false>(&plan, q, outputs, o);
             });
+            // SAFETY: every chunk's records were written by evaluate_into.
+            unsafe { out.set_len(count) };
             out
         };
         Ok(match &self.pool {
@@ -104,8 +106,7 @@ pub(crate) fn check_batch(robot: &Robot, qs: &[f64]) -> Result<()> {
 /// operation count ([`Work::flops_per_config`]).
 pub fn kernel_work(robot: &Robot, qs: &[f64]) -> Result<Work> {
     check_batch(robot, qs)?;
-    let mut out = vec![Eval::empty(); qs.len() / robot.dof()];
-    Ok(evaluate_into::<true>(&Plan::new(robot), qs, Outputs::ALL, &mut out))
+    Ok(evaluate_vec::<true>(&Plan::new(robot), qs, Outputs::ALL).1)
 }
 
 /// The measures of one configuration by the core's f64 reference code — the kinematics, the

@@ -20,6 +20,7 @@
 //! at and next to singularities inside lane groups).
 
 use super::lanes::{Lanes, V3, add, by3, cross, dot, scale, sub};
+use std::mem::MaybeUninit;
 use super::{Eval, Outputs};
 use crate::robot::{JointKind, MAX_DOF, Robot, Task};
 
@@ -209,8 +210,9 @@ impl<const W: usize> Count<W> {
 }
 
 /// Evaluates `qs` (whole configurations of `plan.n` joints, row by row) into `out`, one record
-/// per configuration, on the widest lanes this CPU has.
-pub(crate) fn evaluate_into<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
+/// per configuration, on the widest lanes this CPU has. Every record of `out` is written once
+/// (`out` may be uninitialized memory: no pass fills it first).
+pub(crate) fn evaluate_into<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
     #[cfg(target_arch = "x86_64")]
     {
         if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("fma") {
@@ -241,13 +243,13 @@ pub fn lane_set() -> (&'static str, usize) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
-fn evaluate_avx512<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
+fn evaluate_avx512<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
     evaluate_lanes::<8, ON>(plan, qs, outputs, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn evaluate_avx2<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
+fn evaluate_avx2<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
     evaluate_lanes::<4, ON>(plan, qs, outputs, out)
 }
 
@@ -256,7 +258,12 @@ const MAX_LANES: usize = 16;
 
 /// [`evaluate_into`] on `W` lanes, whatever the CPU (the tests run every width through it).
 #[inline(always)]
-fn evaluate_lanes<const W: usize, const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [Eval]) -> Work {
+fn evaluate_lanes<const W: usize, const ON: bool>(
+    plan: &Plan,
+    qs: &[f64],
+    outputs: Outputs,
+    out: &mut [MaybeUninit<Eval>],
+) -> Work {
     let n = plan.n;
     debug_assert_eq!(qs.len(), n * out.len());
     let mut groups = qs.chunks_exact(n * W);
@@ -275,11 +282,21 @@ fn evaluate_lanes<const W: usize, const ON: bool>(plan: &Plan, qs: &[f64], outpu
             let src = l.min(rest_out.len() - 1);
             row.copy_from_slice(&rest[src * n..(src + 1) * n]);
         }
-        let mut o = [Eval::empty(); MAX_LANES];
+        let mut o = [MaybeUninit::uninit(); MAX_LANES];
         group::<W, ON>(plan, q, outputs, &mut o[..W], &mut scratch);
         rest_out.copy_from_slice(&o[..rest_out.len()]);
     }
     scratch.work.total(W as u64 * (out.len().div_ceil(W)) as u64)
+}
+
+/// The records of `qs` by [`evaluate_into`] on one thread, with its counts.
+pub(crate) fn evaluate_vec<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs) -> (Vec<Eval>, Work) {
+    let count = qs.len() / plan.n.max(1);
+    let mut out = Vec::with_capacity(count);
+    let work = evaluate_into::<ON>(plan, qs, outputs, &mut out.spare_capacity_mut()[..count]);
+    // SAFETY: evaluate_into wrote every one of the `count` records.
+    unsafe { out.set_len(count) };
+    (out, work)
 }
 
 /// The kernel's working arrays, made once per batch and reused by every lane group (each group
@@ -320,13 +337,14 @@ impl<const W: usize, const ON: bool> Scratch<W, ON> {
     }
 }
 
-/// The measures of `W` configurations (`q`: W rows of n joints) into `out` (W records).
+/// The measures of `W` configurations (`q`: W rows of n joints) into `out` (W records, each
+/// written once).
 #[inline(always)]
 fn group<const W: usize, const ON: bool>(
     plan: &Plan,
     q: &[f64],
     outputs: Outputs,
-    out: &mut [Eval],
+    out: &mut [MaybeUninit<Eval>],
     s: &mut Scratch<W, ON>,
 ) {
     let n = plan.n;
@@ -337,26 +355,28 @@ fn group<const W: usize, const ON: bool>(
     }
     s.frames.forward(plan, &s.q);
     let chain = &s.frames;
-    let tool = chain.tool_pos;
-    for (l, e) in out.iter_mut().enumerate() {
-        *e = Eval::empty();
-        e.position = [tool[0].0[l], tool[1].0[l], tool[2].0[l]];
-    }
-    if outputs.kinematic {
-        let m = kinematic_measures(plan, chain, &mut s.columns, &mut s.rows, &mut s.rot, &mut s.work);
-        for (l, e) in out.iter_mut().enumerate() {
-            e.m = [m[0].0[l], m[1].0[l], m[2].0[l], m[3].0[l]];
-        }
-    }
-    if outputs.dynamic {
+    let nan = Lanes::splat(f64::NAN);
+    let m = if outputs.kinematic {
+        kinematic_measures(plan, chain, &mut s.columns, &mut s.rows, &mut s.rot, &mut s.work)
+    } else {
+        [nan; 4]
+    };
+    let (dci, cond) = if outputs.dynamic {
         mass_matrix(plan, chain, &mut s.twist, &mut s.mass);
         let dci = dci(&s.mass, n);
         let (lo, hi) = eigenvalue_range(&mut s.mass, n, &plan.eig_rounds, &mut s.rot, &mut s.work);
-        let cond = lo.gt(Lanes::zero()).select(hi / lo, Lanes::splat(f64::INFINITY));
-        for (l, e) in out.iter_mut().enumerate() {
-            e.dci = dci.0[l];
-            e.cond_m = cond.0[l];
-        }
+        (dci, lo.gt(Lanes::zero()).select(hi / lo, Lanes::splat(f64::INFINITY)))
+    } else {
+        (nan, nan)
+    };
+    let tool = chain.tool_pos;
+    for (l, e) in out.iter_mut().enumerate() {
+        e.write(Eval {
+            position: [tool[0].0[l], tool[1].0[l], tool[2].0[l]],
+            m: [m[0].0[l], m[1].0[l], m[2].0[l], m[3].0[l]],
+            dci: dci.0[l],
+            cond_m: cond.0[l],
+        });
     }
 }
 
@@ -778,8 +798,11 @@ mod tests {
     use crate::util::SplitMix64;
 
     fn run<const W: usize>(robot: &Robot, qs: &[f64]) -> (Vec<Eval>, Work) {
-        let mut out = vec![Eval::empty(); qs.len() / robot.dof()];
-        let work = evaluate_lanes::<W, true>(&Plan::new(robot), qs, Outputs::ALL, &mut out);
+        let count = qs.len() / robot.dof();
+        let mut out = Vec::with_capacity(count);
+        let work = evaluate_lanes::<W, true>(&Plan::new(robot), qs, Outputs::ALL, &mut out.spare_capacity_mut()[..count]);
+        // SAFETY: evaluate_lanes wrote every record.
+        unsafe { out.set_len(count) };
         (out, work)
     }
 
