@@ -266,27 +266,28 @@ fn evaluate_lanes<const W: usize, const ON: bool>(
 ) -> Work {
     let n = plan.n;
     debug_assert_eq!(qs.len(), n * out.len());
-    let mut groups = qs.chunks_exact(n * W);
-    let mut outs = out.chunks_exact_mut(W);
+    let lanes = W * SIDE;
+    let mut groups = qs.chunks_exact(n * lanes);
+    let mut outs = out.chunks_exact_mut(lanes);
     let mut scratch = Scratch::<W, ON>::new();
     for (q, o) in (&mut groups).zip(&mut outs) {
-        group::<W, ON>(plan, q, outputs, o, &mut scratch);
+        groups_side_by_side::<W, ON>(plan, q, outputs, o, &mut scratch);
     }
     let (rest, rest_out) = (groups.remainder(), outs.into_remainder());
     if !rest.is_empty() {
-        // Pad the last group with copies of its last configuration.
-        assert!(W <= MAX_LANES, "at most {MAX_LANES} lanes");
+        // Pad the last groups with copies of their last configuration.
+        assert!(lanes <= MAX_LANES, "at most {MAX_LANES} lanes");
         let mut q = [0.0; MAX_DOF * MAX_LANES];
-        let q = &mut q[..n * W];
+        let q = &mut q[..n * lanes];
         for (l, row) in q.chunks_exact_mut(n).enumerate() {
             let src = l.min(rest_out.len() - 1);
             row.copy_from_slice(&rest[src * n..(src + 1) * n]);
         }
         let mut o = [MaybeUninit::uninit(); MAX_LANES];
-        group::<W, ON>(plan, q, outputs, &mut o[..W], &mut scratch);
+        groups_side_by_side::<W, ON>(plan, q, outputs, &mut o[..lanes], &mut scratch);
         rest_out.copy_from_slice(&o[..rest_out.len()]);
     }
-    scratch.work.total(W as u64 * (out.len().div_ceil(W)) as u64)
+    scratch.work.total((W * SIDE) as u64 * (out.len().div_ceil(W * SIDE)) as u64)
 }
 
 /// The records of `qs` by [`evaluate_into`] on one thread, with its counts.
@@ -314,9 +315,11 @@ struct Scratch<const W: usize, const ON: bool> {
     rows: [[Lanes<W>; MAX_DOF]; 6],
     /// Each joint's unit twist (ω, v).
     twist: [[V3<W>; 2]; MAX_DOF],
-    mass: [[Lanes<W>; MAX_DOF]; MAX_DOF],
-    /// The rotations of one Jacobi round (each round writes those it reads).
-    rot: [Rotation<W>; MAX_PAIRS],
+    /// The mass matrices of the groups side by side.
+    mass: [Sym<W>; SIDE],
+    /// The rotations of one Jacobi round, for each group side by side (each round writes those
+    /// it reads; the singular values use the first).
+    rot: [[Rotation<W>; MAX_PAIRS]; SIDE],
     work: Tally<W, ON>,
 }
 
@@ -330,17 +333,26 @@ impl<const W: usize, const ON: bool> Scratch<W, ON> {
             columns: [[z; 6]; MAX_DOF],
             rows: [[z; MAX_DOF]; 6],
             twist: [[[z; 3]; 2]; MAX_DOF],
-            mass: [[z; MAX_DOF]; MAX_DOF],
-            rot: [Rotation::idle(); MAX_PAIRS],
+            mass: [[[z; MAX_DOF]; MAX_DOF]; SIDE],
+            rot: [[Rotation::idle(); MAX_PAIRS]; SIDE],
             work: Tally::default(),
         }
     }
 }
 
-/// The measures of `W` configurations (`q`: W rows of n joints) into `out` (W records, each
-/// written once).
+/// Lane groups evaluated side by side: the eigenvalues of their mass matrices run in one loop
+/// ([`eigenvalue_ranges`]), so that one group's rotations fill the other's wait for its square
+/// roots and division (on planar3, whose 3 × 3 M has one pair a round, the rotations are a
+/// chain). The kinematics, the singular values and the CRBA run group by group.
+const SIDE: usize = 2;
+
+/// A symmetric matrix of lanes; the kernel writes and reads its upper triangle (i ≤ j) only.
+type Sym<const W: usize> = [[Lanes<W>; MAX_DOF]; MAX_DOF];
+
+/// The measures of [`SIDE`] groups of `W` configurations (`q`: SIDE·W rows of n joints) into
+/// `out` (SIDE·W records, each written once).
 #[inline(always)]
-fn group<const W: usize, const ON: bool>(
+fn groups_side_by_side<const W: usize, const ON: bool>(
     plan: &Plan,
     q: &[f64],
     outputs: Outputs,
@@ -348,35 +360,42 @@ fn group<const W: usize, const ON: bool>(
     s: &mut Scratch<W, ON>,
 ) {
     let n = plan.n;
-    for (j, v) in s.q[..n].iter_mut().enumerate() {
-        for l in 0..W {
-            v.0[l] = q[l * n + j];
+    let nan = Lanes::splat(f64::NAN);
+    let (mut tool, mut m, mut dcis) = ([[nan; 3]; SIDE], [[nan; 4]; SIDE], [nan; SIDE]);
+    for g in 0..SIDE {
+        let q = &q[g * W * n..(g + 1) * W * n];
+        for (j, v) in s.q[..n].iter_mut().enumerate() {
+            for l in 0..W {
+                v.0[l] = q[l * n + j];
+            }
+        }
+        s.frames.forward(plan, &s.q);
+        tool[g] = s.frames.tool_pos;
+        if outputs.kinematic {
+            m[g] = kinematic_measures(plan, &s.frames, &mut s.columns, &mut s.rows, &mut s.rot[0], &mut s.work);
+        }
+        if outputs.dynamic {
+            mass_matrix(plan, &s.frames, &mut s.twist, &mut s.mass[g]);
+            dcis[g] = dci(&s.mass[g], n);
         }
     }
-    s.frames.forward(plan, &s.q);
-    let chain = &s.frames;
-    let nan = Lanes::splat(f64::NAN);
-    let m = if outputs.kinematic {
-        kinematic_measures(plan, chain, &mut s.columns, &mut s.rows, &mut s.rot, &mut s.work)
-    } else {
-        [nan; 4]
-    };
-    let (dci, cond) = if outputs.dynamic {
-        mass_matrix(plan, chain, &mut s.twist, &mut s.mass);
-        let dci = dci(&s.mass, n);
-        let (lo, hi) = eigenvalue_range(&mut s.mass, n, &plan.eig_rounds, &mut s.rot, &mut s.work);
-        (dci, lo.gt(Lanes::zero()).select(hi / lo, Lanes::splat(f64::INFINITY)))
-    } else {
-        (nan, nan)
-    };
-    let tool = chain.tool_pos;
-    for (l, e) in out.iter_mut().enumerate() {
-        e.write(Eval {
-            position: [tool[0].0[l], tool[1].0[l], tool[2].0[l]],
-            m: [m[0].0[l], m[1].0[l], m[2].0[l], m[3].0[l]],
-            dci: dci.0[l],
-            cond_m: cond.0[l],
-        });
+    let mut cond = [nan; SIDE];
+    if outputs.dynamic {
+        let ranges = eigenvalue_ranges(&mut s.mass, n, &plan.eig_rounds, &mut s.rot, &mut s.work);
+        for (c, (lo, hi)) in cond.iter_mut().zip(ranges) {
+            *c = lo.gt(Lanes::zero()).select(hi / lo, Lanes::splat(f64::INFINITY));
+        }
+    }
+    for (g, out) in out.chunks_exact_mut(W).enumerate() {
+        let (tool, m) = (&tool[g], &m[g]);
+        for (l, e) in out.iter_mut().enumerate() {
+            e.write(Eval {
+                position: [tool[0].0[l], tool[1].0[l], tool[2].0[l]],
+                m: [m[0].0[l], m[1].0[l], m[2].0[l], m[3].0[l]],
+                dci: dcis[g].0[l],
+                cond_m: cond[g].0[l],
+            });
+        }
     }
 }
 
@@ -659,7 +678,7 @@ fn mass_matrix<const W: usize>(
     plan: &Plan,
     fr: &Frames<W>,
     twist: &mut [[V3<W>; 2]; MAX_DOF],
-    m: &mut [[Lanes<W>; MAX_DOF]; MAX_DOF],
+    m: &mut Sym<W>,
 ) {
     let n = plan.n;
     let zero = Lanes::<W>::zero();
@@ -709,7 +728,7 @@ fn world<const W: usize>(ri: &Rot<W>, r: &Rot<W>, a: usize, b: usize) -> Lanes<W
 
 /// The DCI with Q = I (4.9–4.12): ½ Σ_{i≤j} Eᵢⱼ², E = M − (tr M / n) I.
 #[inline(always)]
-fn dci<const W: usize>(m: &[[Lanes<W>; MAX_DOF]; MAX_DOF], n: usize) -> Lanes<W> {
+fn dci<const W: usize>(m: &Sym<W>, n: usize) -> Lanes<W> {
     let mut tr = Lanes::zero();
     for i in 0..n {
         tr = tr + m[i][i];
@@ -726,69 +745,86 @@ fn dci<const W: usize>(m: &[[Lanes<W>; MAX_DOF]; MAX_DOF], n: usize) -> Lanes<W>
     s * 0.5
 }
 
-/// The smallest and largest eigenvalue of the symmetric `m` (its upper triangle, i ≤ j) by
-/// cyclic Jacobi rotations, the algorithm of [`crate::linalg::symmetric_eigenvalues`] in
-/// round-robin order; the upper triangle is overwritten.
+/// The smallest and largest eigenvalue of each symmetric matrix of `ms` (its upper triangle,
+/// i ≤ j) by cyclic Jacobi rotations, the algorithm of [`crate::linalg::symmetric_eigenvalues`]
+/// in round-robin order, the matrices side by side: each round's rotations of all of them, then
+/// their updates. A matrix whose lanes have all converged takes identity rotations (nothing is
+/// applied) while the others go on. The upper triangles are overwritten.
 #[inline(always)]
-fn eigenvalue_range<const W: usize, const ON: bool>(
-    m: &mut [[Lanes<W>; MAX_DOF]; MAX_DOF],
+fn eigenvalue_ranges<const W: usize, const ON: bool>(
+    ms: &mut [Sym<W>; SIDE],
     n: usize,
     rounds: &Rounds,
-    rot: &mut [Rotation<W>; MAX_PAIRS],
+    rot: &mut [[Rotation<W>; MAX_PAIRS]; SIDE],
     work: &mut Tally<W, ON>,
-) -> (Lanes<W>, Lanes<W>) {
+) -> [(Lanes<W>, Lanes<W>); SIDE] {
     let zero = Lanes::<W>::zero();
     for _sweep in 0..60 {
-        let (mut off, mut diag) = (zero, zero);
-        for i in 0..n {
-            diag = m[i][i].mul_add(m[i][i], diag);
-            for j in i + 1..n {
-                off = m[i][j].mul_add(m[i][j], off);
+        let mut done = [super::lanes::Mask::all(true); SIDE];
+        for (m, done) in ms.iter().zip(&mut done) {
+            let (mut off, mut diag) = (zero, zero);
+            for i in 0..n {
+                diag = m[i][i].mul_add(m[i][i], diag);
+                for j in i + 1..n {
+                    off = m[i][j].mul_add(m[i][j], off);
+                }
             }
+            *done = (off * 2.0).le(diag * 1e-30).or(off.eq(zero));
+            Tally::<W, ON>::add(&mut work.eig_sweeps, done.not());
         }
-        let done = (off * 2.0).le(diag * 1e-30).or(off.eq(zero));
-        if !done.not().any() {
+        if !done.iter().any(|d| d.not().any()) {
             break;
         }
-        Tally::<W, ON>::add(&mut work.eig_sweeps, done.not());
         for round in rounds.iter() {
-            for (r, &(p, q)) in rot.iter_mut().zip(round) {
-                let (app, aqq, apq) = (m[p][p], m[q][q], m[p][q]);
-                // |a_pq| ≤ 1e-16 √|a_pp a_qq|, squared.
-                let skip = done.or((apq * apq).le((app * aqq).abs() * 1e-32));
-                Tally::<W, ON>::add(&mut work.eig_rotations, skip.not());
-                *r = Rotation::new(aqq - app, apq, skip);
+            for ((m, rot), done) in ms.iter().zip(rot.iter_mut()).zip(&done) {
+                for (r, &(p, q)) in rot.iter_mut().zip(round) {
+                    let (app, aqq, apq) = (m[p][p], m[q][q], m[p][q]);
+                    // |a_pq| ≤ 1e-16 √|a_pp a_qq|, squared.
+                    let skip = done.or((apq * apq).le((app * aqq).abs() * 1e-32));
+                    Tally::<W, ON>::add(&mut work.eig_rotations, skip.not());
+                    *r = Rotation::new(aqq - app, apq, skip);
+                }
             }
-            for (r, &(p, q)) in rot.iter().zip(round) {
-                if !r.live {
-                    continue;
+            for (m, rot) in ms.iter_mut().zip(rot.iter()) {
+                for (r, &(p, q)) in rot.iter().zip(round) {
+                    if r.live {
+                        rotate_sym(m, n, p, q, r);
+                    }
                 }
-                let (app, aqq, apq) = (m[p][p], m[q][q], m[p][q]);
-                let (c, s) = (r.c, r.s);
-                let turn = |x: Lanes<W>, y: Lanes<W>| (c.mul_add(x, -(s * y)), s.mul_add(x, c * y));
-                // (m_kp, m_kq) for k ∉ {p, q}, where the upper triangle holds them.
-                for k in 0..p {
-                    (m[k][p], m[k][q]) = turn(m[k][p], m[k][q]);
-                }
-                for k in p + 1..q {
-                    (m[p][k], m[k][q]) = turn(m[p][k], m[k][q]);
-                }
-                for k in q + 1..n {
-                    (m[p][k], m[q][k]) = turn(m[p][k], m[q][k]);
-                }
-                m[p][p] = (-r.t).mul_add(apq, app);
-                m[q][q] = r.t.mul_add(apq, aqq);
-                // Zero where rotated, unchanged where the lane skipped (t = 0 there).
-                m[p][q] = r.t.eq(Lanes::zero()).select(apq, Lanes::zero());
             }
         }
     }
-    let (mut lo, mut hi) = (m[0][0], m[0][0]);
-    for i in 1..n {
-        lo = lo.min(m[i][i]);
-        hi = hi.max(m[i][i]);
+    ms.each_ref().map(|m| {
+        let (mut lo, mut hi) = (m[0][0], m[0][0]);
+        for i in 1..n {
+            lo = lo.min(m[i][i]);
+            hi = hi.max(m[i][i]);
+        }
+        (lo, hi)
+    })
+}
+
+/// One Jacobi rotation of the upper triangle of `m` in the plane (p, q), p < q: the diagonal
+/// a_pp − t·a_pq, a_qq + t·a_pq, a_pq zero (unchanged in the lanes that skip, t = 0 there), and
+/// the n − 2 other entries of rows p and q turned.
+#[inline(always)]
+fn rotate_sym<const W: usize>(m: &mut Sym<W>, n: usize, p: usize, q: usize, r: &Rotation<W>) {
+    let (app, aqq, apq) = (m[p][p], m[q][q], m[p][q]);
+    let (c, s) = (r.c, r.s);
+    let turn = |x: Lanes<W>, y: Lanes<W>| (c.mul_add(x, -(s * y)), s.mul_add(x, c * y));
+    // (m_kp, m_kq) for k ∉ {p, q}, where the upper triangle holds them.
+    for k in 0..p {
+        (m[k][p], m[k][q]) = turn(m[k][p], m[k][q]);
     }
-    (lo, hi)
+    for k in p + 1..q {
+        (m[p][k], m[k][q]) = turn(m[p][k], m[k][q]);
+    }
+    for k in q + 1..n {
+        (m[p][k], m[q][k]) = turn(m[p][k], m[q][k]);
+    }
+    m[p][p] = (-r.t).mul_add(apq, app);
+    m[q][q] = r.t.mul_add(apq, aqq);
+    m[p][q] = r.t.eq(Lanes::zero()).select(apq, Lanes::zero());
 }
 
 #[cfg(test)]
