@@ -18,7 +18,7 @@ const CHAINS: usize = 12;
 /// FMAs per chain per call of the timed loop.
 const STEPS: u64 = 1 << 14;
 
-/// FLOP/s (an FMA counted as 2) that `threads` threads reach together, each running [`CHAINS`]
+/// FLOP/s (an FMA counted as 2) that `threads` threads reach together, each running 12
 /// independent FMA chains for `seconds`, in f32 (`f32`) or f64.
 pub fn fma_peak(threads: usize, f32: bool, seconds: f64) -> f64 {
     let threads = threads.max(1);

@@ -39,6 +39,17 @@ impl Section for Throughput {
           widest ISA, at the clock /proc/cpuinfo states; a core whose 512-bit FMAs run on 256-bit pipes \
           (AMD Zen 4) reaches half of it at that clock. lavapipe runs on the same cores as the CPU path; on \
           the fallback adapter both peaks are the f32 peaks of those cores.\n";
+        let one: Vec<&BenchRow> = rows.iter().filter(|r| r.backend == "cpu1").collect();
+        let ratios: Vec<String> = one
+            .iter()
+            .filter_map(|r| {
+                let (measured, f) = (r.measured_peak?, r.fraction_of_nominal_peak? / r.fraction_of_measured_peak?);
+                Some(format!("{:.1} GFLOP/s beside {}'s row, {f:.2}× the nominal {:.1}", measured / 1e9, r.robot, measured / f / 1e9))
+            })
+            .collect();
+        if !ratios.is_empty() {
+            s += &format!("\nIn this run the FMA chains on one thread reached {}.\n", ratios.join("; "));
+        }
         s += &python_bench(&self.python);
         s
     }
