@@ -488,6 +488,13 @@ fn kinematic_measures<const W: usize, const ON: bool>(
         4 => prod.sqrt(),
         _ => zero,
     };
+    let flat = smin.le(zero).or(sum2.le(zero));
+    let in_range = Lanes::splat(1e-250).le(prod).and(prod.le(Lanes::splat(f64::MAX)));
+    if matches!(k, 1 | 2 | 4) && !flat.or(in_range).not().any() {
+        // Every lane is flat (M3 = 0) or has its power by vector operations: the lane loop's
+        // arithmetic, a lane group at a time.
+        return [prod, m2, flat.select(zero, geo / (sum2 / k as f64)), smin];
+    }
     let mut m3 = zero;
     for l in 0..W {
         let (p, s2, lo) = (prod.0[l], sum2.0[l], smin.0[l]);
