@@ -20,9 +20,9 @@
 //! at and next to singularities inside lane groups).
 
 use super::lanes::{Lanes, V3, add, by3, cross, dot, scale, sub};
-use std::mem::MaybeUninit;
 use super::{Eval, Outputs};
 use crate::robot::{JointKind, MAX_DOF, Robot, Task};
+use std::mem::MaybeUninit;
 
 /// A rotation matrix by columns.
 type Rot<const W: usize> = [V3<W>; 3];
@@ -212,7 +212,12 @@ impl<const W: usize> Count<W> {
 /// Evaluates `qs` (whole configurations of `plan.n` joints, row by row) into `out`, one record
 /// per configuration, on the widest lanes this CPU has. Every record of `out` is written once
 /// (`out` may be uninitialized memory: no pass fills it first).
-pub(crate) fn evaluate_into<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
+pub(crate) fn evaluate_into<const ON: bool>(
+    plan: &Plan,
+    qs: &[f64],
+    outputs: Outputs,
+    out: &mut [MaybeUninit<Eval>],
+) -> Work {
     #[cfg(target_arch = "x86_64")]
     {
         if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("fma") {
@@ -681,12 +686,7 @@ fn singular_values<const W: usize, const ON: bool>(
 /// Mᵢⱼ = ωᵢ·n + vᵢ·f, with (ω, v) = (z, o × z) revolute and (0, z) prismatic. Only the upper
 /// triangle (i ≤ j) is written: the DCI and the eigenvalues read nothing else.
 #[inline(always)]
-fn mass_matrix<const W: usize>(
-    plan: &Plan,
-    fr: &Frames<W>,
-    twist: &mut [[V3<W>; 2]; MAX_DOF],
-    m: &mut Sym<W>,
-) {
+fn mass_matrix<const W: usize>(plan: &Plan, fr: &Frames<W>, twist: &mut [[V3<W>; 2]; MAX_DOF], m: &mut Sym<W>) {
     let n = plan.n;
     let zero = Lanes::<W>::zero();
     for j in 0..n {
@@ -843,7 +843,8 @@ mod tests {
     fn run<const W: usize>(robot: &Robot, qs: &[f64]) -> (Vec<Eval>, Work) {
         let count = qs.len() / robot.dof();
         let mut out = Vec::with_capacity(count);
-        let work = evaluate_lanes::<W, true>(&Plan::new(robot), qs, Outputs::ALL, &mut out.spare_capacity_mut()[..count]);
+        let work =
+            evaluate_lanes::<W, true>(&Plan::new(robot), qs, Outputs::ALL, &mut out.spare_capacity_mut()[..count]);
         // SAFETY: evaluate_lanes wrote every record.
         unsafe { out.set_len(count) };
         (out, work)

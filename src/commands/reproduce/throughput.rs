@@ -34,17 +34,23 @@ impl Section for Throughput {
           it counted on this batch (`batch::Work`; the vector sine and cosine not counted); for the reference \
           and the GPU kernel, whose algorithm is the cyclic Jacobi with the two-sided update, with 5 sweeps \
           assumed for the singular values and 5 for the eigenvalues of M. The measured peak is the FLOP/s of \
-          independent FMA chains on the widest vectors (`batch::fma_peak`), run on as many threads just \
-          before the row. The nominal peak assumes two FMA units per core at the vector width of the CPU's \
-          widest ISA, at the clock /proc/cpuinfo states; a core whose 512-bit FMAs run on 256-bit pipes \
-          (AMD Zen 4) reaches half of it at that clock. lavapipe runs on the same cores as the CPU path; on \
-          the fallback adapter both peaks are the f32 peaks of those cores.\n";
+          12 independent FMA chains on the widest vectors (`batch::fma_peak`), run on as many threads \
+          between the row's batches, each slice as long as the batch before it, so that both see the \
+          machine at the same moments. The nominal peak assumes two FMA units per core at the vector width \
+          of the CPU's widest ISA, at the clock /proc/cpuinfo states; the measured one is what the cores do \
+          (a core may run its widest FMAs on narrower pipes, or at another clock). lavapipe runs on the same \
+          cores as the CPU path; on the fallback adapter both peaks are the f32 peaks of those cores.\n";
         let one: Vec<&BenchRow> = rows.iter().filter(|r| r.backend == "cpu1").collect();
         let ratios: Vec<String> = one
             .iter()
             .filter_map(|r| {
                 let (measured, f) = (r.measured_peak?, r.fraction_of_nominal_peak? / r.fraction_of_measured_peak?);
-                Some(format!("{:.1} GFLOP/s beside {}'s row, {f:.2}× the nominal {:.1}", measured / 1e9, r.robot, measured / f / 1e9))
+                Some(format!(
+                    "{:.1} GFLOP/s beside {}'s row, {f:.2}× the nominal {:.1}",
+                    measured / 1e9,
+                    r.robot,
+                    measured / f / 1e9
+                ))
             })
             .collect();
         if !ratios.is_empty() {
