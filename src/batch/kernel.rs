@@ -15,7 +15,9 @@
 //! rotation of the other n − 2 entries of rows p and q, in the upper triangle only, instead of two
 //! full rotations of both triangles) and t, c, s from one
 //! division ([`Rotation::new`]). A lane whose rotations have converged is rotated by the identity
-//! (t = 0) while the others go on, so every lane ends where it would alone. tests/batch.rs holds
+//! (t = 0) while the others go on, so every lane ends where it would alone. Two lane groups at a
+//! time ([`SIDE`]) have their eigenvalue problems solved in one loop, one group's rotations filling
+//! the other's wait for its square roots and division. tests/batch.rs holds
 //! the kernel to the reference at 1e-12 (10⁵ configurations of three robots, 2·10⁴ of four more,
 //! at and next to singularities inside lane groups).
 
