@@ -29,9 +29,11 @@ pub struct BenchRow {
     /// ([`crate::batch::fma_peak`] on as many threads; f32 for the fallback adapter, whose kernel
     /// runs in f32); `None` for a hardware GPU, whose peak is not known here.
     pub measured_peak: Option<f64>,
+    /// The nominal peak of the same cores ([`cpu_peak`]), FLOP/s.
+    pub nominal_peak: Option<f64>,
     /// Achieved FLOP/s as a fraction of [`BenchRow::measured_peak`].
     pub fraction_of_measured_peak: Option<f64>,
-    /// Achieved FLOP/s as a fraction of the nominal peak of the same cores ([`cpu_peak`]).
+    /// Achieved FLOP/s as a fraction of [`BenchRow::nominal_peak`].
     pub fraction_of_nominal_peak: Option<f64>,
 }
 
@@ -131,6 +133,7 @@ fn row(robot: &Robot, backend: &str, adapter: String, rate: f64, flops: f64, pea
         kernel_configs_per_s: None,
         flops_per_config: flops,
         measured_peak: peaks.map(|p| p.0),
+        nominal_peak: peaks.and_then(|p| p.1),
         fraction_of_measured_peak: peaks.map(|p| rate * flops / p.0),
         fraction_of_nominal_peak: peaks.and_then(|p| p.1).map(|p| rate * flops / p),
     }

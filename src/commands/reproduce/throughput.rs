@@ -40,16 +40,17 @@ impl Section for Throughput {
           of the CPU's widest ISA, at the clock /proc/cpuinfo states; the measured one is what the cores do \
           (a core may run its widest FMAs on narrower pipes, or at another clock). lavapipe runs on the same \
           cores as the CPU path; on the fallback adapter both peaks are the f32 peaks of those cores.\n";
-        let one: Vec<&BenchRow> = rows.iter().filter(|r| r.backend == "cpu1").collect();
-        let ratios: Vec<String> = one
+        let ratios: Vec<String> = rows
             .iter()
+            .filter(|r| r.backend == "cpu1")
             .filter_map(|r| {
-                let (measured, f) = (r.measured_peak?, r.fraction_of_nominal_peak? / r.fraction_of_measured_peak?);
+                let (measured, nominal) = (r.measured_peak?, r.nominal_peak?);
                 Some(format!(
-                    "{:.1} GFLOP/s beside {}'s row, {f:.2}× the nominal {:.1}",
+                    "{:.1} GFLOP/s beside {}'s row, {:.2}× the nominal {:.1}",
                     measured / 1e9,
                     r.robot,
-                    measured / f / 1e9
+                    measured / nominal,
+                    nominal / 1e9
                 ))
             })
             .collect();
