@@ -324,9 +324,6 @@ struct Scratch<const W: usize, const ON: bool> {
     twist: [[V3<W>; 2]; MAX_DOF],
     /// The mass matrices of the groups side by side.
     mass: [Sym<W>; SIDE],
-    /// The rotations of one Jacobi round, for each group side by side (each round writes those
-    /// it reads; the singular values use the first).
-    rot: [[Rotation<W>; MAX_PAIRS]; SIDE],
     work: Tally<W, ON>,
 }
 
@@ -341,7 +338,6 @@ impl<const W: usize, const ON: bool> Scratch<W, ON> {
             rows: [[z; MAX_DOF]; 6],
             twist: [[[z; 3]; 2]; MAX_DOF],
             mass: [[[z; MAX_DOF]; MAX_DOF]; SIDE],
-            rot: [[Rotation::idle(); MAX_PAIRS]; SIDE],
             work: Tally::default(),
         }
     }
@@ -379,7 +375,7 @@ fn groups_side_by_side<const W: usize, const ON: bool>(
         s.frames.forward(plan, &s.q);
         tool[g] = s.frames.tool_pos;
         if outputs.kinematic {
-            m[g] = kinematic_measures(plan, &s.frames, &mut s.columns, &mut s.rows, &mut s.rot[0], &mut s.work);
+            m[g] = kinematic_measures(plan, &s.frames, &mut s.columns, &mut s.rows, &mut s.work);
         }
         if outputs.dynamic {
             mass_matrix(plan, &s.frames, &mut s.twist, &mut s.mass[g]);
@@ -388,7 +384,7 @@ fn groups_side_by_side<const W: usize, const ON: bool>(
     }
     let mut cond = [nan; SIDE];
     if outputs.dynamic {
-        let ranges = eigenvalue_ranges(&mut s.mass, n, &plan.eig_rounds, &mut s.rot, &mut s.work);
+        let ranges = eigenvalue_ranges(&mut s.mass, n, &plan.eig_rounds, &mut s.work);
         for (c, (lo, hi)) in cond.iter_mut().zip(ranges) {
             *c = lo.gt(Lanes::zero()).select(hi / lo, Lanes::splat(f64::INFINITY));
         }
@@ -453,7 +449,6 @@ fn kinematic_measures<const W: usize, const ON: bool>(
     f: &Frames<W>,
     col: &mut [[Lanes<W>; 6]; MAX_DOF],
     a: &mut [[Lanes<W>; MAX_DOF]; 6],
-    rot: &mut [Rotation<W>; MAX_PAIRS],
     work: &mut Tally<W, ON>,
 ) -> [Lanes<W>; 4] {
     let (n, m) = (plan.n, plan.task_rows());
@@ -477,7 +472,7 @@ fn kinematic_measures<const W: usize, const ON: bool>(
             a[i][x] = if m <= n { col[x][i] } else { col[i][x] };
         }
     }
-    let sv = singular_values(a, k, len, &plan.svd_rounds, rot, work);
+    let sv = singular_values(a, k, len, &plan.svd_rounds, work);
     let (mut smax, mut smin, mut prod, mut sum2) = (sv[0], sv[0], sv[0], sv[0] * sv[0]);
     for s in &sv[1..k] {
         smax = smax.max(*s);
@@ -568,29 +563,24 @@ impl Rounds {
     }
 }
 
-/// Most pairs in one round (⌈MAX_DOF / 2⌉).
-const MAX_PAIRS: usize = MAX_DOF / 2;
-
-/// A plane rotation of one round: tangent t, cosine c, sine s, and what it annihilates.
-/// Aligned to a cache line, as [`Scratch`] is, so that no vector store straddles two lines.
+/// A plane rotation: tangent t, cosine c, sine s, and what it annihilates. Each is applied as
+/// soon as it is made: the other pairs of its round touch other rows, so their rotations are
+/// made from values it does not change, and the CPU overlaps them with its application.
 #[derive(Clone, Copy)]
-#[repr(C, align(64))]
 struct Rotation<const W: usize> {
     t: Lanes<W>,
     c: Lanes<W>,
     s: Lanes<W>,
     g: Lanes<W>,
-    /// False where every lane skips (nothing to apply).
-    live: bool,
 }
 
 impl<const W: usize> Rotation<W> {
-    /// The rotation that annihilates g against the difference d (β − α or a_qq − a_pp), or the
-    /// identity in the lanes that `skip`.
+    /// The rotation that annihilates g against the difference d (β − α or a_qq − a_pp), the
+    /// identity in the lanes that `skip`; none where every lane skips.
     #[inline(always)]
-    fn new(d: Lanes<W>, g: Lanes<W>, skip: super::lanes::Mask<W>) -> Self {
+    fn new(d: Lanes<W>, g: Lanes<W>, skip: super::lanes::Mask<W>) -> Option<Self> {
         if !skip.not().any() {
-            return Rotation::idle();
+            return None;
         }
         // With h = sgn(d)·2γ, r = √(d² + h²), e = |d| + r and u = √(e² + h²): the tangent
         // t = h/e (the smaller root of t² + (d/γ)·t − 1 = 0, sgn 0 = +1), c = 1/√(1 + t²) = e/u,
@@ -601,19 +591,12 @@ impl<const W: usize> Rotation<W> {
         let inv = Lanes::splat(1.0) / (e * u);
         let hi = h * inv;
         let (one, zero) = (Lanes::splat(1.0), Lanes::zero());
-        Rotation {
+        Some(Rotation {
             t: skip.select(zero, hi * u),
             c: skip.select(one, e * e * inv),
             s: skip.select(zero, hi * e),
             g,
-            live: true,
-        }
-    }
-
-    #[inline(always)]
-    fn idle() -> Self {
-        let z = Lanes::zero();
-        Rotation { t: z, c: z, s: z, g: z, live: false }
+        })
     }
 }
 
@@ -626,7 +609,6 @@ fn singular_values<const W: usize, const ON: bool>(
     k: usize,
     len: usize,
     rounds: &Rounds,
-    rot: &mut [Rotation<W>; MAX_PAIRS],
     work: &mut Tally<W, ON>,
 ) -> [Lanes<W>; 6] {
     let zero = Lanes::<W>::zero();
@@ -641,7 +623,7 @@ fn singular_values<const W: usize, const ON: bool>(
         let mut turned = super::lanes::Mask::all(false);
         let mut rotated = false;
         for round in rounds.iter() {
-            for (r, &(p, q)) in rot.iter_mut().zip(round) {
+            for &(p, q) in round {
                 let (alpha, beta) = (norms[p], norms[q]);
                 let g = row_dot(&a[p], &a[q], len);
                 // |γ| ≤ 1e-15 √(αβ), squared.
@@ -650,12 +632,9 @@ fn singular_values<const W: usize, const ON: bool>(
                 if ON {
                     turned = turned.or(skip.not());
                 }
-                *r = Rotation::new(beta - alpha, g, skip);
-            }
-            for (r, &(p, q)) in rot.iter().zip(round) {
-                if !r.live {
+                let Some(r) = Rotation::new(beta - alpha, g, skip) else {
                     continue;
-                }
+                };
                 rotated = true;
                 let (c, s) = (r.c, r.s);
                 let (lo, hi) = a.split_at_mut(q);
@@ -756,15 +735,14 @@ fn dci<const W: usize>(m: &Sym<W>, n: usize) -> Lanes<W> {
 
 /// The smallest and largest eigenvalue of each symmetric matrix of `ms` (its upper triangle,
 /// i ≤ j) by cyclic Jacobi rotations, the algorithm of [`crate::linalg::symmetric_eigenvalues`]
-/// in round-robin order, the matrices side by side: each round's rotations of all of them, then
-/// their updates. A matrix whose lanes have all converged takes identity rotations (nothing is
+/// in round-robin order, the matrices side by side: each round of one, then the same round of
+/// the next. A matrix whose lanes have all converged takes identity rotations (nothing is
 /// applied) while the others go on. The upper triangles are overwritten.
 #[inline(always)]
 fn eigenvalue_ranges<const W: usize, const ON: bool>(
     ms: &mut [Sym<W>; SIDE],
     n: usize,
     rounds: &Rounds,
-    rot: &mut [[Rotation<W>; MAX_PAIRS]; SIDE],
     work: &mut Tally<W, ON>,
 ) -> [(Lanes<W>, Lanes<W>); SIDE] {
     let zero = Lanes::<W>::zero();
@@ -785,19 +763,14 @@ fn eigenvalue_ranges<const W: usize, const ON: bool>(
             break;
         }
         for round in rounds.iter() {
-            for ((m, rot), done) in ms.iter().zip(rot.iter_mut()).zip(&done) {
-                for (r, &(p, q)) in rot.iter_mut().zip(round) {
+            for (m, done) in ms.iter_mut().zip(&done) {
+                for &(p, q) in round {
                     let (app, aqq, apq) = (m[p][p], m[q][q], m[p][q]);
                     // |a_pq| ≤ 1e-16 √|a_pp a_qq|, squared.
                     let skip = done.or((apq * apq).le((app * aqq).abs() * 1e-32));
                     Tally::<W, ON>::add(&mut work.eig_rotations, skip.not());
-                    *r = Rotation::new(aqq - app, apq, skip);
-                }
-            }
-            for (m, rot) in ms.iter_mut().zip(rot.iter()) {
-                for (r, &(p, q)) in rot.iter().zip(round) {
-                    if r.live {
-                        rotate_sym(m, n, p, q, r);
+                    if let Some(r) = Rotation::new(aqq - app, apq, skip) {
+                        rotate_sym(m, n, p, q, &r);
                     }
                 }
             }
