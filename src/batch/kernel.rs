@@ -598,6 +598,12 @@ impl<const W: usize> Rotation<W> {
             g,
         })
     }
+
+    /// The pair (x, y) turned: (c·x − s·y, s·x + c·y).
+    #[inline(always)]
+    fn turn(&self, x: Lanes<W>, y: Lanes<W>) -> (Lanes<W>, Lanes<W>) {
+        (self.c.mul_add(x, -(self.s * y)), self.s.mul_add(x, self.c * y))
+    }
 }
 
 /// Singular values of the `k` rows `a` (each `len` long) by one-sided Jacobi rotations
@@ -636,12 +642,9 @@ fn singular_values<const W: usize, const ON: bool>(
                     continue;
                 };
                 rotated = true;
-                let (c, s) = (r.c, r.s);
                 let (lo, hi) = a.split_at_mut(q);
                 for (x, y) in lo[p][..len].iter_mut().zip(hi[0][..len].iter_mut()) {
-                    let (xp, yq) = (*x, *y);
-                    *x = c.mul_add(xp, -(s * yq));
-                    *y = s.mul_add(xp, c * yq);
+                    (*x, *y) = r.turn(*x, *y);
                 }
                 norms[p] = (-r.t).mul_add(r.g, norms[p]);
                 norms[q] = r.t.mul_add(r.g, norms[q]);
@@ -792,17 +795,15 @@ fn eigenvalue_ranges<const W: usize, const ON: bool>(
 #[inline(always)]
 fn rotate_sym<const W: usize>(m: &mut Sym<W>, n: usize, p: usize, q: usize, r: &Rotation<W>) {
     let (app, aqq, apq) = (m[p][p], m[q][q], m[p][q]);
-    let (c, s) = (r.c, r.s);
-    let turn = |x: Lanes<W>, y: Lanes<W>| (c.mul_add(x, -(s * y)), s.mul_add(x, c * y));
     // (m_kp, m_kq) for k ∉ {p, q}, where the upper triangle holds them.
     for k in 0..p {
-        (m[k][p], m[k][q]) = turn(m[k][p], m[k][q]);
+        (m[k][p], m[k][q]) = r.turn(m[k][p], m[k][q]);
     }
     for k in p + 1..q {
-        (m[p][k], m[k][q]) = turn(m[p][k], m[k][q]);
+        (m[p][k], m[k][q]) = r.turn(m[p][k], m[k][q]);
     }
     for k in q + 1..n {
-        (m[p][k], m[q][k]) = turn(m[p][k], m[q][k]);
+        (m[p][k], m[q][k]) = r.turn(m[p][k], m[q][k]);
     }
     m[p][p] = (-r.t).mul_add(apq, app);
     m[q][q] = r.t.mul_add(apq, aqq);

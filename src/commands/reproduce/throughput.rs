@@ -26,7 +26,7 @@ impl Section for Throughput {
     fn render(&self) -> String {
         let rows = &self.rows;
         let mut s = String::from(
-            "`dexplore bench` in this run (`bench/bench.json`); the same figures as `cargo bench --bench batch`.\n\n",
+            "`dexplore bench` in this run (`bench/bench.json`); the quantities that `cargo bench --bench batch` measures with criterion, whose runs give their own figures.\n\n",
         );
         s += &bench_table(rows);
         s += "\nFLOP/config counts additions, multiplications, divisions and square roots (a fused multiply–add as 2) \
