@@ -19,6 +19,8 @@ struct RolloutParams {
 }
 
 @group(0) @binding(0) var<uniform> params: RolloutParams;
+// The robot (layout in common.wgsl).
+@group(0) @binding(1) var<storage, read> robot: array<real>;
 // h, feedback gain, L, reference gain K_r; R (n), S (m), W₁ (m), W₂ (m), Q (n(n+1)/2), q₀ (n);
 // then for each grid point: p_d (3), ṗ_d (3), R_d (9, row-major), ω_d (3), q_ref (n).
 @group(0) @binding(2) var<storage, read> setup: array<real>;

@@ -285,9 +285,14 @@ fn gpu_streams_batches_larger_than_one_chunk() {
 #[test]
 fn f64_kernel_matches_cpu_to_rounding_where_the_adapter_supports_it() {
     let Some(g) = gpu() else { return };
-    let Ok(g64) = GpuEvaluator::new(dexplore::batch::Precision::F64) else {
-        eprintln!("!!!!!!!! {} has no SHADER_F64: f64 kernel not tested !!!!!!!!", g.adapter());
-        return;
+    let g64 = match GpuEvaluator::new(dexplore::batch::Precision::F64) {
+        Ok(g64) => g64,
+        // Only an adapter without SHADER_F64 skips; a kernel the adapter rejects fails.
+        Err(dexplore::Error::NoAdapter { reason }) => {
+            eprintln!("!!!!!!!! {}: {reason}: f64 kernel not tested !!!!!!!!", g.adapter());
+            return;
+        }
+        Err(e) => panic!("the f64 kernel on {}: {e}", g.adapter()),
     };
     let r = rediestro();
     let qs = random_configs(&r, 5_000, 45);

@@ -1,6 +1,9 @@
-//! Every WGSL shader parses and validates with naga, in both precisions, without a GPU.
+//! Every WGSL kernel parses and validates with naga as the host assembles it (common.wgsl, the
+//! kernel and, for the measures kernel, what the host writes for a robot), in both precisions,
+//! without a GPU.
 
-use dexplore::batch::{Precision, rollout_source, shader_source};
+use dexplore::batch::{Outputs, Precision, rollout_source, shader_source};
+use dexplore::robot::{Task, planar3, rediestro};
 
 fn validate(name: &str, src: &str, caps: naga::valid::Capabilities) {
     let module = naga::front::wgsl::parse_str(src).unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(src)));
@@ -10,27 +13,27 @@ fn validate(name: &str, src: &str, caps: naga::valid::Capabilities) {
 }
 
 #[test]
-fn every_shader_file_validates_as_the_host_assembles_it() {
-    // common.wgsl stands alone; each kernel is compiled after it.
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
-    let common = std::fs::read_to_string(dir.join("common.wgsl")).unwrap();
-    validate("common.wgsl", &common, naga::valid::Capabilities::empty());
-    let mut count = 0;
-    for entry in std::fs::read_dir(&dir).unwrap() {
-        let path = entry.unwrap().path();
-        let name = path.file_name().unwrap().to_string_lossy().into_owned();
-        if path.extension().and_then(|e| e.to_str()) == Some("wgsl") && name != "common.wgsl" {
-            let src = common.clone() + "\n" + &std::fs::read_to_string(&path).unwrap();
-            validate(&name, &src, naga::valid::Capabilities::empty());
-            count += 1;
+fn kernels_validate_in_the_precisions_the_host_builds() {
+    // Every task and output set, the fewest joints and the most (a planar arm with MAX_DOF joints).
+    let mut long = planar3();
+    while long.dof() < dexplore::robot::MAX_DOF {
+        long.joints.push(long.joints[2].clone());
+    }
+    for mut robot in [planar3(), rediestro(), long] {
+        for task in [Task::Planar, Task::Position, Task::Pose] {
+            robot.task = task;
+            for outputs in [Outputs::ALL, Outputs::KINEMATIC, Outputs { kinematic: false, dynamic: true }] {
+                let name = format!("measures ({} joints, {task:?}, {outputs:?})", robot.dof());
+                validate(&name, &shader_source(Precision::F64, &robot, outputs), naga::valid::Capabilities::FLOAT64);
+                validate(&name, &shader_source(Precision::F32, &robot, outputs), naga::valid::Capabilities::empty());
+            }
         }
     }
-    assert!(count >= 2, "kernels missing in {}", dir.display());
-}
-
-#[test]
-fn kernels_validate_in_the_precisions_the_host_builds() {
-    validate("measures (f64)", &shader_source(Precision::F64), naga::valid::Capabilities::FLOAT64);
-    validate("measures (f32)", &shader_source(Precision::F32), naga::valid::Capabilities::empty());
     validate("rollout (f32)", &rollout_source(), naga::valid::Capabilities::empty());
+    // Every kernel file is one of these two.
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let mut files: Vec<String> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    files.sort();
+    assert_eq!(files, ["common.wgsl", "measures.wgsl", "rollout.wgsl"], "a kernel this test does not assemble");
 }

@@ -6,9 +6,10 @@
 //! REDIESTRO; never more than the adapter's storage-binding limit per buffer.
 
 use super::cpu::check_batch;
+use super::wgsl::{Shape, specialization};
 use super::{Eval, Evaluator, Outputs};
 use crate::error::{Error, Result};
-use crate::robot::{JointKind, MAX_DOF, Robot, Task};
+use crate::robot::{JointKind, MAX_DOF, Robot, Task, planar3};
 use bytemuck::{Pod, Zeroable};
 use std::sync::mpsc;
 use wgpu::util::DeviceExt;
@@ -69,16 +70,10 @@ impl Precision {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct GpuParams {
-    /// Number of joints.
-    pub n: u32,
-    /// 0 planar, 1 position, 2 pose.
-    pub task: u32,
     /// Configurations in this dispatch.
     pub count: u32,
-    /// Bit 0: kinematic measures; bit 1: dynamic measures.
-    pub flags: u32,
-    /// Padding to 32 bytes (uniform buffers are 16-byte aligned).
-    pub pad: [u32; 4],
+    /// Padding to 16 bytes (uniform buffers are 16-byte aligned).
+    pub pad: [u32; 3],
 }
 
 /// The rollout kernel's uniform parameters; layout shared with `struct RolloutParams`.
@@ -99,10 +94,11 @@ pub struct RolloutParams {
     pub pad: [u32; 3],
 }
 
-/// The WGSL source of the measures kernel for a precision: common.wgsl (with its `alias real`
-/// line and tolerance replaced for f64) followed by measures.wgsl.
-pub fn shader_source(precision: Precision) -> String {
-    kernel_source(MEASURES, precision)
+/// The WGSL source of the measures kernel for a precision and the shape of a robot and its
+/// outputs: common.wgsl (with its `alias real` line and tolerance replaced for f64), measures.wgsl
+/// and what the host writes for the shape (`batch::wgsl`).
+pub fn shader_source(precision: Precision, robot: &Robot, outputs: Outputs) -> String {
+    kernel_source(MEASURES, precision) + "\n" + &specialization(Shape::new(robot, outputs), &pack_robot(robot))
 }
 
 /// The WGSL source of the rollout kernel (f32).
@@ -201,8 +197,9 @@ pub struct GpuEvaluator {
     adapter: String,
     fallback: bool,
     precision: Precision,
-    layout: wgpu::BindGroupLayout,
-    pipeline: wgpu::ComputePipeline,
+    /// The measures pipeline (with its bind-group layout) of each source compiled so far: one
+    /// per robot and output set.
+    pipelines: std::sync::Mutex<std::collections::HashMap<String, (wgpu::BindGroupLayout, wgpu::ComputePipeline)>>,
     max_binding: u64,
     max_chunk: usize,
     rollout: std::sync::OnceLock<std::result::Result<(wgpu::BindGroupLayout, Vec<wgpu::ComputePipeline>), String>>,
@@ -256,28 +253,42 @@ impl GpuEvaluator {
         }))
         .map_err(|e| Error::Gpu { reason: format!("{name}: cannot open the device: {e}") })?;
 
-        let (layout, mut pipelines) = build_pipeline(
-            &device,
-            &format!("measures.wgsl ({})", precision.name()),
-            shader_source(precision),
-            std::mem::size_of::<GpuParams>() as u64,
-            &[true, true, false],
-            &["main"],
-        )?;
-        let pipeline = pipelines.remove(0);
         let info = adapter.get_info();
-        Ok(Self {
+        let evaluator = Self {
             device,
             queue,
             adapter: name,
             fallback: info.device_type == wgpu::DeviceType::Cpu,
             precision,
-            layout,
-            pipeline,
+            pipelines: Default::default(),
             max_binding: limits.max_storage_buffer_binding_size.min(limits.max_buffer_size),
             max_chunk: MAX_CHUNK,
             rollout: std::sync::OnceLock::new(),
-        })
+        };
+        // planar3's kernel, so that an adapter that cannot compile the measures kernel fails here.
+        evaluator.pipeline(&planar3(), Outputs::ALL)?;
+        Ok(evaluator)
+    }
+
+    /// The measures pipeline of a robot and output set, with its bind-group layout: compiled
+    /// the first time its source is asked for.
+    fn pipeline(&self, robot: &Robot, outputs: Outputs) -> Result<(wgpu::BindGroupLayout, wgpu::ComputePipeline)> {
+        let source = shader_source(self.precision, robot, outputs);
+        let mut cache = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(p) = cache.get(&source) {
+            return Ok(p.clone());
+        }
+        let (layout, mut pipelines) = build_pipeline(
+            &self.device,
+            &format!("measures.wgsl ({}, {})", self.precision.name(), robot.name),
+            source.clone(),
+            std::mem::size_of::<GpuParams>() as u64,
+            &[true, false],
+            &["main"],
+        )?;
+        let p = (layout, pipelines.remove(0));
+        cache.insert(source, p.clone());
+        Ok(p)
     }
 
     /// True on a software (CPU) adapter such as lavapipe.
@@ -304,18 +315,8 @@ impl GpuEvaluator {
         self
     }
 
-    fn params(robot: &Robot, count: usize, outputs: Outputs) -> GpuParams {
-        GpuParams {
-            n: robot.dof() as u32,
-            task: match robot.task {
-                Task::Planar => 0,
-                Task::Position => 1,
-                Task::Pose => 2,
-            },
-            count: count as u32,
-            flags: outputs.kinematic as u32 | (outputs.dynamic as u32) << 1,
-            pad: [0; 4],
-        }
+    fn params(count: usize) -> GpuParams {
+        GpuParams { count: count as u32, pad: [0; 3] }
     }
 
     /// Runs the kernel `reps` times on one chunk already resident on the GPU and returns the
@@ -324,9 +325,9 @@ impl GpuEvaluator {
         check_batch(robot, qs)?;
         let n = robot.dof();
         let count = (qs.len() / n).min(self.chunk_size(n));
-        let bufs = self.buffers(robot, count)?;
+        let bufs = self.buffers(robot, count, outputs)?;
         self.queue.write_buffer(&bufs.q, 0, &to_bytes(&qs[..count * n], self.precision));
-        self.queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&Self::params(robot, count, outputs)));
+        self.queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&Self::params(count)));
         self.run(&bufs, count, false)?;
         let t = std::time::Instant::now();
         for _ in 0..reps {
@@ -335,17 +336,13 @@ impl GpuEvaluator {
         Ok(t.elapsed().as_secs_f64() / reps.max(1) as f64)
     }
 
-    fn buffers(&self, robot: &Robot, chunk: usize) -> Result<Buffers> {
+    fn buffers(&self, robot: &Robot, chunk: usize, outputs: Outputs) -> Result<Buffers> {
         let n = robot.dof();
         if n > MAX_DOF {
             return Err(Error::invalid("robot", format!("{n} joints; the GPU kernel supports {MAX_DOF}")));
         }
+        let (layout, pipeline) = self.pipeline(robot, outputs)?;
         let b = self.precision.bytes() as u64;
-        let robot_buf = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("robot"),
-            contents: &to_bytes(&pack_robot(robot), self.precision),
-            usage: wgpu::BufferUsages::STORAGE,
-        });
         let make = |label, size: u64, usage| {
             self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -362,15 +359,14 @@ impl GpuEvaluator {
         let params = make("params", std::mem::size_of::<GpuParams>() as u64, U::UNIFORM | U::COPY_DST);
         let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("measures"),
-            layout: &self.layout,
+            layout: &layout,
             entries: &[
                 wgpu::BindGroupEntry { binding: 0, resource: params.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: robot_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: q.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 3, resource: out.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: q.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: out.as_entire_binding() },
             ],
         });
-        Ok(Buffers { q, out, readback, params, bind, _robot: robot_buf })
+        Ok(Buffers { pipeline, q, out, readback, params, bind })
     }
 
     /// Dispatches `count` configurations; with `read`, copies the results to the read-back buffer.
@@ -397,7 +393,7 @@ impl GpuEvaluator {
         {
             let mut pass = enc
                 .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("measures"), timestamp_writes: None });
-            pass.set_pipeline(&self.pipeline);
+            pass.set_pipeline(&bufs.pipeline);
             pass.set_bind_group(0, &bufs.bind, &[]);
             pass.dispatch_workgroups((count as u32).div_ceil(WORKGROUP), 1, 1);
         }
@@ -414,12 +410,12 @@ impl GpuEvaluator {
 }
 
 struct Buffers {
+    pipeline: wgpu::ComputePipeline,
     q: wgpu::Buffer,
     out: wgpu::Buffer,
     readback: wgpu::Buffer,
     params: wgpu::Buffer,
     bind: wgpu::BindGroup,
-    _robot: wgpu::Buffer,
 }
 
 impl Evaluator for GpuEvaluator {
@@ -436,12 +432,12 @@ impl Evaluator for GpuEvaluator {
         let n = robot.dof();
         let total = qs.len() / n;
         let chunk = self.chunk_size(n).min(total.max(1));
-        let bufs = self.buffers(robot, chunk)?;
+        let bufs = self.buffers(robot, chunk, outputs)?;
         let mut evals = Vec::with_capacity(total);
         for start in (0..total).step_by(chunk) {
             let count = chunk.min(total - start);
             self.queue.write_buffer(&bufs.q, 0, &to_bytes(&qs[start * n..(start + count) * n], self.precision));
-            self.queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&Self::params(robot, count, outputs)));
+            self.queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&Self::params(count)));
             self.run(&bufs, count, true)?;
             let size = (count * OUT_STRIDE * self.precision.bytes()) as u64;
             let raw = self.read_back(&bufs.readback, size, self.precision)?;
@@ -712,13 +708,13 @@ mod tests {
 
     #[test]
     fn params_match_the_wgsl_struct_size() {
-        assert_eq!(std::mem::size_of::<GpuParams>(), 32);
+        assert_eq!(std::mem::size_of::<GpuParams>(), 16);
         assert_eq!(std::mem::size_of::<RolloutParams>(), 32);
     }
 
     #[test]
     fn f64_source_replaces_the_precision_lines() {
-        let s = shader_source(Precision::F64);
+        let s = shader_source(Precision::F64, &crate::robot::planar3(), Outputs::ALL);
         assert!(s.contains("alias real = f64;") && !s.contains("alias real = f32;"));
         assert!(s.contains("const TOL: real = 4e-16;"));
     }

@@ -532,14 +532,14 @@ fn row_dot<const W: usize>(a: &[Lanes<W>; MAX_DOF], b: &[Lanes<W>; MAX_DOF], len
 /// k − 1 rounds (k even; k rounds for odd k) of disjoint pairs, each pair once. The rotations of
 /// a round touch disjoint rows, so their tangents are computed side by side — instructions the
 /// CPU overlaps, where the cyclic order (0,1), (0,2), … waits for each rotation in turn.
-struct Rounds {
+pub(crate) struct Rounds {
     pairs: Vec<(usize, usize)>,
     /// Round r is `pairs[starts[r]..starts[r + 1]]`.
     starts: Vec<usize>,
 }
 
 impl Rounds {
-    fn new(k: usize) -> Rounds {
+    pub(crate) fn new(k: usize) -> Rounds {
         let big = k + k % 2;
         let mut ring: Vec<usize> = (1..big).collect();
         let (mut pairs, mut starts) = (Vec::new(), vec![0]);
@@ -558,7 +558,7 @@ impl Rounds {
     }
 
     /// The rounds in order.
-    fn iter(&self) -> impl Iterator<Item = &[(usize, usize)]> {
+    pub(crate) fn iter(&self) -> impl Iterator<Item = &[(usize, usize)]> {
         self.starts.windows(2).map(|w| &self.pairs[w[0]..w[1]])
     }
 }

@@ -14,6 +14,7 @@ mod kernel;
 mod lanes;
 mod peak;
 pub mod rollout;
+mod wgsl;
 
 pub(crate) use cpu::check_batch;
 pub use cpu::{CpuEvaluator, ReferenceEvaluator, kernel_work, reference};
