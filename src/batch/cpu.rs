@@ -30,6 +30,12 @@ impl CpuEvaluator {
         Ok(Self { pool: Some(pool) })
     }
 
+    /// The FMA peak (FLOP/s, [`super::fma_peak`]) of this evaluator's own threads, all at once,
+    /// each running the chains for `seconds`.
+    pub fn fma_peak(&self, f32: bool, seconds: f64) -> f64 {
+        super::peak::fma_peak_on(self.pool.as_ref(), f32, seconds)
+    }
+
     fn threads(&self) -> usize {
         self.pool.as_ref().map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
     }

@@ -11,6 +11,7 @@ use super::{Eval, Evaluator, Outputs};
 use crate::error::{Error, Result};
 use crate::robot::{JointKind, MAX_DOF, Robot, Task, planar3};
 use bytemuck::{Pod, Zeroable};
+use rayon::prelude::*;
 use std::sync::mpsc;
 use wgpu::util::DeviceExt;
 
@@ -148,10 +149,29 @@ fn to_bytes(v: &[f64], precision: Precision) -> Vec<u8> {
     match precision {
         Precision::F64 => bytemuck::cast_slice(v).to_vec(),
         Precision::F32 => {
-            let f: Vec<f32> = v.iter().map(|&x| x as f32).collect();
+            let f: Vec<f32> = v.par_iter().map(|&x| x as f32).collect();
             bytemuck::cast_slice(&f).to_vec()
         }
     }
+}
+
+/// The kernel's output records (`OUT_STRIDE` reals each, as in measures.wgsl) appended to `evals`
+/// in parallel, −1 (INFINITE) back to +∞.
+fn decode_evals<T: Pod + Sync + Into<f64>>(raw: &[T], outputs: Outputs, evals: &mut Vec<Eval>) {
+    let inf = |x: f64| if x < 0.0 { f64::INFINITY } else { x };
+    evals.par_extend(raw.par_chunks_exact(OUT_STRIDE).map(|r| {
+        let r: [f64; 9] = std::array::from_fn(|i| r[i].into());
+        let mut e = Eval::empty();
+        e.position = [r[0], r[1], r[2]];
+        if outputs.kinematic {
+            e.m = [r[3], inf(r[4]), r[5], r[6]];
+        }
+        if outputs.dynamic {
+            e.dci = r[7];
+            e.cond_m = inf(r[8]);
+        }
+        e
+    }));
 }
 
 fn from_bytes(b: &[u8], precision: Precision) -> Vec<f64> {
@@ -370,8 +390,9 @@ impl GpuEvaluator {
     }
 
     /// Dispatches `count` configurations; with `read`, copies the results to the read-back buffer.
-    /// Maps the first `size` bytes of a read-back buffer, waits for them and returns them as f64.
-    fn read_back(&self, buf: &wgpu::Buffer, size: u64, precision: Precision) -> Result<Vec<f64>> {
+    /// Maps the first `size` bytes of a read-back buffer, waits for them and returns what `read`
+    /// makes of them.
+    fn read_back<T>(&self, buf: &wgpu::Buffer, size: u64, read: impl FnOnce(&[u8]) -> T) -> Result<T> {
         let slice = buf.slice(..size);
         let (tx, rx) = mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
@@ -383,7 +404,7 @@ impl GpuEvaluator {
         rx.recv()
             .map_err(|e| Error::Gpu { reason: e.to_string() })?
             .map_err(|e| Error::Gpu { reason: format!("read-back failed: {e}") })?;
-        let v = from_bytes(&slice.get_mapped_range().map_err(|e| Error::Gpu { reason: e.to_string() })?, precision);
+        let v = read(&slice.get_mapped_range().map_err(|e| Error::Gpu { reason: e.to_string() })?);
         buf.unmap();
         Ok(v)
     }
@@ -440,20 +461,11 @@ impl Evaluator for GpuEvaluator {
             self.queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&Self::params(count)));
             self.run(&bufs, count, true)?;
             let size = (count * OUT_STRIDE * self.precision.bytes()) as u64;
-            let raw = self.read_back(&bufs.readback, size, self.precision)?;
-            let inf = |x: f64| if x < 0.0 { f64::INFINITY } else { x };
-            for r in raw.chunks_exact(OUT_STRIDE) {
-                let mut e = Eval::empty();
-                e.position = [r[0], r[1], r[2]];
-                if outputs.kinematic {
-                    e.m = [r[3], inf(r[4]), r[5], r[6]];
-                }
-                if outputs.dynamic {
-                    e.dci = r[7];
-                    e.cond_m = inf(r[8]);
-                }
-                evals.push(e);
-            }
+            // Mapped ranges are aligned to wgpu::MAP_ALIGNMENT (8 bytes), enough for f64.
+            self.read_back(&bufs.readback, size, |b| match self.precision {
+                Precision::F32 => decode_evals::<f32>(bytemuck::cast_slice(b), outputs, &mut evals),
+                Precision::F64 => decode_evals::<f64>(bytemuck::cast_slice(b), outputs, &mut evals),
+            })?;
         }
         Ok(evals)
     }
@@ -679,8 +691,8 @@ impl super::rollout::RolloutScorer for GpuEvaluator {
         enc.copy_buffer_to_buffer(&out, 0, &readback, 0, size);
         enc.copy_buffer_to_buffer(&costs, 0, &cost_back, 0, cost_size);
         self.queue.submit([enc.finish()]);
-        let raw = self.read_back(&readback, readback.size(), Precision::F32)?;
-        let per_point = self.read_back(&cost_back, cost_back.size(), Precision::F32)?;
+        let raw = self.read_back(&readback, readback.size(), |b| from_bytes(b, Precision::F32))?;
+        let per_point = self.read_back(&cost_back, cost_back.size(), |b| from_bytes(b, Precision::F32))?;
         let k1 = problem.steps() + 1;
         let h = problem.h;
         Ok(raw

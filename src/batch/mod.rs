@@ -132,8 +132,8 @@ pub fn evaluator(backend: Backend, precision: Precision) -> Result<(Box<dyn Eval
             Ok(e) => Ok((
                 Box::new(CpuEvaluator::new()),
                 format!(
-                    "no hardware GPU; the fallback adapter {} runs on these same cores, so the CPU kernel \
-                     does the batch (`dexplore bench` compares the two; --backend gpu takes the adapter)",
+                    "no hardware GPU; the CPU kernel does the batch in f64 (the fallback adapter {} runs on \
+                     these same cores in f32; `dexplore bench` compares the two, --backend gpu takes the adapter)",
                     e.adapter()
                 ),
             )),

@@ -28,6 +28,16 @@ pub fn fma_peak(threads: usize, f32: bool, seconds: f64) -> f64 {
     })
 }
 
+/// [`fma_peak`] on every thread of a rayon pool at once (`None`: the global pool): the peak of
+/// the very threads that run a batch on it, which stay awake for the batch that follows.
+pub(crate) fn fma_peak_on(pool: Option<&rayon::ThreadPool>, f32: bool, seconds: f64) -> f64 {
+    let runs = match pool {
+        Some(p) => p.broadcast(|_| one_thread(f32, seconds)),
+        None => rayon::broadcast(|_| one_thread(f32, seconds)),
+    };
+    runs.into_iter().sum()
+}
+
 /// FLOP/s of one thread.
 fn one_thread(f32: bool, seconds: f64) -> f64 {
     let t = Instant::now();

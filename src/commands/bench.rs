@@ -22,8 +22,8 @@ pub struct BenchRow {
     pub configs_per_s: f64,
     /// GPU only: configurations per second of the kernel alone (data resident, no read-back).
     pub kernel_configs_per_s: Option<f64>,
-    /// Floating-point operations per configuration (operation count of the algorithm, see
-    /// [`flops_per_config`]).
+    /// Floating-point operations per configuration: the operation count of the algorithm the row
+    /// ran ([`flops_per_config`], [`gpu_flops_per_config`], the CPU kernel's counted work).
     pub flops_per_config: f64,
     /// The FMA peak of the cores it ran on, FLOP/s, measured between the row's batches
     /// ([`crate::batch::fma_peak`] on as many threads; f32 for the fallback adapter, whose kernel
@@ -37,22 +37,45 @@ pub struct BenchRow {
     pub fraction_of_nominal_peak: Option<f64>,
 }
 
-/// Operation count of the full measure set for one configuration as the GPU kernel
-/// (shaders/measures.wgsl) runs it (add, multiply, divide, sqrt each 1): cyclic Jacobi with the
-/// two-sided update of M, 5 sweeps assumed for the singular values and 5 for the eigenvalues.
+/// Operation count of the full measure set for one configuration as the f64 reference
+/// ([`crate::batch::reference`]) runs it (add, multiply, divide, sqrt each 1): cyclic Jacobi with
+/// the two-sided update of M, 5 sweeps assumed for the singular values and 5 for the eigenvalues.
 /// The CPU kernel's count is measured instead ([`crate::batch::Work::flops_per_config`]).
 pub fn flops_per_config(robot: &Robot) -> f64 {
+    let (n, m) = (robot.dof() as f64, robot.task_dim() as f64);
+    let pairs = m * (m - 1.0) / 2.0;
+    let svd = 5.0 * pairs * (6.0 * n + 6.0 * n + 20.0) + m * (2.0 * n + 10.0);
+    let eig = 5.0 * (n * (n - 1.0) / 2.0 * (12.0 * n + 20.0) + 2.0 * n * n);
+    outside_jacobi(robot) + svd + eig
+}
+
+/// Operation count of the full measure set for one configuration as the GPU kernel
+/// (shaders/measures.wgsl, src/batch/wgsl.rs) is written: the Jacobi loops as the CPU kernel's
+/// (round-robin pairs, 18 operations for a rotation's t, c, s, the symmetric update of M), on all
+/// m rows of J, every pair of a sweep rotated (by the identity where it has converged), 5 sweeps
+/// assumed for each. The compiler folds the robot's constants (its zeros and ones) into the
+/// arithmetic, so the kernel runs fewer.
+pub fn gpu_flops_per_config(robot: &Robot) -> f64 {
+    let (n, m) = (robot.dof() as f64, robot.task_dim() as f64);
+    // Per sweep: m squared norms; per pair γ, the skip test, (t, c, s), 6 per entry of the two
+    // rows, 4 for the norms. Then the m norms and M1–M4.
+    let svd = 5.0 * (2.0 * m * n + m * (m - 1.0) / 2.0 * (8.0 * n + 25.0)) + m * (2.0 * n + 10.0);
+    // Per sweep: the off-diagonal and diagonal sums; per pair the skip test, (t, c, s), 6 for
+    // each of the n − 2 other rows, 4 for the diagonal.
+    let eig = 5.0 * (n * n + n + n * (n - 1.0) / 2.0 * (6.0 * (n - 2.0) + 25.0));
+    outside_jacobi(robot) + svd + eig
+}
+
+/// The operations of the GPU kernel and the reference outside the Jacobi loops: forward
+/// kinematics, J, the CRBA, the DCI.
+fn outside_jacobi(robot: &Robot) -> f64 {
     let n = robot.dof() as f64;
-    let m = robot.task_dim() as f64;
     let revolute = robot.joints.iter().filter(|j| j.kind == JointKind::Revolute).count() as f64;
     let fk = revolute * 18.0 + (n - revolute) * 6.0 + n * 63.0;
     let jac = n * 15.0;
-    let pairs = m * (m - 1.0) / 2.0;
-    let svd = 5.0 * pairs * (6.0 * n + 6.0 * n + 20.0) + m * (2.0 * n + 10.0);
     let crba = n * 155.0 + 15.0 * n * (n + 1.0) / 2.0;
     let dci = 1.5 * n * n;
-    let eig = 5.0 * (n * (n - 1.0) / 2.0 * (12.0 * n + 20.0) + 2.0 * n * n);
-    fk + jac + svd + crba + dci + eig
+    fk + jac + crba + dci
 }
 
 /// Nominal peak FLOP/s of `threads` cores of this CPU: frequency × vector width × 2 FMA ports ×
@@ -88,8 +111,19 @@ fn configs(robot: &Robot, count: usize, seed: u64) -> Vec<f64> {
     (0..count).flat_map(|_| ranges.iter().map(|[lo, hi]| rng.range(*lo, *hi)).collect::<Vec<_>>()).collect()
 }
 
-/// The cores a row runs on, for its measured peak: how many threads, and f32 (`true`) or f64.
-type Cores = (usize, bool);
+/// The cores a row runs on, for its measured peak: how many threads, f32 or f64, and the CPU
+/// evaluator whose own threads run the FMA chains (`None`: as many fresh threads). While fresh
+/// threads ran the chains, a pool's threads fell asleep, and on waking for the next batch one
+/// of two often did no share of it: planar3's two threads gave 0.91–1.48× one thread's rate at
+/// 65 536 configurations a batch (`dexplore bench`, nine runs), 1.89–1.94× with the chains on the
+/// pool's own threads (four runs); a batch of 32 768 between 20 ms slices of fresh threads took
+/// 2.53 ms on one thread and 2.54 ms on two (median).
+#[derive(Clone, Copy)]
+struct Cores<'a> {
+    threads: usize,
+    f32: bool,
+    pool: Option<&'a CpuEvaluator>,
+}
 
 /// Configurations per second of `ev` on `qs`, repeated for at least `seconds`; with `cores`,
 /// also their FMA peak ([`fma_peak`]) and the nominal one, the peak's chains run between the
@@ -109,13 +143,17 @@ fn rate(
         done += ev.evaluate(robot, qs, Outputs::ALL)?.len();
         let dt = t.elapsed().as_secs_f64();
         busy += dt;
-        if let Some((threads, f32)) = cores {
+        if let Some(c) = cores {
             let slice = dt.max(0.02);
-            peak_flops += fma_peak(threads, f32, slice) * slice;
+            let peak = match c.pool {
+                Some(ev) => ev.fma_peak(c.f32, slice),
+                None => fma_peak(c.threads, c.f32, slice),
+            };
+            peak_flops += peak * slice;
             peak_seconds += slice;
         }
     }
-    let peaks = cores.map(|(threads, f32)| (peak_flops / peak_seconds, cpu_peak(threads, f32).map(|p| p.0)));
+    let peaks = cores.map(|c| (peak_flops / peak_seconds, cpu_peak(c.threads, c.f32).map(|p| p.0)));
     Ok((done as f64 / busy, peaks))
 }
 
@@ -154,23 +192,25 @@ pub fn bench(count: usize, seconds: f64) -> Result<Vec<BenchRow>> {
     let cores = |t: usize| cpu_peak(t, false).map_or(format!("{t} thread(s)"), |p| p.1);
     for robot in [planar3(), rediestro()] {
         let qs = configs(&robot, count, 7);
-        let flops = flops_per_config(&robot);
+        let (flops, gpu_flops) = (flops_per_config(&robot), gpu_flops_per_config(&robot));
         let cpu_flops = kernel_work(&robot, &qs)?.flops_per_config(&robot);
         let (isa, lanes) = lane_set();
-        let (reference, peak) = rate(&ReferenceEvaluator, &robot, &qs, seconds, Some((1, false)))?;
+        let (reference, peak) =
+            rate(&ReferenceEvaluator, &robot, &qs, seconds, Some(Cores { threads: 1, f32: false, pool: None }))?;
         let adapter = format!("{}; f64 reference, one configuration at a time", cores(1));
         rows.push(row(&robot, "cpu1-reference", adapter, reference, flops, peak));
         for (name, t) in [("cpu1", 1), ("cpu", threads)] {
             let ev = CpuEvaluator::with_threads(t)?;
-            let (r, peak) = rate(&ev, &robot, &qs, seconds, Some((t, false)))?;
+            let (r, peak) = rate(&ev, &robot, &qs, seconds, Some(Cores { threads: t, f32: false, pool: Some(&ev) }))?;
             let adapter = format!("{}; kernel {isa}, {lanes} lanes", cores(t));
             rows.push(row(&robot, name, adapter, r, cpu_flops, peak));
         }
         for g in &gpus {
-            let (r, peak) = rate(g, &robot, &qs, seconds, g.is_fallback().then_some((threads, true)))?;
+            let lavapipe = Cores { threads, f32: true, pool: None };
+            let (r, peak) = rate(g, &robot, &qs, seconds, g.is_fallback().then_some(lavapipe))?;
             let reps = ((seconds * r / count as f64).ceil() as usize).max(2);
             let k = count.min(g.chunk_size(robot.dof())) as f64 / g.kernel_seconds(&robot, &qs, Outputs::ALL, reps)?;
-            let mut gpu = row(&robot, "gpu", g.adapter().to_string(), r, flops, peak);
+            let mut gpu = row(&robot, "gpu", g.adapter().to_string(), r, gpu_flops, peak);
             gpu.kernel_configs_per_s = Some(k);
             rows.push(gpu);
         }

@@ -9,7 +9,7 @@ mod rrodm;
 mod study;
 mod sweep;
 
-pub use bench::{BenchRow, bench, bench_table, cpu_peak, flops_per_config};
+pub use bench::{BenchRow, bench, bench_table, cpu_peak, flops_per_config, gpu_flops_per_config};
 pub use map::{HomeVoxel, ISOTROPIC_COND_J, MapConfig, MapDetails, MapSummary, Polish, VoxelBest, map, write_map};
 pub use measures::{MeasureBatch, MeasureMatrices, MeasuresReport, measures, measures_batch};
 pub use motion::{

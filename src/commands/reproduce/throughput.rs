@@ -31,12 +31,15 @@ impl Section for Throughput {
         s += &bench_table(rows);
         s += "\nFLOP/config counts additions, multiplications, divisions and square roots (a fused multiply–add as 2) \
           of the algorithm each row ran: for the SIMD kernel (`cpu1`, `cpu`) from the Jacobi sweeps and rotations \
-          it counted on this batch (`batch::Work`; the vector sine and cosine not counted); for the reference \
-          and the GPU kernel, whose algorithm is the cyclic Jacobi with the two-sided update, with 5 sweeps \
-          assumed for the singular values and 5 for the eigenvalues of M. The measured peak is the FLOP/s of \
-          12 independent FMA chains on the widest vectors (`batch::fma_peak`), run on as many threads \
-          between the row's batches, each slice as long as the batch before it, so that both see the \
-          machine at the same moments. The nominal peak assumes two FMA units per core at the vector width \
+          it counted on this batch (`batch::Work`; the vector sine and cosine not counted); for the reference, \
+          whose algorithm is the cyclic Jacobi with the two-sided update, and for the GPU kernel, whose Jacobi \
+          loops are the SIMD kernel's with every pair of every sweep rotated, with 5 sweeps assumed for the \
+          singular values and 5 for the eigenvalues of M (`commands::flops_per_config`, \
+          `gpu_flops_per_config`; the GPU kernel is compiled for the robot, and the compiler folds the \
+          robot's zeros and ones into its arithmetic, so it runs fewer). The measured peak is the FLOP/s of \
+          12 independent FMA chains on the widest vectors (`batch::fma_peak`), run between the row's \
+          batches, each slice as long as the batch before it, so that both see the machine at the same \
+          moments: on the SIMD kernel's own threads for its rows, on as many fresh threads for the others. The nominal peak assumes two FMA units per core at the vector width \
           of the CPU's widest ISA, at the clock /proc/cpuinfo states; the measured one is what the cores do \
           (a core may run its widest FMAs on narrower pipes, or at another clock). lavapipe runs on the same \
           cores as the CPU path; on the fallback adapter both peaks are the f32 peaks of those cores.\n";
