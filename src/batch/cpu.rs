@@ -98,7 +98,11 @@ pub(crate) fn check_batch(robot: &Robot, qs: &[f64]) -> Result<()> {
             got: qs.len(),
         });
     }
-    if let Some(i) = qs.iter().position(|x| !x.is_finite()) {
+    // One pass without early exit (vectorized, a few % of planar3's batch time as `position`
+    // took it), then the search for the first offender only where there is one.
+    if qs.iter().fold(false, |bad, x| bad | !x.is_finite())
+        && let Some(i) = qs.iter().position(|x| !x.is_finite())
+    {
         return Err(crate::Error::bad_number(
             "batch configurations",
             qs[i],
