@@ -222,6 +222,9 @@ pub struct GpuEvaluator {
     pipelines: std::sync::Mutex<std::collections::HashMap<String, (wgpu::BindGroupLayout, wgpu::ComputePipeline)>>,
     max_binding: u64,
     max_chunk: usize,
+    /// The buffers of the last batch, with its chunk size, for the next batch of the same robot,
+    /// outputs and chunk: new buffers cost their zero-fill on first use.
+    spare: std::sync::Mutex<Option<(Buffers, usize)>>,
     rollout: std::sync::OnceLock<std::result::Result<(wgpu::BindGroupLayout, Vec<wgpu::ComputePipeline>), String>>,
 }
 
@@ -283,6 +286,7 @@ impl GpuEvaluator {
             pipelines: Default::default(),
             max_binding: limits.max_storage_buffer_binding_size.min(limits.max_buffer_size),
             max_chunk: MAX_CHUNK,
+            spare: Default::default(),
             rollout: std::sync::OnceLock::new(),
         };
         // planar3's kernel, so that an adapter that cannot compile the measures kernel fails here.
@@ -353,15 +357,26 @@ impl GpuEvaluator {
         for _ in 0..reps {
             self.run(&bufs, count, false)?;
         }
-        Ok(t.elapsed().as_secs_f64() / reps.max(1) as f64)
+        let seconds = t.elapsed().as_secs_f64() / reps.max(1) as f64;
+        self.keep(bufs, count);
+        Ok(seconds)
     }
 
+    /// Buffers for batches of `chunk` configurations: the spare ones where they fit (taken, so
+    /// that two batches at once never share them), else new ones. [`Self::keep`] returns them.
     fn buffers(&self, robot: &Robot, chunk: usize, outputs: Outputs) -> Result<Buffers> {
         let n = robot.dof();
         if n > MAX_DOF {
             return Err(Error::invalid("robot", format!("{n} joints; the GPU kernel supports {MAX_DOF}")));
         }
         let (layout, pipeline) = self.pipeline(robot, outputs)?;
+        let spare = self.spare.lock().unwrap_or_else(|e| e.into_inner()).take();
+        if let Some((bufs, c)) = spare
+            && c == chunk
+            && bufs.pipeline == pipeline
+        {
+            return Ok(bufs);
+        }
         let b = self.precision.bytes() as u64;
         let make = |label, size: u64, usage| {
             self.device.create_buffer(&wgpu::BufferDescriptor {
@@ -392,6 +407,11 @@ impl GpuEvaluator {
     /// Dispatches `count` configurations; with `read`, copies the results to the read-back buffer.
     /// Maps the first `size` bytes of a read-back buffer, waits for them and returns what `read`
     /// makes of them.
+    /// Keeps a batch's buffers for the next ([`Self::buffers`]).
+    fn keep(&self, bufs: Buffers, chunk: usize) {
+        *self.spare.lock().unwrap_or_else(|e| e.into_inner()) = Some((bufs, chunk));
+    }
+
     fn read_back<T>(&self, buf: &wgpu::Buffer, size: u64, read: impl FnOnce(&[u8]) -> T) -> Result<T> {
         let slice = buf.slice(..size);
         let (tx, rx) = mpsc::channel();
@@ -467,6 +487,7 @@ impl Evaluator for GpuEvaluator {
                 Precision::F64 => decode_evals::<f64>(bytemuck::cast_slice(b), outputs, &mut evals),
             })?;
         }
+        self.keep(bufs, chunk);
         Ok(evals)
     }
 }
