@@ -779,14 +779,15 @@ fn eigenvalue_ranges<const W: usize, const ON: bool>(
             }
         }
     }
-    ms.each_ref().map(|m| {
+    let range = |m: &Sym<W>| {
         let (mut lo, mut hi) = (m[0][0], m[0][0]);
         for i in 1..n {
             lo = lo.min(m[i][i]);
             hi = hi.max(m[i][i]);
         }
         (lo, hi)
-    })
+    };
+    std::array::from_fn(|s| range(&ms[s]))
 }
 
 /// One Jacobi rotation of the upper triangle of `m` in the plane (p, q), p < q: the diagonal
