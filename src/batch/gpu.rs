@@ -99,7 +99,12 @@ pub struct RolloutParams {
 /// outputs: common.wgsl (with its `alias real` line and tolerance replaced for f64), measures.wgsl
 /// and what the host writes for the shape (`batch::wgsl`).
 pub fn shader_source(precision: Precision, robot: &Robot, outputs: Outputs) -> String {
-    kernel_source(MEASURES, precision) + "\n" + &specialization(Shape::new(robot, outputs), &pack_robot(robot))
+    measures_source(precision, robot, outputs, &pack_robot(robot))
+}
+
+/// [`shader_source`] from the robot's packed values.
+fn measures_source(precision: Precision, robot: &Robot, outputs: Outputs, values: &[f64]) -> String {
+    kernel_source(MEASURES, precision) + "\n" + &specialization(Shape::new(robot, outputs), values)
 }
 
 /// The WGSL source of the rollout kernel (f32).
@@ -210,6 +215,11 @@ fn describe_adapter(a: &wgpu::Adapter) -> String {
     format!("{} ({:?}, {:?}{f64s})", i.name, i.backend, i.device_type)
 }
 
+/// Everything a measures kernel's source depends on besides the precision: the robot's values
+/// (`pack_robot`, bit for bit, which also fix n), the task's rows m, and the outputs (kinematic,
+/// dynamic).
+type PipelineKey = (Vec<u64>, usize, bool, bool);
+
 /// Evaluates batches with the WGSL kernel on one adapter.
 pub struct GpuEvaluator {
     device: wgpu::Device,
@@ -217,9 +227,9 @@ pub struct GpuEvaluator {
     adapter: String,
     fallback: bool,
     precision: Precision,
-    /// The measures pipeline (with its bind-group layout) of each source compiled so far: one
-    /// per robot and output set.
-    pipelines: std::sync::Mutex<std::collections::HashMap<String, (wgpu::BindGroupLayout, wgpu::ComputePipeline)>>,
+    /// The measures pipeline (with its bind-group layout) of each robot and output set compiled
+    /// so far.
+    pipelines: std::sync::Mutex<std::collections::HashMap<PipelineKey, (wgpu::BindGroupLayout, wgpu::ComputePipeline)>>,
     max_binding: u64,
     max_chunk: usize,
     /// The buffers of the last batch, with its chunk size, for the next batch of the same robot,
@@ -294,24 +304,26 @@ impl GpuEvaluator {
         Ok(evaluator)
     }
 
-    /// The measures pipeline of a robot and output set, with its bind-group layout: compiled
-    /// the first time its source is asked for.
+    /// The measures pipeline of a robot and output set, with its bind-group layout: its source
+    /// written and compiled the first time it is asked for.
     fn pipeline(&self, robot: &Robot, outputs: Outputs) -> Result<(wgpu::BindGroupLayout, wgpu::ComputePipeline)> {
-        let source = shader_source(self.precision, robot, outputs);
+        let values = pack_robot(robot);
+        let key = (values.iter().map(|v| v.to_bits()).collect(), robot.task.dim(), outputs.kinematic, outputs.dynamic);
         let mut cache = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some(p) = cache.get(&source) {
+        if let Some(p) = cache.get(&key) {
             return Ok(p.clone());
         }
+        let source = measures_source(self.precision, robot, outputs, &values);
         let (layout, mut pipelines) = build_pipeline(
             &self.device,
             &format!("measures.wgsl ({}, {})", self.precision.name(), robot.name),
-            source.clone(),
+            source,
             std::mem::size_of::<GpuParams>() as u64,
             &[true, false],
             &["main"],
         )?;
         let p = (layout, pipelines.remove(0));
-        cache.insert(source, p.clone());
+        cache.insert(key, p.clone());
         Ok(p)
     }
 

@@ -2,7 +2,7 @@
 //! (`shaders/measures.wgsl` calls it): the robot's values as the array `robot` with a constant
 //! initializer, which the compiler folds into the arithmetic (a zero of a joint's fixed rotation
 //! removes its products) — a `var<private>`, since as a WGSL `const` array lavapipe took 19 s to
-//! compile REDIESTRO's kernel (0.3 s this way); the constants `DOF`, `ROWS`, `TASK` and `FLAGS`; the loops
+//! compile the kernel of a random 7-joint arm (0.17 s this way); the constants `DOF`, `ROWS`, `TASK` and `FLAGS`; the loops
 //! over the joints — forward kinematics, the task Jacobian, the CRBA mass matrix, the DCI — as
 //! calls of their hand-written bodies (`shaders/common.wgsl`, `measures.wgsl`) with literal joint
 //! indices; and the two Jacobi loops — the singular values of the task Jacobian and the

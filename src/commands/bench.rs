@@ -26,7 +26,8 @@ pub struct BenchRow {
     /// ran ([`flops_per_config`], [`gpu_flops_per_config`], the CPU kernel's counted work).
     pub flops_per_config: f64,
     /// The FMA peak of the cores it ran on, FLOP/s, measured between the row's batches
-    /// ([`crate::batch::fma_peak`] on as many threads; f32 for the fallback adapter, whose kernel
+    /// ([`crate::batch::fma_peak`] on the SIMD kernel's own threads, else on as many fresh
+    /// threads; f32 for the fallback adapter, whose kernel
     /// runs in f32); `None` for a hardware GPU, whose peak is not known here.
     pub measured_peak: Option<f64>,
     /// The nominal peak of the same cores ([`cpu_peak`]), FLOP/s.
