@@ -3,7 +3,7 @@
 //!
 //! The same generic code runs one configuration (`W = 1`) and a lane group; the entry point
 //! [`evaluate_into`] picks the widest instruction set the CPU has at run time (AVX-512: 8 lanes,
-//! AVX2 + FMA: 4, else 2) and pads a batch whose length is not a multiple of the lane count with
+//! AVX2 + FMA: 8 on two registers, else 2) and pads a batch whose length is not a multiple of the lane count with
 //! copies of its last configuration. It computes what the f64 reference does —
 //! [`crate::kinematics::forward`], [`crate::kinematics::measure_jacobian`],
 //! [`crate::measures::KinematicMeasures`], [`crate::dynamics::mass_matrix_at`],
@@ -15,9 +15,9 @@
 //! rotation of the other n − 2 entries of rows p and q, in the upper triangle only, instead of two
 //! full rotations of both triangles) and t, c, s from one
 //! division ([`Rotation::new`]). A lane whose rotations have converged is rotated by the identity
-//! (t = 0) while the others go on, so every lane ends where it would alone. Two lane groups at a
-//! time ([`SIDE`]) have their eigenvalue problems solved in one loop, one group's rotations filling
-//! the other's wait for its square roots and division. tests/batch.rs holds
+//! (t = 0) while the others go on, so every lane ends where it would alone. Several lane groups at
+//! a time ([`groups_side_by_side`]) have their eigenvalue problems solved in one loop, one group's
+//! rotations filling the others' wait for their square roots and division. tests/batch.rs holds
 //! the kernel to the reference at 1e-12 (10⁵ configurations of three robots, 2·10⁴ of four more,
 //! at and next to singularities inside lane groups).
 
@@ -231,10 +231,11 @@ pub(crate) fn evaluate_into<const ON: bool>(
             return unsafe { evaluate_avx2::<ON>(plan, qs, outputs, out) };
         }
     }
-    evaluate_lanes::<2, ON>(plan, qs, outputs, out)
+    evaluate_lanes::<2, 2, ON>(plan, qs, outputs, out)
 }
 
-/// The instruction set and lane count the CPU backend uses on this CPU (for the benchmark).
+/// The instruction set and lane count (configurations a group) the CPU backend uses on this CPU
+/// (for the benchmark).
 pub fn lane_set() -> (&'static str, usize) {
     #[cfg(target_arch = "x86_64")]
     {
@@ -242,30 +243,36 @@ pub fn lane_set() -> (&'static str, usize) {
             return ("AVX-512", 8);
         }
         if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
-            return ("AVX2+FMA", 4);
+            return ("AVX2+FMA", 8);
         }
     }
     ("portable", 2)
 }
 
+/// AVX-512: 8 lanes, one register each, 2 groups side by side.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
 fn evaluate_avx512<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
-    evaluate_lanes::<8, ON>(plan, qs, outputs, out)
+    evaluate_lanes::<8, 2, ON>(plan, qs, outputs, out)
 }
 
+/// AVX2: 8 lanes on two registers, 4 groups side by side. Each operation of a group is two
+/// independent instructions, and the loop and index work is shared by twice the lanes: in one
+/// process on an AVX2 EPYC (paired 0.2–0.3 s slices, one thread, same output bits), planar3 and
+/// REDIESTRO took 0.77× and 0.79× the time of 4 lanes with 2 groups side by side (0.85× and
+/// 0.80× for 8 lanes with 2; 16 lanes were slower than 4 on planar3).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn evaluate_avx2<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
-    evaluate_lanes::<4, ON>(plan, qs, outputs, out)
+    evaluate_lanes::<8, 4, ON>(plan, qs, outputs, out)
 }
 
 /// The most lanes a group may have.
-const MAX_LANES: usize = 16;
+const MAX_LANES: usize = 32;
 
 /// [`evaluate_into`] on `W` lanes, whatever the CPU (the tests run every width through it).
 #[inline(always)]
-fn evaluate_lanes<const W: usize, const ON: bool>(
+fn evaluate_lanes<const W: usize, const S: usize, const ON: bool>(
     plan: &Plan,
     qs: &[f64],
     outputs: Outputs,
@@ -273,12 +280,12 @@ fn evaluate_lanes<const W: usize, const ON: bool>(
 ) -> Work {
     let n = plan.n;
     debug_assert_eq!(qs.len(), n * out.len());
-    let lanes = W * SIDE;
+    let lanes = W * S;
     let mut groups = qs.chunks_exact(n * lanes);
     let mut outs = out.chunks_exact_mut(lanes);
-    let mut scratch = Scratch::<W, ON>::new();
+    let mut scratch = Scratch::<W, S, ON>::new();
     for (q, o) in (&mut groups).zip(&mut outs) {
-        groups_side_by_side::<W, ON>(plan, q, outputs, o, &mut scratch);
+        groups_side_by_side::<W, S, ON>(plan, q, outputs, o, &mut scratch);
     }
     let (rest, rest_out) = (groups.remainder(), outs.into_remainder());
     if !rest.is_empty() {
@@ -291,10 +298,10 @@ fn evaluate_lanes<const W: usize, const ON: bool>(
             row.copy_from_slice(&rest[src * n..(src + 1) * n]);
         }
         let mut o = [MaybeUninit::uninit(); MAX_LANES];
-        groups_side_by_side::<W, ON>(plan, q, outputs, &mut o[..lanes], &mut scratch);
+        groups_side_by_side::<W, S, ON>(plan, q, outputs, &mut o[..lanes], &mut scratch);
         rest_out.copy_from_slice(&o[..rest_out.len()]);
     }
-    scratch.work.total((W * SIDE) as u64 * (out.len().div_ceil(W * SIDE)) as u64)
+    scratch.work.total((W * S) as u64 * (out.len().div_ceil(W * S)) as u64)
 }
 
 /// The records of `qs` by [`evaluate_into`] on one thread, with its counts.
@@ -313,7 +320,7 @@ pub(crate) fn evaluate_vec<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Out
 /// load straddles two lines (unaligned, REDIESTRO took 1.67 µs a configuration instead of 1.46 in
 /// interleaved runs).
 #[repr(C, align(64))]
-struct Scratch<const W: usize, const ON: bool> {
+struct Scratch<const W: usize, const S: usize, const ON: bool> {
     q: [Lanes<W>; MAX_DOF],
     frames: Frames<W>,
     /// Columns of the task Jacobian.
@@ -323,11 +330,11 @@ struct Scratch<const W: usize, const ON: bool> {
     /// Each joint's unit twist (ω, v).
     twist: [[V3<W>; 2]; MAX_DOF],
     /// The mass matrices of the groups side by side.
-    mass: [Sym<W>; SIDE],
+    mass: [Sym<W>; S],
     work: Tally<W, ON>,
 }
 
-impl<const W: usize, const ON: bool> Scratch<W, ON> {
+impl<const W: usize, const S: usize, const ON: bool> Scratch<W, S, ON> {
     #[inline(always)]
     fn new() -> Self {
         let z = Lanes::zero();
@@ -337,35 +344,32 @@ impl<const W: usize, const ON: bool> Scratch<W, ON> {
             columns: [[z; 6]; MAX_DOF],
             rows: [[z; MAX_DOF]; 6],
             twist: [[[z; 3]; 2]; MAX_DOF],
-            mass: [[[z; MAX_DOF]; MAX_DOF]; SIDE],
+            mass: [[[z; MAX_DOF]; MAX_DOF]; S],
             work: Tally::default(),
         }
     }
 }
 
-/// Lane groups evaluated side by side: the eigenvalues of their mass matrices run in one loop
-/// ([`eigenvalue_ranges`]), so that one group's rotations fill the other's wait for its square
-/// roots and division (on planar3, whose 3 × 3 M has one pair a round, the rotations are a
-/// chain). The kinematics, the singular values and the CRBA run group by group.
-const SIDE: usize = 2;
-
 /// A symmetric matrix of lanes; the kernel writes and reads its upper triangle (i ≤ j) only.
 type Sym<const W: usize> = [[Lanes<W>; MAX_DOF]; MAX_DOF];
 
-/// The measures of [`SIDE`] groups of `W` configurations (`q`: SIDE·W rows of n joints) into
-/// `out` (SIDE·W records, each written once).
+/// The measures of `S` groups of `W` configurations side by side (`q`: S·W rows of n joints) into
+/// `out` (S·W records, each written once). The eigenvalues of their mass matrices run in one loop
+/// ([`eigenvalue_ranges`]), so that one group's rotations fill the others' wait for their square
+/// roots and division (on planar3, whose 3 × 3 M has one pair a round, the rotations are a
+/// chain). The kinematics, the singular values and the CRBA run group by group.
 #[inline(always)]
-fn groups_side_by_side<const W: usize, const ON: bool>(
+fn groups_side_by_side<const W: usize, const S: usize, const ON: bool>(
     plan: &Plan,
     q: &[f64],
     outputs: Outputs,
     out: &mut [MaybeUninit<Eval>],
-    s: &mut Scratch<W, ON>,
+    s: &mut Scratch<W, S, ON>,
 ) {
     let n = plan.n;
     let nan = Lanes::splat(f64::NAN);
-    let (mut tool, mut m, mut dcis) = ([[nan; 3]; SIDE], [[nan; 4]; SIDE], [nan; SIDE]);
-    for g in 0..SIDE {
+    let (mut tool, mut m, mut dcis) = ([[nan; 3]; S], [[nan; 4]; S], [nan; S]);
+    for g in 0..S {
         let q = &q[g * W * n..(g + 1) * W * n];
         for (j, v) in s.q[..n].iter_mut().enumerate() {
             for l in 0..W {
@@ -382,7 +386,7 @@ fn groups_side_by_side<const W: usize, const ON: bool>(
             dcis[g] = dci(&s.mass[g], n);
         }
     }
-    let mut cond = [nan; SIDE];
+    let mut cond = [nan; S];
     if outputs.dynamic {
         let ranges = eigenvalue_ranges(&mut s.mass, n, &plan.eig_rounds, &mut s.work);
         for (c, (lo, hi)) in cond.iter_mut().zip(ranges) {
@@ -742,15 +746,15 @@ fn dci<const W: usize>(m: &Sym<W>, n: usize) -> Lanes<W> {
 /// the next. A matrix whose lanes have all converged takes identity rotations (nothing is
 /// applied) while the others go on. The upper triangles are overwritten.
 #[inline(always)]
-fn eigenvalue_ranges<const W: usize, const ON: bool>(
-    ms: &mut [Sym<W>; SIDE],
+fn eigenvalue_ranges<const W: usize, const S: usize, const ON: bool>(
+    ms: &mut [Sym<W>; S],
     n: usize,
     rounds: &Rounds,
     work: &mut Tally<W, ON>,
-) -> [(Lanes<W>, Lanes<W>); SIDE] {
+) -> [(Lanes<W>, Lanes<W>); S] {
     let zero = Lanes::<W>::zero();
     for _sweep in 0..60 {
-        let mut done = [super::lanes::Mask::all(true); SIDE];
+        let mut done = [super::lanes::Mask::all(true); S];
         for (m, done) in ms.iter().zip(&mut done) {
             let (mut off, mut diag) = (zero, zero);
             for i in 0..n {
@@ -817,22 +821,23 @@ mod tests {
     use crate::robot::{planar3, rediestro};
     use crate::util::SplitMix64;
 
-    fn run<const W: usize>(robot: &Robot, qs: &[f64]) -> (Vec<Eval>, Work) {
+    fn run<const W: usize, const S: usize>(robot: &Robot, qs: &[f64]) -> (Vec<Eval>, Work) {
         let count = qs.len() / robot.dof();
         let mut out = Vec::with_capacity(count);
         let work =
-            evaluate_lanes::<W, true>(&Plan::new(robot), qs, Outputs::ALL, &mut out.spare_capacity_mut()[..count]);
+            evaluate_lanes::<W, S, true>(&Plan::new(robot), qs, Outputs::ALL, &mut out.spare_capacity_mut()[..count]);
         // SAFETY: evaluate_lanes wrote every record.
         unsafe { out.set_len(count) };
         (out, work)
     }
 
-    /// Every lane width gives every configuration the same bits as one lane does: the lanes
+    /// Every shape (lanes × groups side by side) gives every configuration the same bits as one
+    /// lane does: the lanes
     /// never mix, and a converged lane's identity rotations change nothing; and the same counts
     /// of sweeps and rotations. The batches hold
     /// exactly singular configurations at every lane position and end in a partial group.
     #[test]
-    fn every_lane_width_gives_the_same_bits() {
+    fn every_lane_shape_gives_the_same_bits() {
         let mut rng = SplitMix64::new(11);
         for robot in [planar3(), rediestro()] {
             let n = robot.dof();
@@ -844,20 +849,26 @@ mod tests {
                     qs.push(if singular { 0.0 } else { rng.range(*lo, *hi) });
                 }
             }
-            let (one, alone) = run::<1>(&robot, &qs);
+            let (one, alone) = run::<1, 1>(&robot, &qs);
             // Sweeps and rotations are counted lane by lane: on 64 configurations (whole groups
-            // at every width) each width counts what the configurations do alone.
+            // at every shape) each shape counts what the configurations do alone.
             let whole = &qs[..64 * n];
-            let alone64 = run::<1>(&robot, whole).1;
+            let alone64 = run::<1, 1>(&robot, whole).1;
             assert!(alone.svd_rotations > 0 && alone.eig_rotations > 0);
-            for (w, work) in
-                [(2, run::<2>(&robot, whole).1), (4, run::<4>(&robot, whole).1), (8, run::<8>(&robot, whole).1)]
-            {
-                assert_eq!(work, alone64, "{}: counts on {w} lanes", robot.name);
+            for (w, work) in [
+                ("2 × 2", run::<2, 2>(&robot, whole).1),
+                ("4 × 2", run::<4, 2>(&robot, whole).1),
+                ("8 × 2", run::<8, 2>(&robot, whole).1),
+                ("8 × 4", run::<8, 4>(&robot, whole).1),
+            ] {
+                assert_eq!(work, alone64, "{}: counts on {w} lanes × groups", robot.name);
             }
-            for (name, (other, _)) in
-                [("2", run::<2>(&robot, &qs)), ("4", run::<4>(&robot, &qs)), ("8", run::<8>(&robot, &qs))]
-            {
+            for (name, (other, _)) in [
+                ("2 × 2", run::<2, 2>(&robot, &qs)),
+                ("4 × 2", run::<4, 2>(&robot, &qs)),
+                ("8 × 2", run::<8, 2>(&robot, &qs)),
+                ("8 × 4", run::<8, 4>(&robot, &qs)),
+            ] {
                 for (i, (a, b)) in one.iter().zip(&other).enumerate() {
                     let bits = |e: &Eval| {
                         e.position
@@ -870,7 +881,7 @@ mod tests {
                     assert_eq!(
                         bits(a),
                         bits(b),
-                        "{}: configuration {i} ({:?}) on {name} lanes",
+                        "{}: configuration {i} ({:?}) on {name} lanes × groups",
                         robot.name,
                         &qs[i * n..(i + 1) * n]
                     );
