@@ -150,14 +150,37 @@ fn pack_robot(robot: &Robot) -> Vec<f64> {
     v
 }
 
-fn to_bytes(v: &[f64], precision: Precision) -> Vec<u8> {
-    match precision {
-        Precision::F64 => bytemuck::cast_slice(v).to_vec(),
-        Precision::F32 => {
-            let f: Vec<f32> = v.par_iter().map(|&x| x as f32).collect();
-            bytemuck::cast_slice(&f).to_vec()
-        }
+/// The bytes of `v` in f32 (the rollout kernel's buffers).
+fn f32_bytes(v: &[f64]) -> Vec<u8> {
+    let f: Vec<f32> = v.iter().map(|&x| x as f32).collect();
+    bytemuck::cast_slice(&f).to_vec()
+}
+
+/// Values per piece of a converted upload ([`GpuEvaluator::upload`]).
+const PIECE: usize = 1024;
+
+/// `v` in `N`-byte values (`f` of each) into `dst`, in parallel pieces of [`PIECE`], each
+/// converted on the stack and copied in once.
+fn write_converted<const N: usize>(dst: wgpu::WriteOnly<[u8]>, v: &[f64], f: impl Fn(f64) -> [u8; N] + Sync) {
+    /// A piece of the destination, sent to the thread that fills it.
+    struct Piece<'a, const N: usize>(wgpu::WriteOnly<'a, [[u8; N]]>);
+    // SAFETY: a `WriteOnly` is an exclusive pointer, Send where what it points to is; wgpu-types
+    // implements that for sized targets only, and a slice of byte arrays is Send.
+    unsafe impl<const N: usize> Send for Piece<'_, N> {}
+    let (mut rest, _) = dst.into_chunks::<N>();
+    let mut pieces = Vec::with_capacity(v.len().div_ceil(PIECE));
+    for src in v.chunks(PIECE) {
+        let (head, tail) = rest.split_at(src.len());
+        pieces.push((Piece(head), src));
+        rest = tail;
     }
+    pieces.into_par_iter().with_min_len(16).for_each(|(mut dst, src)| {
+        let mut piece = [[0; N]; PIECE];
+        for (p, &x) in piece.iter_mut().zip(src) {
+            *p = f(x);
+        }
+        dst.0.copy_from_slice(&piece[..src.len()]);
+    });
 }
 
 /// The kernel's output records (`OUT_STRIDE` reals each, as in measures.wgsl) appended to `evals`
@@ -355,6 +378,24 @@ impl GpuEvaluator {
         GpuParams { count: count as u32, pad: [0; 3] }
     }
 
+    /// Writes `v` in the kernel's precision at the start of `buf`, converted in parallel straight
+    /// into the queue's staging memory (no vector of converted values and no copy of it).
+    fn upload(&self, buf: &wgpu::Buffer, v: &[f64]) -> Result<()> {
+        let bytes = (v.len() * self.precision.bytes()) as u64;
+        let Some(size) = wgpu::BufferSize::new(bytes) else {
+            return Ok(());
+        };
+        let mut view = self
+            .queue
+            .write_buffer_with(buf, 0, size)
+            .ok_or_else(|| Error::Gpu { reason: format!("{}: cannot stage {bytes} bytes for upload", self.adapter) })?;
+        match self.precision {
+            Precision::F32 => write_converted(view.slice(..), v, |x| (x as f32).to_ne_bytes()),
+            Precision::F64 => write_converted(view.slice(..), v, f64::to_ne_bytes),
+        }
+        Ok(())
+    }
+
     /// Runs the kernel `reps` times on one chunk already resident on the GPU and returns the
     /// seconds per run: the kernel time without transfers.
     pub fn kernel_seconds(&self, robot: &Robot, qs: &[f64], outputs: Outputs, reps: usize) -> Result<f64> {
@@ -362,7 +403,7 @@ impl GpuEvaluator {
         let n = robot.dof();
         let count = (qs.len() / n).min(self.chunk_size(n));
         let bufs = self.buffers(robot, count, outputs)?;
-        self.queue.write_buffer(&bufs.q, 0, &to_bytes(&qs[..count * n], self.precision));
+        self.upload(&bufs.q, &qs[..count * n])?;
         self.queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&Self::params(count)));
         self.run(&bufs, count, false)?;
         let t = std::time::Instant::now();
@@ -489,7 +530,7 @@ impl Evaluator for GpuEvaluator {
         let mut evals = Vec::with_capacity(total);
         for start in (0..total).step_by(chunk) {
             let count = chunk.min(total - start);
-            self.queue.write_buffer(&bufs.q, 0, &to_bytes(&qs[start * n..(start + count) * n], self.precision));
+            self.upload(&bufs.q, &qs[start * n..(start + count) * n])?;
             self.queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&Self::params(count)));
             self.run(&bufs, count, true)?;
             let size = (count * OUT_STRIDE * self.precision.bytes()) as u64;
@@ -638,7 +679,6 @@ impl super::rollout::RolloutScorer for GpuEvaluator {
             Err(e) => return Err(Error::Gpu { reason: e.clone() }),
         };
         let count = coefs.len() / k;
-        let f32s = |v: &[f64]| -> Vec<u8> { to_bytes(v, Precision::F32) };
         let init = |label: &str, contents: &[u8], usage| {
             self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
         };
@@ -656,9 +696,9 @@ impl super::rollout::RolloutScorer for GpuEvaluator {
             pad: [0; 3],
         };
         let params_buf = init("rollout params", bytemuck::bytes_of(&params), U::UNIFORM);
-        let robot_buf = init("robot", &f32s(&pack_robot(robot)), U::STORAGE);
-        let setup_buf = init("setup", &f32s(&pack_rollout(problem)), U::STORAGE);
-        let coef_buf = init("coefs", &f32s(coefs), U::STORAGE);
+        let robot_buf = init("robot", &f32_bytes(&pack_robot(robot)), U::STORAGE);
+        let setup_buf = init("setup", &f32_bytes(&pack_rollout(problem)), U::STORAGE);
+        let coef_buf = init("coefs", &f32_bytes(coefs), U::STORAGE);
         let size = (count * 8 * 4) as u64;
         let out = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("scores"),

@@ -126,10 +126,18 @@ struct Cores<'a> {
     pool: Option<&'a CpuEvaluator>,
 }
 
+/// Seconds of batches back to back between two slices of the FMA peak's chains ([`rate`]).
+const BLOCK: f64 = 0.2;
+
 /// Configurations per second of `ev` on `qs`, repeated for at least `seconds`; with `cores`,
-/// also their FMA peak ([`fma_peak`]) and the nominal one, the peak's chains run between the
-/// batches for as long as the batch before took, so that both see the machine at the same
-/// moments (its speed varies from second to second).
+/// also their FMA peak ([`fma_peak`]) and the nominal one. The batches run back to back in
+/// blocks of at least [`BLOCK`] seconds, as a map or a screening streams them, and the peak's
+/// chains run between the blocks for as long as the block before took, so that both see the
+/// machine at the same moments (its speed varies from second to second). Threads that the
+/// chains do not run on (lavapipe's) fall asleep during a slice, so only the first batch of a
+/// block finds them so: with a slice after every batch, planar3's
+/// batch of 131 072 configurations on lavapipe took 11.0–12.0 ms (median of 20), back to back
+/// 9.8–10.5 ms.
 fn rate(
     ev: &dyn Evaluator,
     robot: &Robot,
@@ -141,11 +149,13 @@ fn rate(
     let (mut done, mut busy, mut peak_flops, mut peak_seconds) = (0usize, 0.0, 0.0, 0.0);
     while busy < seconds || done == 0 {
         let t = Instant::now();
-        done += ev.evaluate(robot, qs, Outputs::ALL)?.len();
+        while t.elapsed().as_secs_f64() < BLOCK.min(seconds) {
+            done += ev.evaluate(robot, qs, Outputs::ALL)?.len();
+        }
         let dt = t.elapsed().as_secs_f64();
         busy += dt;
         if let Some(c) = cores {
-            let slice = dt.max(0.02);
+            let slice = dt;
             let peak = match c.pool {
                 Some(ev) => ev.fma_peak(c.f32, slice),
                 None => fma_peak(c.threads, c.f32, slice),
