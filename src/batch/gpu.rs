@@ -457,14 +457,13 @@ impl GpuEvaluator {
         Ok(Buffers { pipeline, q, out, readback, params, bind })
     }
 
-    /// Dispatches `count` configurations; with `read`, copies the results to the read-back buffer.
-    /// Maps the first `size` bytes of a read-back buffer, waits for them and returns what `read`
-    /// makes of them.
     /// Keeps a batch's buffers for the next ([`Self::buffers`]).
     fn keep(&self, bufs: Buffers, chunk: usize) {
         *self.spare.lock().unwrap_or_else(|e| e.into_inner()) = Some((bufs, chunk));
     }
 
+    /// Maps the first `size` bytes of a read-back buffer, waits for them and returns what `read`
+    /// makes of them.
     fn read_back<T>(&self, buf: &wgpu::Buffer, size: u64, read: impl FnOnce(&[u8]) -> T) -> Result<T> {
         let slice = buf.slice(..size);
         let (tx, rx) = mpsc::channel();
@@ -482,6 +481,7 @@ impl GpuEvaluator {
         Ok(v)
     }
 
+    /// Dispatches `count` configurations; with `read`, copies the results to the read-back buffer.
     fn run(&self, bufs: &Buffers, count: usize, read: bool) -> Result<()> {
         let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("measures") });
         {

@@ -36,9 +36,10 @@ impl Section for Throughput {
           loops are the SIMD kernel's with every pair of every sweep rotated, with 5 sweeps assumed for the \
           singular values and 5 for the eigenvalues of M (`commands::flops_per_config`, \
           `gpu_flops_per_config`; the GPU kernel is compiled for the robot, and the compiler folds the \
-          robot's zeros and ones into its arithmetic, so it runs fewer). The measured peak is the FLOP/s of \
+          robot's zeros and ones into its arithmetic, so it runs fewer). Each row runs its batches back to back in \
+          blocks of at least 0.2 s, as a map streams them. The measured peak is the FLOP/s of \
           12 independent FMA chains on the widest vectors (`batch::fma_peak`), run between the row's \
-          batches, each slice as long as the batch before it, so that both see the machine at the same \
+          blocks, each slice as long as the block before it, so that both see the machine at the same \
           moments: on the SIMD kernel's own threads for its rows, on as many fresh threads for the others. The nominal peak assumes two FMA units per core at the vector width \
           of the CPU's widest ISA, at the clock /proc/cpuinfo states; the measured one is what the cores do \
           (a core may run its widest FMAs on narrower pipes, or at another clock). lavapipe runs on the same \
