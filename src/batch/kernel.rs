@@ -3,8 +3,8 @@
 //!
 //! The same generic code runs one configuration (`W = 1`) and a lane group; the entry point
 //! [`evaluate_into`] picks the widest instruction set the CPU has at run time (AVX-512: 8 lanes,
-//! AVX2 + FMA: 8 on two registers, else 2) and pads a batch whose length is not a multiple of the lane count with
-//! copies of its last configuration. It computes what the f64 reference does —
+//! AVX2 + FMA: 8 on two registers, else 2) and pads a batch whose length is not a multiple of the
+//! lanes it evaluates at once with copies of its last configuration. It computes what the f64 reference does —
 //! [`crate::kinematics::forward`], [`crate::kinematics::measure_jacobian`],
 //! [`crate::measures::KinematicMeasures`], [`crate::dynamics::mass_matrix_at`],
 //! [`crate::measures::dci`], [`crate::measures::condition_number_spd`] — by the same algorithms
@@ -270,7 +270,8 @@ fn evaluate_avx2<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out:
 /// The most lanes a group may have.
 const MAX_LANES: usize = 32;
 
-/// [`evaluate_into`] on `W` lanes, whatever the CPU (the tests run every width through it).
+/// [`evaluate_into`] on `S` groups of `W` lanes side by side, whatever the CPU (the tests run
+/// every shape the entry points use through it).
 #[inline(always)]
 fn evaluate_lanes<const W: usize, const S: usize, const ON: bool>(
     plan: &Plan,
