@@ -159,15 +159,15 @@ fn f32_bytes(v: &[f64]) -> Vec<u8> {
 /// Values per piece of a converted upload ([`GpuEvaluator::upload`]).
 const PIECE: usize = 1024;
 
-/// `v` in `N`-byte values (`f` of each) into `dst`, in parallel pieces of [`PIECE`], each
-/// converted on the stack and copied in once.
-fn write_converted<const N: usize>(dst: wgpu::WriteOnly<[u8]>, v: &[f64], f: impl Fn(f64) -> [u8; N] + Sync) {
+/// `v` in f32 into `dst`, in parallel pieces of [`PIECE`], each converted on the stack and
+/// copied in once.
+fn write_f32(dst: wgpu::WriteOnly<[u8]>, v: &[f64]) {
     /// A piece of the destination, sent to the thread that fills it.
-    struct Piece<'a, const N: usize>(wgpu::WriteOnly<'a, [[u8; N]]>);
+    struct Piece<'a>(wgpu::WriteOnly<'a, [[u8; 4]]>);
     // SAFETY: a `WriteOnly` is an exclusive pointer, Send where what it points to is; wgpu-types
     // implements that for sized targets only, and a slice of byte arrays is Send.
-    unsafe impl<const N: usize> Send for Piece<'_, N> {}
-    let (mut rest, _) = dst.into_chunks::<N>();
+    unsafe impl Send for Piece<'_> {}
+    let (mut rest, _) = dst.into_chunks::<4>();
     let mut pieces = Vec::with_capacity(v.len().div_ceil(PIECE));
     for src in v.chunks(PIECE) {
         let (head, tail) = rest.split_at(src.len());
@@ -175,9 +175,9 @@ fn write_converted<const N: usize>(dst: wgpu::WriteOnly<[u8]>, v: &[f64], f: imp
         rest = tail;
     }
     pieces.into_par_iter().with_min_len(16).for_each(|(mut dst, src)| {
-        let mut piece = [[0; N]; PIECE];
+        let mut piece = [[0; 4]; PIECE];
         for (p, &x) in piece.iter_mut().zip(src) {
-            *p = f(x);
+            *p = (x as f32).to_ne_bytes();
         }
         dst.0.copy_from_slice(&piece[..src.len()]);
     });
@@ -390,8 +390,8 @@ impl GpuEvaluator {
             .write_buffer_with(buf, 0, size)
             .ok_or_else(|| Error::Gpu { reason: format!("{}: cannot stage {bytes} bytes for upload", self.adapter) })?;
         match self.precision {
-            Precision::F32 => write_converted(view.slice(..), v, |x| (x as f32).to_ne_bytes()),
-            Precision::F64 => write_converted(view.slice(..), v, f64::to_ne_bytes),
+            Precision::F32 => write_f32(view.slice(..), v),
+            Precision::F64 => view.copy_from_slice(bytemuck::cast_slice(v)),
         }
         Ok(())
     }

@@ -4,7 +4,8 @@
 //! The same generic code runs one configuration (`W = 1`) and a lane group; the entry point
 //! [`evaluate_into`] picks the widest instruction set the CPU has at run time (AVX-512: 8 lanes,
 //! AVX2 + FMA: 8 on two registers, else 2) and pads a batch whose length is not a multiple of the
-//! lanes it evaluates at once with copies of its last configuration. It computes what the f64 reference does —
+//! lanes it evaluates at once with copies of its last configuration. It computes what the f64
+//! reference does —
 //! [`crate::kinematics::forward`], [`crate::kinematics::measure_jacobian`],
 //! [`crate::measures::KinematicMeasures`], [`crate::dynamics::mass_matrix_at`],
 //! [`crate::measures::dci`], [`crate::measures::condition_number_spd`] — by the same algorithms

@@ -133,11 +133,11 @@ const BLOCK: f64 = 0.2;
 /// also their FMA peak ([`fma_peak`]) and the nominal one. The batches run back to back in
 /// blocks of at least [`BLOCK`] seconds, as a map or a screening streams them, and the peak's
 /// chains run between the blocks for as long as the block before took, so that both see the
-/// machine at the same moments (its speed varies from second to second). Threads that the
-/// chains do not run on (lavapipe's) fall asleep during a slice, so only the first batch of a
-/// block finds them so: with a slice after every batch, planar3's
-/// batch of 131 072 configurations on lavapipe took 11.0–12.0 ms (median of 20), back to back
-/// 9.8–10.5 ms.
+/// machine at the same moments (its speed varies from second to second). A batch right after a
+/// slice on fresh threads runs slower on threads the chains did not run on (lavapipe's, which
+/// likely sleep meanwhile), and in blocks only the first batch of each does: planar3's batch of
+/// 131 072 configurations on lavapipe took a median (of 20) of 11.0 and 12.0 ms in two runs with a
+/// slice after every batch, 9.8 and 10.5 ms back to back.
 fn rate(
     ev: &dyn Evaluator,
     robot: &Robot,
