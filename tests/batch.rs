@@ -308,13 +308,14 @@ fn f64_kernel_matches_cpu_to_rounding_where_the_adapter_supports_it() {
 
 /// The CPU kernel (SIMD lanes, fused multiply–add, the symmetric Jacobi update) against the
 /// core's f64 reference one configuration at a time (`batch::reference`: the kinematics, CRBA
-/// and measures the solvers use), on 10⁵ random configurations of four robots (the 16-joint arm
-/// with prismatic joints and the 4-, 2- and 1-joint pose arms, whose Jacobians are taller than
-/// wide, on fewer),
-/// with exactly singular and nearly singular configurations at every lane position of planar3's
-/// batch and a batch length that is no multiple of a lane count. The bound is 1e-12 of each
-/// quantity's scale: σ_max for the singular values (so 1e-12·cond J relative for M1–M4: the
-/// accuracy of σ_min itself), ‖M‖ for the DCI and cond M.
+/// and measures the solvers use), on 10⁵ random configurations of three robots and fewer on
+/// six more: the 16-joint arm with prismatic joints, 7- and 6-joint pose arms with a prismatic
+/// joint (shapes the kernel is made for at compile time, as planar3's and REDIESTRO's), and the
+/// 4-, 2- and 1-joint pose arms, whose Jacobians are taller than wide. Exactly singular and
+/// nearly singular configurations sit at every lane position of planar3's batch, and no batch
+/// length is a multiple of a lane count. The bound is 1e-12 of each quantity's scale: σ_max
+/// for the singular values (so 1e-12·cond J relative for M1–M4: the accuracy of σ_min itself),
+/// ‖M‖ for the DCI and cond M.
 #[test]
 fn cpu_kernel_matches_the_f64_reference_to_1e_12() {
     let cpu = CpuEvaluator::new();
@@ -328,6 +329,8 @@ fn cpu_kernel_matches_the_f64_reference_to_1e_12() {
         (rediestro(), 100_003),
         (random_arm(), 100_003),
         (random_dh_arm(16, 5), 20_003),
+        (short(7, 13), 20_003),
+        (short(6, 12), 20_003),
         (short(4, 9), 20_003),
         (short(2, 10), 20_003),
         (short(1, 11), 20_003),

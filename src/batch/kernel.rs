@@ -4,7 +4,9 @@
 //! The same generic code runs one configuration (`W = 1`) and a lane group; the entry point
 //! [`evaluate_into`] picks the widest instruction set the CPU has at run time (AVX-512: 8 lanes,
 //! AVX2 + FMA: 8 on two registers, else 2) and pads a batch whose length is not a multiple of the
-//! lanes it evaluates at once with copies of its last configuration. It computes what the f64
+//! lanes it evaluates at once with copies of its last configuration. On AVX-512 and AVX2 the
+//! common robot shapes (3 joints in the plane; 6 or 7 joints, the full pose) have the kernel
+//! made for their sizes at compile time ([`evaluate_shapes`]). It computes what the f64
 //! reference does —
 //! [`crate::kinematics::forward`], [`crate::kinematics::measure_jacobian`],
 //! [`crate::measures::KinematicMeasures`], [`crate::dynamics::mass_matrix_at`],
@@ -232,7 +234,7 @@ pub(crate) fn evaluate_into<const ON: bool>(
             return unsafe { evaluate_avx2::<ON>(plan, qs, outputs, out) };
         }
     }
-    evaluate_lanes::<2, 2, ON>(plan, qs, outputs, out)
+    evaluate_lanes::<2, 2, ON, 0, 0>(plan, qs, outputs, out)
 }
 
 /// The instruction set and lane count (configurations a group) the CPU backend uses on this CPU
@@ -254,7 +256,7 @@ pub fn lane_set() -> (&'static str, usize) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
 fn evaluate_avx512<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
-    evaluate_lanes::<8, 2, ON>(plan, qs, outputs, out)
+    evaluate_shapes::<8, 2, ON>(plan, qs, outputs, out)
 }
 
 /// AVX2: 8 lanes on two registers, 4 groups side by side. Each operation of a group is two
@@ -265,29 +267,55 @@ fn evaluate_avx512<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, ou
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn evaluate_avx2<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
-    evaluate_lanes::<8, 4, ON>(plan, qs, outputs, out)
+    evaluate_shapes::<8, 4, ON>(plan, qs, outputs, out)
+}
+
+/// [`evaluate_lanes`] made at compile time for the robot's joint count and task rows where they
+/// are common ones (3 joints in the plane: planar3; 6 or 7 joints, the full pose: industrial
+/// arms, REDIESTRO, the Panda), so that every loop over joints, rows and Jacobi pairs has a
+/// constant count; the same code reads them from the plan for any other robot.
+#[inline(always)]
+fn evaluate_shapes<const W: usize, const S: usize, const ON: bool>(
+    plan: &Plan,
+    qs: &[f64],
+    outputs: Outputs,
+    out: &mut [MaybeUninit<Eval>],
+) -> Work {
+    match (plan.n, plan.task_rows()) {
+        (3, 2) => evaluate_lanes::<W, S, ON, 3, 2>(plan, qs, outputs, out),
+        (6, 6) => evaluate_lanes::<W, S, ON, 6, 6>(plan, qs, outputs, out),
+        (7, 6) => evaluate_lanes::<W, S, ON, 7, 6>(plan, qs, outputs, out),
+        _ => evaluate_lanes::<W, S, ON, 0, 0>(plan, qs, outputs, out),
+    }
 }
 
 /// The most lanes a group may have.
 const MAX_LANES: usize = 32;
 
 /// [`evaluate_into`] on `S` groups of `W` lanes side by side, whatever the CPU (the tests run
-/// every shape the entry points use through it).
+/// every shape the entry points use through it), for a robot of `N` joints and `M` task rows
+/// (`N = 0`: the plan's, whatever they are).
 #[inline(always)]
-fn evaluate_lanes<const W: usize, const S: usize, const ON: bool>(
+fn evaluate_lanes<const W: usize, const S: usize, const ON: bool, const N: usize, const M: usize>(
     plan: &Plan,
     qs: &[f64],
     outputs: Outputs,
     out: &mut [MaybeUninit<Eval>],
 ) -> Work {
-    let n = plan.n;
+    let dims = if N > 0 {
+        assert_eq!((plan.n, plan.task_rows()), (N, M), "a kernel made for {N} joints and {M} task rows");
+        Dims { n: N, m: M, svd: &const { Rounds::new(if M < N { M } else { N }) }, eig: &const { Rounds::new(N) } }
+    } else {
+        Dims { n: plan.n, m: plan.task_rows(), svd: &plan.svd_rounds, eig: &plan.eig_rounds }
+    };
+    let n = dims.n;
     debug_assert_eq!(qs.len(), n * out.len());
     let lanes = W * S;
     let mut groups = qs.chunks_exact(n * lanes);
     let mut outs = out.chunks_exact_mut(lanes);
     let mut scratch = Scratch::<W, S, ON>::new();
     for (q, o) in (&mut groups).zip(&mut outs) {
-        groups_side_by_side::<W, S, ON>(plan, q, outputs, o, &mut scratch);
+        groups_side_by_side::<W, S, ON>(plan, dims, q, outputs, o, &mut scratch);
     }
     let (rest, rest_out) = (groups.remainder(), outs.into_remainder());
     if !rest.is_empty() {
@@ -300,10 +328,21 @@ fn evaluate_lanes<const W: usize, const S: usize, const ON: bool>(
             row.copy_from_slice(&rest[src * n..(src + 1) * n]);
         }
         let mut o = [MaybeUninit::uninit(); MAX_LANES];
-        groups_side_by_side::<W, S, ON>(plan, q, outputs, &mut o[..lanes], &mut scratch);
+        groups_side_by_side::<W, S, ON>(plan, dims, q, outputs, &mut o[..lanes], &mut scratch);
         rest_out.copy_from_slice(&o[..rest_out.len()]);
     }
     scratch.work.total((W * S) as u64 * (out.len().div_ceil(W * S)) as u64)
+}
+
+/// The sizes the kernel loops over: the joints n, the task rows m and the Jacobi orders over
+/// min(m, n) and n. Constants where [`evaluate_shapes`] made the kernel for them, so that the
+/// loops over them have constant counts.
+#[derive(Clone, Copy)]
+struct Dims<'a> {
+    n: usize,
+    m: usize,
+    svd: &'a Rounds,
+    eig: &'a Rounds,
 }
 
 /// The records of `qs` by [`evaluate_into`] on one thread, with its counts.
@@ -327,8 +366,8 @@ struct Scratch<const W: usize, const S: usize, const ON: bool> {
     frames: Frames<W>,
     /// Columns of the task Jacobian.
     columns: [[Lanes<W>; 6]; MAX_DOF],
-    /// The rows (or columns) that one-sided Jacobi rotates.
-    rows: [[Lanes<W>; MAX_DOF]; 6],
+    /// The rows (or columns) that one-sided Jacobi rotates, of the groups side by side.
+    rows: [Rows<W>; S],
     /// Each joint's unit twist (ω, v).
     twist: [[V3<W>; 2]; MAX_DOF],
     /// The mass matrices of the groups side by side.
@@ -344,7 +383,7 @@ impl<const W: usize, const S: usize, const ON: bool> Scratch<W, S, ON> {
             q: [z; MAX_DOF],
             frames: Frames { rot: [[[z; 3]; 3]; MAX_DOF], origin: [[z; 3]; MAX_DOF], tool_pos: [z; 3] },
             columns: [[z; 6]; MAX_DOF],
-            rows: [[z; MAX_DOF]; 6],
+            rows: [[[z; MAX_DOF]; 6]; S],
             twist: [[[z; 3]; 2]; MAX_DOF],
             mass: [[[z; MAX_DOF]; MAX_DOF]; S],
             work: Tally::default(),
@@ -356,19 +395,21 @@ impl<const W: usize, const S: usize, const ON: bool> Scratch<W, S, ON> {
 type Sym<const W: usize> = [[Lanes<W>; MAX_DOF]; MAX_DOF];
 
 /// The measures of `S` groups of `W` configurations side by side (`q`: S·W rows of n joints) into
-/// `out` (S·W records, each written once). The eigenvalues of their mass matrices run in one loop
-/// ([`eigenvalue_ranges`]), so that one group's rotations fill the others' wait for their square
-/// roots and division (on planar3, whose 3 × 3 M has one pair a round, the rotations are a
-/// chain). The kinematics, the singular values and the CRBA run group by group.
+/// `out` (S·W records, each written once). The singular values of their Jacobians and the
+/// eigenvalues of their mass matrices each run in one loop ([`singular_values`],
+/// [`eigenvalue_ranges`]), so that one group's rotations fill the others' wait for their square
+/// roots and division (a round's rotations wait for the round before: on planar3, whose 3 × 3 M
+/// has one pair a round, they are a chain). The kinematics and the CRBA run group by group.
 #[inline(always)]
 fn groups_side_by_side<const W: usize, const S: usize, const ON: bool>(
     plan: &Plan,
+    dims: Dims,
     q: &[f64],
     outputs: Outputs,
     out: &mut [MaybeUninit<Eval>],
     s: &mut Scratch<W, S, ON>,
 ) {
-    let n = plan.n;
+    let n = dims.n;
     let nan = Lanes::splat(f64::NAN);
     let (mut tool, mut m, mut dcis) = ([[nan; 3]; S], [[nan; 4]; S], [nan; S]);
     for g in 0..S {
@@ -378,19 +419,26 @@ fn groups_side_by_side<const W: usize, const S: usize, const ON: bool>(
                 v.0[l] = q[l * n + j];
             }
         }
-        s.frames.forward(plan, &s.q);
+        s.frames.forward(plan, n, &s.q);
         tool[g] = s.frames.tool_pos;
         if outputs.kinematic {
-            m[g] = kinematic_measures(plan, &s.frames, &mut s.columns, &mut s.rows, &mut s.work);
+            jacobian_rows(plan, dims, &s.frames, &mut s.columns, &mut s.rows[g]);
         }
         if outputs.dynamic {
-            mass_matrix(plan, &s.frames, &mut s.twist, &mut s.mass[g]);
+            mass_matrix(plan, n, &s.frames, &mut s.twist, &mut s.mass[g]);
             dcis[g] = dci(&s.mass[g], n);
+        }
+    }
+    if outputs.kinematic {
+        let (k, len) = (dims.m.min(n), dims.m.max(n));
+        let sv = singular_values(&mut s.rows, k, len, dims.svd, &mut s.work);
+        for (m, sv) in m.iter_mut().zip(&sv) {
+            *m = kinematic_measures(&sv[..k]);
         }
     }
     let mut cond = [nan; S];
     if outputs.dynamic {
-        let ranges = eigenvalue_ranges(&mut s.mass, n, &plan.eig_rounds, &mut s.work);
+        let ranges = eigenvalue_ranges(&mut s.mass, n, dims.eig, &mut s.work);
         for (c, (lo, hi)) in cond.iter_mut().zip(ranges) {
             *c = lo.gt(Lanes::zero()).select(hi / lo, Lanes::splat(f64::INFINITY));
         }
@@ -418,10 +466,10 @@ struct Frames<const W: usize> {
 
 impl<const W: usize> Frames<W> {
     #[inline(always)]
-    fn forward(&mut self, plan: &Plan, q: &[Lanes<W>; MAX_DOF]) {
+    fn forward(&mut self, plan: &Plan, n: usize, q: &[Lanes<W>; MAX_DOF]) {
         let mut rot: Rot<W> = by3!(|c| by3!(|a| Lanes::splat(plan.base_rot[c][a])));
         let mut pos = by3!(|a| Lanes::splat(plan.base_pos[a]));
-        for j in 0..plan.n {
+        for j in 0..n {
             if plan.revolute[j] {
                 // R·Rz(q): the first two columns turn by q.
                 let (s, c) = q[j].sin_cos();
@@ -448,17 +496,21 @@ fn rotate<const W: usize>(r: &Rot<W>, v: &[f64; 3]) -> V3<W> {
     by3!(|a| r[2][a].mul_add(Lanes::splat(v[2]), r[1][a].mul_add(Lanes::splat(v[1]), r[0][a] * v[0])))
 }
 
-/// M1–M4 (3.7, 3.9–3.11) of the task Jacobian, from its singular values by one-sided Jacobi.
+/// The k = min(m, n) rows that one-sided Jacobi rotates, each max(m, n) long.
+type Rows<const W: usize> = [[Lanes<W>; MAX_DOF]; 6];
+
+/// The task Jacobian (5.1) of a lane group into `a`, as the k = min(m, n) rows that one-sided
+/// Jacobi rotates: its m rows (m ≤ n), or its n columns.
 #[inline(always)]
-fn kinematic_measures<const W: usize, const ON: bool>(
+fn jacobian_rows<const W: usize>(
     plan: &Plan,
+    dims: Dims,
     f: &Frames<W>,
     col: &mut [[Lanes<W>; 6]; MAX_DOF],
-    a: &mut [[Lanes<W>; MAX_DOF]; 6],
-    work: &mut Tally<W, ON>,
-) -> [Lanes<W>; 4] {
-    let (n, m) = (plan.n, plan.task_rows());
-    // Columns of the task Jacobian (5.1): (z × (p − o), z) revolute, (z, 0) prismatic.
+    a: &mut Rows<W>,
+) {
+    let (n, m) = (dims.n, dims.m);
+    // Columns: (z × (p − o), z) revolute, (z, 0) prismatic.
     for j in 0..n {
         let z = f.rot[j][2];
         let lin = if plan.revolute[j] { cross(&z, &sub(&f.tool_pos, &f.origin[j])) } else { z };
@@ -471,14 +523,18 @@ fn kinematic_measures<const W: usize, const ON: bool>(
             }
         }
     }
-    // Rotate the shorter side: the m rows of J (m ≤ n), or its n columns.
     let (k, len) = if m <= n { (m, n) } else { (n, m) };
     for i in 0..k {
         for x in 0..len {
             a[i][x] = if m <= n { col[x][i] } else { col[i][x] };
         }
     }
-    let sv = singular_values(a, k, len, &plan.svd_rounds, work);
+}
+
+/// M1–M4 (3.7, 3.9–3.11) of the task Jacobian from its k singular values `sv`.
+#[inline(always)]
+fn kinematic_measures<const W: usize>(sv: &[Lanes<W>]) -> [Lanes<W>; 4] {
+    let k = sv.len();
     let (mut smax, mut smin, mut prod, mut sum2) = (sv[0], sv[0], sv[0], sv[0] * sv[0]);
     for s in &sv[1..k] {
         smax = smax.max(*s);
@@ -517,7 +573,7 @@ fn kinematic_measures<const W: usize, const ON: bool>(
             };
             g / (s2 / k as f64)
         } else {
-            let logs: f64 = sv[..k].iter().map(|s| s.0[l].ln()).sum();
+            let logs: f64 = sv.iter().map(|s| s.0[l].ln()).sum();
             (2.0 / k as f64 * logs).exp() / (s2 / k as f64)
         };
     }
@@ -539,33 +595,54 @@ fn row_dot<const W: usize>(a: &[Lanes<W>; MAX_DOF], b: &[Lanes<W>; MAX_DOF], len
 /// a round touch disjoint rows, so their tangents are computed side by side — instructions the
 /// CPU overlaps, where the cyclic order (0,1), (0,2), … waits for each rotation in turn.
 pub(crate) struct Rounds {
-    pairs: Vec<(usize, usize)>,
-    /// Round r is `pairs[starts[r]..starts[r + 1]]`.
-    starts: Vec<usize>,
+    /// Round r is `pairs[r][..width]`.
+    pairs: [[(usize, usize); MAX_DOF / 2]; MAX_DOF],
+    count: usize,
+    /// Pairs a round: ⌊k/2⌋ (for odd k, one index of each round waits).
+    width: usize,
 }
 
 impl Rounds {
-    pub(crate) fn new(k: usize) -> Rounds {
+    /// The rounds over `k` ≤ [`MAX_DOF`] indices; a `const fn`, so that a kernel made for a
+    /// joint count at compile time reads its pairs as constants.
+    pub(crate) const fn new(k: usize) -> Rounds {
         let big = k + k % 2;
-        let mut ring: Vec<usize> = (1..big).collect();
-        let (mut pairs, mut starts) = (Vec::new(), vec![0]);
-        for _ in 1..big {
-            let at = |i: usize| if i == 0 { 0 } else { ring[i - 1] };
-            for i in 0..big / 2 {
-                let (a, b) = (at(i), at(big - 1 - i));
-                if a < k && b < k {
-                    pairs.push((a.min(b), a.max(b)));
-                }
-            }
-            ring.rotate_right(1);
-            starts.push(pairs.len());
+        // The circle: index 0 fixed, the others (ring) turning one place a round.
+        let mut ring = [0; MAX_DOF];
+        let mut i = 0;
+        while i + 1 < big {
+            ring[i] = i + 1;
+            i += 1;
         }
-        Rounds { pairs, starts }
+        let mut r = Rounds { pairs: [[(0, 0); MAX_DOF / 2]; MAX_DOF], count: 0, width: k / 2 };
+        while r.count + 1 < big {
+            let mut w = 0;
+            let mut i = 0;
+            while i < big / 2 {
+                let a = if i == 0 { 0 } else { ring[i - 1] };
+                let b = ring[big - 2 - i];
+                if a < k && b < k {
+                    r.pairs[r.count][w] = if a < b { (a, b) } else { (b, a) };
+                    w += 1;
+                }
+                i += 1;
+            }
+            assert!(w == k / 2, "every round has ⌊k/2⌋ pairs");
+            let last = ring[big - 2];
+            let mut j = big - 2;
+            while j > 0 {
+                ring[j] = ring[j - 1];
+                j -= 1;
+            }
+            ring[0] = last;
+            r.count += 1;
+        }
+        r
     }
 
     /// The rounds in order.
     pub(crate) fn iter(&self) -> impl Iterator<Item = &[(usize, usize)]> {
-        self.starts.windows(2).map(|w| &self.pairs[w[0]..w[1]])
+        self.pairs[..self.count].iter().map(|r| &r[..self.width])
     }
 }
 
@@ -612,60 +689,72 @@ impl<const W: usize> Rotation<W> {
     }
 }
 
-/// Singular values of the `k` rows `a` (each `len` long) by one-sided Jacobi rotations
-/// (Hestenes), the algorithm of [`crate::linalg::singular_values`] in round-robin order; `a`
-/// is overwritten.
+/// Singular values of the `k` rows of each of `rows` (each row `len` long) by one-sided Jacobi
+/// rotations (Hestenes), the algorithm of [`crate::linalg::singular_values`] in round-robin
+/// order, the groups side by side: each round of one, then the same round of the next. A group
+/// stops after its first sweep without rotations, as it would alone. `rows` are overwritten.
 #[inline(always)]
-fn singular_values<const W: usize, const ON: bool>(
-    a: &mut [[Lanes<W>; MAX_DOF]; 6],
+fn singular_values<const W: usize, const S: usize, const ON: bool>(
+    rows: &mut [Rows<W>; S],
     k: usize,
     len: usize,
     rounds: &Rounds,
     work: &mut Tally<W, ON>,
-) -> [Lanes<W>; 6] {
+) -> [[Lanes<W>; 6]; S] {
     let zero = Lanes::<W>::zero();
-    let mut norms = [zero; 6];
-    // Lanes that have not yet had a sweep without rotations.
-    let mut running = super::lanes::Mask::all(true);
+    let mut norms = [[zero; 6]; S];
+    // Groups still sweeping; lanes that have not yet had a sweep without rotations.
+    let mut active = [true; S];
+    let mut running = [super::lanes::Mask::all(true); S];
     for _sweep in 0..60 {
-        for i in 0..k {
-            norms[i] = row_dot(&a[i], &a[i], len);
+        for g in (0..S).filter(|&g| active[g]) {
+            for i in 0..k {
+                norms[g][i] = row_dot(&rows[g][i], &rows[g][i], len);
+            }
+            Tally::<W, ON>::add(&mut work.svd_sweeps, running[g]);
         }
-        Tally::<W, ON>::add(&mut work.svd_sweeps, running);
-        let mut turned = super::lanes::Mask::all(false);
-        let mut rotated = false;
+        let mut turned = [super::lanes::Mask::all(false); S];
+        let mut rotated = [false; S];
         for round in rounds.iter() {
-            for &(p, q) in round {
-                let (alpha, beta) = (norms[p], norms[q]);
-                let g = row_dot(&a[p], &a[q], len);
-                // |γ| ≤ 1e-15 √(αβ), squared.
-                let skip = (g * g).le(alpha * beta * 1e-30).or(g.eq(zero));
-                Tally::<W, ON>::add(&mut work.svd_rotations, skip.not());
-                if ON {
-                    turned = turned.or(skip.not());
+            for g in (0..S).filter(|&g| active[g]) {
+                let (a, norms) = (&mut rows[g], &mut norms[g]);
+                for &(p, q) in round {
+                    let (alpha, beta) = (norms[p], norms[q]);
+                    let gamma = row_dot(&a[p], &a[q], len);
+                    // |γ| ≤ 1e-15 √(αβ), squared.
+                    let skip = (gamma * gamma).le(alpha * beta * 1e-30).or(gamma.eq(zero));
+                    Tally::<W, ON>::add(&mut work.svd_rotations, skip.not());
+                    if ON {
+                        turned[g] = turned[g].or(skip.not());
+                    }
+                    let Some(r) = Rotation::new(beta - alpha, gamma, skip) else {
+                        continue;
+                    };
+                    rotated[g] = true;
+                    let (lo, hi) = a.split_at_mut(q);
+                    for (x, y) in lo[p][..len].iter_mut().zip(hi[0][..len].iter_mut()) {
+                        (*x, *y) = r.turn(*x, *y);
+                    }
+                    norms[p] = (-r.t).mul_add(r.g, norms[p]);
+                    norms[q] = r.t.mul_add(r.g, norms[q]);
                 }
-                let Some(r) = Rotation::new(beta - alpha, g, skip) else {
-                    continue;
-                };
-                rotated = true;
-                let (lo, hi) = a.split_at_mut(q);
-                for (x, y) in lo[p][..len].iter_mut().zip(hi[0][..len].iter_mut()) {
-                    (*x, *y) = r.turn(*x, *y);
-                }
-                norms[p] = (-r.t).mul_add(r.g, norms[p]);
-                norms[q] = r.t.mul_add(r.g, norms[q]);
             }
         }
-        if ON {
-            running = running.and(turned);
+        for g in 0..S {
+            if ON {
+                running[g] = running[g].and(turned[g]);
+            }
+            active[g] &= rotated[g];
         }
-        if !rotated {
+        if !active.iter().any(|&a| a) {
             break;
         }
     }
-    let mut sv = [zero; 6];
-    for i in 0..k {
-        sv[i] = row_dot(&a[i], &a[i], len).sqrt();
+    let mut sv = [[zero; 6]; S];
+    for (sv, a) in sv.iter_mut().zip(rows.iter()) {
+        for i in 0..k {
+            sv[i] = row_dot(&a[i], &a[i], len).sqrt();
+        }
     }
     sv
 }
@@ -676,8 +765,13 @@ fn singular_values<const W: usize, const ON: bool>(
 /// Mᵢⱼ = ωᵢ·n + vᵢ·f, with (ω, v) = (z, o × z) revolute and (0, z) prismatic. Only the upper
 /// triangle (i ≤ j) is written: the DCI and the eigenvalues read nothing else.
 #[inline(always)]
-fn mass_matrix<const W: usize>(plan: &Plan, fr: &Frames<W>, twist: &mut [[V3<W>; 2]; MAX_DOF], m: &mut Sym<W>) {
-    let n = plan.n;
+fn mass_matrix<const W: usize>(
+    plan: &Plan,
+    n: usize,
+    fr: &Frames<W>,
+    twist: &mut [[V3<W>; 2]; MAX_DOF],
+    m: &mut Sym<W>,
+) {
     let zero = Lanes::<W>::zero();
     for j in 0..n {
         let z = fr.rot[j][2];
@@ -823,26 +917,38 @@ mod tests {
     use crate::robot::{planar3, rediestro};
     use crate::util::SplitMix64;
 
-    fn run<const W: usize, const S: usize>(robot: &Robot, qs: &[f64]) -> (Vec<Eval>, Work) {
+    /// The kernel on `S` groups of `W` lanes, made for the robot's shape (`FIXED`, through
+    /// [`evaluate_shapes`]) or reading it from the plan.
+    fn run<const W: usize, const S: usize, const FIXED: bool>(robot: &Robot, qs: &[f64]) -> (Vec<Eval>, Work) {
         let count = qs.len() / robot.dof();
         let mut out = Vec::with_capacity(count);
-        let work =
-            evaluate_lanes::<W, S, true>(&Plan::new(robot), qs, Outputs::ALL, &mut out.spare_capacity_mut()[..count]);
-        // SAFETY: evaluate_lanes wrote every record.
+        let (plan, o) = (Plan::new(robot), &mut out.spare_capacity_mut()[..count]);
+        let work = if FIXED {
+            evaluate_shapes::<W, S, true>(&plan, qs, Outputs::ALL, o)
+        } else {
+            evaluate_lanes::<W, S, true, 0, 0>(&plan, qs, Outputs::ALL, o)
+        };
+        // SAFETY: the kernel wrote every record.
         unsafe { out.set_len(count) };
         (out, work)
     }
 
-    /// Every shape (lanes × groups side by side) gives every configuration the same bits as one
-    /// lane does: the lanes
-    /// never mix, and a converged lane's identity rotations change nothing; and the same counts
-    /// of sweeps and rotations. The batches hold
-    /// exactly singular configurations at every lane position and end in a partial group.
+    /// Every shape (lanes × groups side by side, the robot's sizes read from the plan or made
+    /// at compile time) gives every configuration the same bits as one lane does: the lanes
+    /// never mix, a converged lane's identity rotations change nothing, and the constant sizes
+    /// change no rounding; and the same counts of sweeps and rotations. The batches hold exactly
+    /// singular configurations at every lane position and end in a partial group.
     #[test]
     fn every_lane_shape_gives_the_same_bits() {
         let mut rng = SplitMix64::new(11);
-        for robot in [planar3(), rediestro()] {
+        // Three shapes that evaluate_shapes makes at compile time: 3 joints in the plane, 7 and 6
+        // joints for the pose (REDIESTRO's first six).
+        let mut six = rediestro();
+        six.joints.truncate(6);
+        (six.name, six.home) = ("rediestro6".into(), None);
+        for robot in [planar3(), rediestro(), six] {
             let n = robot.dof();
+            assert!(matches!((n, robot.task_dim()), (3, 2) | (7, 6) | (6, 6)));
             let ranges = robot.joint_ranges();
             let mut qs = Vec::new();
             for i in 0..8 * 8 + 3 {
@@ -851,25 +957,29 @@ mod tests {
                     qs.push(if singular { 0.0 } else { rng.range(*lo, *hi) });
                 }
             }
-            let (one, alone) = run::<1, 1>(&robot, &qs);
+            let (one, alone) = run::<1, 1, false>(&robot, &qs);
             // Sweeps and rotations are counted lane by lane: on 64 configurations (whole groups
             // at every shape) each shape counts what the configurations do alone.
             let whole = &qs[..64 * n];
-            let alone64 = run::<1, 1>(&robot, whole).1;
+            let alone64 = run::<1, 1, false>(&robot, whole).1;
             assert!(alone.svd_rotations > 0 && alone.eig_rotations > 0);
             for (w, work) in [
-                ("2 × 2", run::<2, 2>(&robot, whole).1),
-                ("4 × 2", run::<4, 2>(&robot, whole).1),
-                ("8 × 2", run::<8, 2>(&robot, whole).1),
-                ("8 × 4", run::<8, 4>(&robot, whole).1),
+                ("2 × 2", run::<2, 2, false>(&robot, whole).1),
+                ("4 × 2", run::<4, 2, false>(&robot, whole).1),
+                ("8 × 2", run::<8, 2, false>(&robot, whole).1),
+                ("8 × 4", run::<8, 4, false>(&robot, whole).1),
+                ("8 × 2 made for the shape", run::<8, 2, true>(&robot, whole).1),
+                ("8 × 4 made for the shape", run::<8, 4, true>(&robot, whole).1),
             ] {
                 assert_eq!(work, alone64, "{}: counts on {w} lanes × groups", robot.name);
             }
             for (name, (other, _)) in [
-                ("2 × 2", run::<2, 2>(&robot, &qs)),
-                ("4 × 2", run::<4, 2>(&robot, &qs)),
-                ("8 × 2", run::<8, 2>(&robot, &qs)),
-                ("8 × 4", run::<8, 4>(&robot, &qs)),
+                ("2 × 2", run::<2, 2, false>(&robot, &qs)),
+                ("4 × 2", run::<4, 2, false>(&robot, &qs)),
+                ("8 × 2", run::<8, 2, false>(&robot, &qs)),
+                ("8 × 4", run::<8, 4, false>(&robot, &qs)),
+                ("8 × 2 made for the shape", run::<8, 2, true>(&robot, &qs)),
+                ("8 × 4 made for the shape", run::<8, 4, true>(&robot, &qs)),
             ] {
                 for (i, (a, b)) in one.iter().zip(&other).enumerate() {
                     let bits = |e: &Eval| {
