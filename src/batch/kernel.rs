@@ -659,7 +659,7 @@ struct Rotation<const W: usize> {
 
 impl<const W: usize> Rotation<W> {
     /// The rotation that annihilates g against the difference d (β − α or a_qq − a_pp), the
-    /// identity in the lanes that `skip`; none where every lane skips.
+    /// identity in the lanes that `skip` (no blend where none does); none where every lane skips.
     #[inline(always)]
     fn new(d: Lanes<W>, g: Lanes<W>, skip: super::lanes::Mask<W>) -> Option<Self> {
         if !skip.not().any() {
@@ -673,13 +673,12 @@ impl<const W: usize> Rotation<W> {
         let u = e.mul_add(e, h * h).sqrt();
         let inv = Lanes::splat(1.0) / (e * u);
         let hi = h * inv;
+        let (t, c, s) = (hi * u, e * e * inv, hi * e);
+        if !skip.any() {
+            return Some(Rotation { t, c, s, g });
+        }
         let (one, zero) = (Lanes::splat(1.0), Lanes::zero());
-        Some(Rotation {
-            t: skip.select(zero, hi * u),
-            c: skip.select(one, e * e * inv),
-            s: skip.select(zero, hi * e),
-            g,
-        })
+        Some(Rotation { t: skip.select(zero, t), c: skip.select(one, c), s: skip.select(zero, s), g })
     }
 
     /// The pair (x, y) turned: (c·x − s·y, s·x + c·y).
