@@ -7,8 +7,9 @@ use crate::error::Result;
 use crate::robot::Robot;
 use rayon::prelude::*;
 
-/// Configurations per rayon task.
-const CHUNK: usize = 1024;
+/// Configurations per rayon task: whole lane groups of every shape the kernel runs (16, 32 and
+/// 48 lanes at once; 2⁹·3).
+const CHUNK: usize = 1536;
 
 /// Evaluates batches with the SIMD kernel on a rayon thread pool.
 pub struct CpuEvaluator {
@@ -61,7 +62,7 @@ impl Evaluator for CpuEvaluator {
         let n = robot.dof();
         check_batch(robot, qs)?;
         let plan = Plan::new(robot);
-        // Chunks of 1024 configurations: whole lane groups, enough work per rayon task. The
+        // Chunks of CHUNK configurations: whole lane groups, enough work per rayon task. The
         // kernel writes each record once, straight into the output's fresh pages, in parallel
         // (no pass fills them first, and their first touch is not a serial part of the batch).
         let count = qs.len() / n;

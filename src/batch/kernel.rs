@@ -256,33 +256,37 @@ pub fn lane_set() -> (&'static str, usize) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
 fn evaluate_avx512<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
-    evaluate_shapes::<8, 2, ON>(plan, qs, outputs, out)
+    evaluate_shapes::<8, 2, 2, ON>(plan, qs, outputs, out)
 }
 
-/// AVX2: 8 lanes on two registers, 4 groups side by side. Each operation of a group is two
-/// independent instructions, and the loop and index work is shared by twice the lanes: in one
-/// process on an AVX2 EPYC (paired 0.2–0.3 s slices, one thread, same output bits), planar3 and
-/// REDIESTRO took 0.77× and 0.79× the time of 4 lanes with 2 groups side by side (0.85× and
-/// 0.80× for 8 lanes with 2; 16 lanes were slower than 4 on planar3).
+/// AVX2: 8 lanes on two registers, 4 groups side by side (6 for 3 joints in the plane). Each
+/// operation of a group is two independent instructions, and the loop and index work is shared
+/// by twice the lanes: in one process on an AVX2 EPYC (paired 0.2–0.3 s slices, one thread, same
+/// output bits), planar3 and REDIESTRO took 0.77× and 0.79× the time of 4 lanes with 2 groups
+/// side by side (0.85× and 0.80× for 8 lanes with 2; 16 lanes were slower than 4 on planar3).
+/// With the shapes made at compile time, planar3's fastest minimum batch time (alternating runs)
+/// was 0.93× with 6 groups what it was with 4 (8 groups: 1.0×); REDIESTRO's was 1.03× with 6.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn evaluate_avx2<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
-    evaluate_shapes::<8, 4, ON>(plan, qs, outputs, out)
+    evaluate_shapes::<8, 4, 6, ON>(plan, qs, outputs, out)
 }
 
 /// [`evaluate_lanes`] made at compile time for the robot's joint count and task rows where they
 /// are common ones (3 joints in the plane: planar3; 6 or 7 joints, the full pose: industrial
 /// arms, REDIESTRO, the Panda), so that every loop over joints, rows and Jacobi pairs has a
-/// constant count; the same code reads them from the plan for any other robot.
+/// constant count; the same code reads them from the plan for any other robot. `S3` groups go
+/// side by side for 3 joints in the plane, whose eigenvalue rounds are one rotation each (a
+/// chain that more groups fill), `S` for the others.
 #[inline(always)]
-fn evaluate_shapes<const W: usize, const S: usize, const ON: bool>(
+fn evaluate_shapes<const W: usize, const S: usize, const S3: usize, const ON: bool>(
     plan: &Plan,
     qs: &[f64],
     outputs: Outputs,
     out: &mut [MaybeUninit<Eval>],
 ) -> Work {
     match (plan.n, plan.task_rows()) {
-        (3, 2) => evaluate_lanes::<W, S, ON, 3, 2>(plan, qs, outputs, out),
+        (3, 2) => evaluate_lanes::<W, S3, ON, 3, 2>(plan, qs, outputs, out),
         (6, 6) => evaluate_lanes::<W, S, ON, 6, 6>(plan, qs, outputs, out),
         (7, 6) => evaluate_lanes::<W, S, ON, 7, 6>(plan, qs, outputs, out),
         _ => evaluate_lanes::<W, S, ON, 0, 0>(plan, qs, outputs, out),
@@ -290,7 +294,7 @@ fn evaluate_shapes<const W: usize, const S: usize, const ON: bool>(
 }
 
 /// The most lanes a group may have.
-const MAX_LANES: usize = 32;
+const MAX_LANES: usize = 48;
 
 /// [`evaluate_into`] on `S` groups of `W` lanes side by side, whatever the CPU (the tests run
 /// every shape the entry points use through it), for a robot of `N` joints and `M` task rows
@@ -923,7 +927,7 @@ mod tests {
         let mut out = Vec::with_capacity(count);
         let (plan, o) = (Plan::new(robot), &mut out.spare_capacity_mut()[..count]);
         let work = if FIXED {
-            evaluate_shapes::<W, S, true>(&plan, qs, Outputs::ALL, o)
+            evaluate_shapes::<W, S, S, true>(&plan, qs, Outputs::ALL, o)
         } else {
             evaluate_lanes::<W, S, true, 0, 0>(&plan, qs, Outputs::ALL, o)
         };
@@ -950,17 +954,17 @@ mod tests {
             assert!(matches!((n, robot.task_dim()), (3, 2) | (7, 6) | (6, 6)));
             let ranges = robot.joint_ranges();
             let mut qs = Vec::new();
-            for i in 0..8 * 8 + 3 {
+            for i in 0..96 + 3 {
                 let singular = i % 9 == 0 && robot.name == "planar3";
                 for [lo, hi] in &ranges {
                     qs.push(if singular { 0.0 } else { rng.range(*lo, *hi) });
                 }
             }
             let (one, alone) = run::<1, 1, false>(&robot, &qs);
-            // Sweeps and rotations are counted lane by lane: on 64 configurations (whole groups
+            // Sweeps and rotations are counted lane by lane: on 96 configurations (whole groups
             // at every shape) each shape counts what the configurations do alone.
-            let whole = &qs[..64 * n];
-            let alone64 = run::<1, 1, false>(&robot, whole).1;
+            let whole = &qs[..96 * n];
+            let alone96 = run::<1, 1, false>(&robot, whole).1;
             assert!(alone.svd_rotations > 0 && alone.eig_rotations > 0);
             for (w, work) in [
                 ("2 × 2", run::<2, 2, false>(&robot, whole).1),
@@ -969,8 +973,9 @@ mod tests {
                 ("8 × 4", run::<8, 4, false>(&robot, whole).1),
                 ("8 × 2 made for the shape", run::<8, 2, true>(&robot, whole).1),
                 ("8 × 4 made for the shape", run::<8, 4, true>(&robot, whole).1),
+                ("8 × 6 made for the shape", run::<8, 6, true>(&robot, whole).1),
             ] {
-                assert_eq!(work, alone64, "{}: counts on {w} lanes × groups", robot.name);
+                assert_eq!(work, alone96, "{}: counts on {w} lanes × groups", robot.name);
             }
             for (name, (other, _)) in [
                 ("2 × 2", run::<2, 2, false>(&robot, &qs)),
@@ -979,6 +984,7 @@ mod tests {
                 ("8 × 4", run::<8, 4, false>(&robot, &qs)),
                 ("8 × 2 made for the shape", run::<8, 2, true>(&robot, &qs)),
                 ("8 × 4 made for the shape", run::<8, 4, true>(&robot, &qs)),
+                ("8 × 6 made for the shape", run::<8, 6, true>(&robot, &qs)),
             ] {
                 for (i, (a, b)) in one.iter().zip(&other).enumerate() {
                     let bits = |e: &Eval| {
