@@ -349,6 +349,13 @@ struct Dims<'a> {
     eig: &'a Rounds,
 }
 
+impl Dims<'_> {
+    /// What one-sided Jacobi rotates: k = min(m, n) rows of J or Jᵀ, each max(m, n) long.
+    fn rotated(&self) -> (usize, usize) {
+        (self.m.min(self.n), self.m.max(self.n))
+    }
+}
+
 /// The records of `qs` by [`evaluate_into`] on one thread, with its counts.
 pub(crate) fn evaluate_vec<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs) -> (Vec<Eval>, Work) {
     let count = qs.len() / plan.n.max(1);
@@ -434,7 +441,7 @@ fn groups_side_by_side<const W: usize, const S: usize, const ON: bool>(
         }
     }
     if outputs.kinematic {
-        let (k, len) = (dims.m.min(n), dims.m.max(n));
+        let (k, len) = dims.rotated();
         let sv = singular_values(&mut s.rows, k, len, dims.svd, &mut s.work);
         for (m, sv) in m.iter_mut().zip(&sv) {
             *m = kinematic_measures(&sv[..k]);
@@ -527,7 +534,7 @@ fn jacobian_rows<const W: usize>(
             }
         }
     }
-    let (k, len) = if m <= n { (m, n) } else { (n, m) };
+    let (k, len) = dims.rotated();
     for i in 0..k {
         for x in 0..len {
             a[i][x] = if m <= n { col[x][i] } else { col[i][x] };
