@@ -110,7 +110,7 @@ pub struct Work {
     pub svd_sweeps: u64,
     /// Rotations of rows of J (pairs whose lane rotated).
     pub svd_rotations: u64,
-    /// Jacobi sweeps over M that rotate (the convergence test that ends them is counted apart).
+    /// Jacobi sweeps over M, the last (rotation-free) one included.
     pub eig_sweeps: u64,
     /// Rotations of M.
     pub eig_rotations: u64,
@@ -132,12 +132,14 @@ impl Work {
         // FK: R·Rz(q) 18 or p + z·q 6, the fixed transform 63; J: z × (p − o) 12, the pose's 1/L.
         let fk = 18.0 * nr + 6.0 * (n - nr) + 63.0 * n;
         let jac = 12.0 * nr + pose;
-        // SVD: per sweep the k squared norms and, per pair, γ and the skip test; per rotation
-        // 18 for (t, c, s), 6 per entry of the two rows, 4 for the norms; then k norms, √, M1–M4.
+        // SVD: per sweep the k squared norms and, per pair, γ (each a dot product, 2·len + 1)
+        // and the skip test (6); per rotation 18 for (t, c, s), 6 per entry of the two rows, 4
+        // for the norms; then k norms and their √, M1–M4.
         let pairs = k * (k - 1.0) / 2.0;
-        let svd = per(self.svd_sweeps) * (2.0 * k * len + pairs * (2.0 * len + 3.0))
+        let dot = 2.0 * len + 1.0;
+        let svd = per(self.svd_sweeps) * (k * dot + pairs * (dot + 6.0))
             + per(self.svd_rotations) * (6.0 * len + 22.0)
-            + k * (2.0 * len + 1.0)
+            + k * (dot + 1.0)
             + 4.0 * k
             + 4.0;
         // CRBA: per link 171 (world centre of mass and inertia, the composite, its momentum),
@@ -146,14 +148,10 @@ impl Work {
             (0..revolute.len()).map(|i| if revolute[i] { 11.0 } else { 5.0 } * (revolute.len() - i) as f64).sum();
         let crba = 171.0 * n + 9.0 * nr + pairs_ij;
         let dci = n * n + 4.0 * n + 2.0;
-        // Eigenvalues: per sweep (and once more for the test that ends them) the off-diagonal and
-        // diagonal sums, per pair the skip test; per rotation 18 for (t, c, s), 6 for each of the
-        // n − 2 other rows, 4 for the diagonal; cond = λmax/λmin.
+        // Eigenvalues: per sweep and pair the skip test (6); per rotation 18 for (t, c, s), 6 for
+        // each of the n − 2 other rows, 4 for the diagonal; cond = λmax/λmin.
         let epairs = n * (n - 1.0) / 2.0;
-        let eig = (per(self.eig_sweeps) + 1.0) * (n * n + n + 2.0)
-            + per(self.eig_sweeps) * epairs * 3.0
-            + per(self.eig_rotations) * (6.0 * (n - 2.0) + 22.0)
-            + 1.0;
+        let eig = per(self.eig_sweeps) * epairs * 6.0 + per(self.eig_rotations) * (6.0 * (n - 2.0) + 22.0) + 1.0;
         fk + jac + svd + crba + dci + eig
     }
 }
@@ -591,14 +589,21 @@ fn kinematic_measures<const W: usize>(sv: &[Lanes<W>]) -> [Lanes<W>; 4] {
     [prod, m2, m3, smin]
 }
 
-/// Σ a[x]·b[x] over the first `len` entries.
+/// Σ a[x]·b[x] over the first `len` entries, the even and the odd x in two sums: half the
+/// latency of one chain of fused multiply–adds, which the rotation that needs it waits for.
 #[inline(always)]
 fn row_dot<const W: usize>(a: &[Lanes<W>; MAX_DOF], b: &[Lanes<W>; MAX_DOF], len: usize) -> Lanes<W> {
-    let mut s = Lanes::zero();
-    for x in 0..len {
-        s = a[x].mul_add(b[x], s);
+    let (mut even, mut odd) = (Lanes::zero(), Lanes::zero());
+    let mut x = 0;
+    while x + 1 < len {
+        even = a[x].mul_add(b[x], even);
+        odd = a[x + 1].mul_add(b[x + 1], odd);
+        x += 2;
     }
-    s
+    if x < len {
+        even = a[x].mul_add(b[x], even);
+    }
+    even + odd
 }
 
 /// The pairs of one parallel Jacobi sweep over k indices, by the round-robin (circle) method:
@@ -657,6 +662,23 @@ impl Rounds {
     }
 }
 
+/// Whether the rotation of the pair (p, q) is skipped: its coupling g (γ of the rows' Gram
+/// matrix, or a_pq) against the diagonal a (α or |a_pp|) and b (β or |a_qq|). Either test leaves
+/// each of the final diagonal entries (σ², λ) within a few rounding errors of its limit:
+/// - the classic one, g² ≤ `rel2`·ab: the pair is orthogonal to working precision;
+/// - the second-order one, g² ≤ ε·min(a, b)·|b − a| with ε = 2⁻⁵³: the rotation would move a and
+///   b by t·g, |t·g| ≤ g²/|b − a| ≤ ε·min(a, b), less than half a rounding of either. What the
+///   pairs left unrotated change at the end is Σ_q g_pq²/(a_p − a_q) in each entry, at most
+///   (k − 1)·ε of it: relative accuracy, the smallest σ and λ included. It ends the sweeps one
+///   sweep earlier where the diagonal is well separated (|g| ≈ √ε·√(ab) suffices there, where
+///   the classic test waits for the next sweep's |g| ≈ ε·√(ab)).
+#[inline(always)]
+fn negligible<const W: usize>(g: Lanes<W>, a: Lanes<W>, b: Lanes<W>, rel2: f64) -> super::lanes::Mask<W> {
+    let g2 = g * g;
+    // A NaN anywhere fails both tests: the rotation runs and the NaN reaches the result.
+    g2.le(a * b * rel2).or(g2.le(a.min_ordered(b) * (b - a).abs() * (f64::EPSILON * 0.5)))
+}
+
 /// A plane rotation: tangent t, cosine c, sine s, and what it annihilates. Each is applied as
 /// soon as it is made: the other pairs of its round touch other rows, so their rotations are
 /// made from values it does not change, and the CPU overlaps them with its application.
@@ -701,8 +723,9 @@ impl<const W: usize> Rotation<W> {
 
 /// Singular values of the `k` rows of each of `rows` (each row `len` long) by one-sided Jacobi
 /// rotations (Hestenes), the algorithm of [`crate::linalg::singular_values`] in round-robin
-/// order, the groups side by side: each round of one, then the same round of the next. A group
-/// stops after its first sweep without rotations, as it would alone. `rows` are overwritten.
+/// order with the skip test [`negligible`], the groups side by side: each round of one, then the
+/// same round of the next. A group stops after its first sweep without rotations, as it would
+/// alone. `rows` are overwritten.
 #[inline(always)]
 fn singular_values<const W: usize, const S: usize, const ON: bool>(
     rows: &mut [Rows<W>; S],
@@ -731,8 +754,7 @@ fn singular_values<const W: usize, const S: usize, const ON: bool>(
                 for &(p, q) in round {
                     let (alpha, beta) = (norms[p], norms[q]);
                     let gamma = row_dot(&a[p], &a[q], len);
-                    // |γ| ≤ 1e-15 √(αβ), squared.
-                    let skip = (gamma * gamma).le(alpha * beta * 1e-30).or(gamma.eq(zero));
+                    let skip = negligible(gamma, alpha, beta, 1e-30);
                     Tally::<W, ON>::add(&mut work.svd_rotations, skip.not());
                     if ON {
                         turned[g] = turned[g].or(skip.not());
@@ -848,9 +870,10 @@ fn dci<const W: usize>(m: &Sym<W>, n: usize) -> Lanes<W> {
 
 /// The smallest and largest eigenvalue of each symmetric matrix of `ms` (its upper triangle,
 /// i ≤ j) by cyclic Jacobi rotations, the algorithm of [`crate::linalg::symmetric_eigenvalues`]
-/// in round-robin order, the matrices side by side: each round of one, then the same round of
-/// the next. A matrix whose lanes have all converged takes identity rotations (nothing is
-/// applied) while the others go on. The upper triangles are overwritten.
+/// in round-robin order with the skip test [`negligible`], the matrices side by side: each round
+/// of one, then the same round of the next. A matrix stops after its first sweep without
+/// rotations, as it would alone; its lanes that converged earlier take identity rotations. The
+/// upper triangles are overwritten.
 #[inline(always)]
 fn eigenvalue_ranges<const W: usize, const S: usize, const ON: bool>(
     ms: &mut [Sym<W>; S],
@@ -858,35 +881,38 @@ fn eigenvalue_ranges<const W: usize, const S: usize, const ON: bool>(
     rounds: &Rounds,
     work: &mut Tally<W, ON>,
 ) -> [(Lanes<W>, Lanes<W>); S] {
-    let zero = Lanes::<W>::zero();
+    // Matrices still sweeping; lanes that have not yet had a sweep without rotations.
+    let mut active = [true; S];
+    let mut running = [super::lanes::Mask::all(true); S];
     for _sweep in 0..60 {
-        let mut done = [super::lanes::Mask::all(true); S];
-        for (m, done) in ms.iter().zip(&mut done) {
-            let (mut off, mut diag) = (zero, zero);
-            for i in 0..n {
-                diag = m[i][i].mul_add(m[i][i], diag);
-                for j in i + 1..n {
-                    off = m[i][j].mul_add(m[i][j], off);
-                }
-            }
-            *done = (off * 2.0).le(diag * 1e-30).or(off.eq(zero));
-            Tally::<W, ON>::add(&mut work.eig_sweeps, done.not());
-        }
-        if !done.iter().any(|d| d.not().any()) {
-            break;
-        }
+        let mut turned = [super::lanes::Mask::all(false); S];
+        let mut rotated = [false; S];
         for round in rounds.iter() {
-            for (m, done) in ms.iter_mut().zip(&done) {
+            for g in (0..S).filter(|&g| active[g]) {
+                let m = &mut ms[g];
                 for &(p, q) in round {
                     let (app, aqq, apq) = (m[p][p], m[q][q], m[p][q]);
-                    // |a_pq| ≤ 1e-16 √|a_pp a_qq|, squared.
-                    let skip = done.or((apq * apq).le((app * aqq).abs() * 1e-32));
+                    let skip = negligible(apq, app.abs(), aqq.abs(), 1e-32);
                     Tally::<W, ON>::add(&mut work.eig_rotations, skip.not());
+                    if ON {
+                        turned[g] = turned[g].or(skip.not());
+                    }
                     if let Some(r) = Rotation::new(aqq - app, apq, skip) {
+                        rotated[g] = true;
                         rotate_sym(m, n, p, q, &r);
                     }
                 }
             }
+        }
+        for g in 0..S {
+            if ON && active[g] {
+                Tally::<W, ON>::add(&mut work.eig_sweeps, running[g]);
+                running[g] = running[g].and(turned[g]);
+            }
+            active[g] &= rotated[g];
+        }
+        if !active.iter().any(|&a| a) {
+            break;
         }
     }
     let range = |m: &Sym<W>| {

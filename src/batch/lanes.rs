@@ -91,6 +91,13 @@ impl<const W: usize> Lanes<W> {
         self.zip(o, f64::min)
     }
 
+    /// The smaller of the two where neither is NaN, `o` where either is: one `minpd`, for
+    /// operands known not to be NaN or where a NaN result does not matter.
+    #[inline(always)]
+    pub fn min_ordered(self, o: Self) -> Self {
+        self.zip(o, |x, y| if x < y { x } else { y })
+    }
+
     /// +1 where x ≥ 0 (zero included), −1 where x < 0.
     #[inline(always)]
     pub fn sign_or_one(self) -> Self {
@@ -359,10 +366,14 @@ mod tests {
             assert_eq!(lb.abs().sqrt().0[i], b[i].abs().sqrt());
             assert_eq!(la.max(lb).0[i], a[i].max(b[i]));
             assert_eq!(la.min(lb).0[i], a[i].min(b[i]));
+            assert_eq!(la.min_ordered(lb).0[i], a[i].min(b[i]));
             assert_eq!(la.le(lb).select(la, lb).0[i], if a[i] <= b[i] { a[i] } else { b[i] });
         }
         assert_eq!(Lanes([0.0, -0.0, -1.0, 2.0]).sign_or_one().0, [1.0, 1.0, -1.0, 1.0]);
         assert!(la.gt(lb).any() && !la.eq(la).not().any());
+        // min_ordered: `o` where either is NaN (minpd), where min ignores the NaN.
+        let (x, nan) = (Lanes([1.0, f64::NAN]), Lanes([f64::NAN, 2.0]));
+        assert!(x.min_ordered(nan).0[0].is_nan() && x.min_ordered(nan).0[1] == 2.0);
     }
 
     /// The vector sine and cosine against the library's, within 2 ulp relative (both are within
