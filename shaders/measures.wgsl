@@ -11,7 +11,9 @@
 // (jacobian_into), `mass_matrix` (crba_step, crba_entry), `dci`, and the two Jacobi loops
 // `singular_values_squared` and `cond_spd` with every matrix entry a named value.
 
-const OUT_STRIDE: u32 = 10u;
+// Reals per configuration in `out`: three vec4 stores (one store instruction each, where ten
+// scalar stores cost lavapipe ten scatters of its SIMD lanes).
+const OUT_STRIDE: u32 = 12u;
 const FLAG_KINEMATIC: u32 = 1u;
 const FLAG_DYNAMIC: u32 = 2u;
 // Written for +∞ (cond of a singular matrix); the host turns it back into +∞.
@@ -26,8 +28,8 @@ struct Params {
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> qs: array<real>;
-// Per configuration: position (3), M1, M2, M3, M4, DCI, cond(M), padding.
-@group(0) @binding(2) var<storage, read_write> out: array<real>;
+// Per configuration: position (3), M1, M2, M3, M4, DCI, cond(M), padding (3).
+@group(0) @binding(2) var<storage, read_write> out: array<vec4<real>>;
 
 var<private> jac: array<array<real, 16>, 6>;
 
@@ -58,6 +60,14 @@ fn rotation(d: real, g: real, skip: bool) -> vec3<real> {
     return select(vec3<real>(h * inv * u, e * e * inv, h * inv * e), vec3<real>(0.0, 1.0, 0.0), skip);
 }
 
+// Whether a Jacobi rotation of the pair with coupling g (γ, or a_pq) against the diagonal a, b
+// (α, β, or |a_pp|, |a_qq|) is skipped, as the CPU kernel's `negligible`: the pair orthogonal to
+// TOL, or the rotation moving a and b by less than half a rounding (g² ≤ ε/2·min(a, b)·|b − a|,
+// its second-order effect).
+fn negligible(g: real, a: real, b: real) -> bool {
+    return g * g <= TOL * TOL * a * b || g * g <= HALF_EPS * min(a, b) * abs(b - a);
+}
+
 // The pair (x, y) turned by the rotation r: (c·x − s·y, s·x + c·y).
 fn turn(r: vec3<real>, x: real, y: real) -> vec2<real> {
     return vec2<real>(r.y * x - r.z * y, r.z * x + r.y * y);
@@ -83,11 +93,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let tool = kinematics(cfg);
-    let o = cfg * OUT_STRIDE;
-    out[o] = tool.x;
-    out[o + 1u] = tool.y;
-    out[o + 2u] = tool.z;
-    out[o + 9u] = 0.0;
+    // M1–M4, DCI, cond(M): zero where not asked for.
+    var ms = vec4<real>(0.0);
+    var dyn = vec2<real>(0.0);
     if ((FLAGS & FLAG_KINEMATIC) != 0u) {
         let m = ROWS;
         task_jacobian(tool);
@@ -104,25 +112,28 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             prod *= s;
             sumsq += s2;
         }
-        out[o + 3u] = prod;
-        out[o + 6u] = smin;
+        ms.x = prod;
+        ms.w = smin;
         if (smin > 0.0) {
-            out[o + 4u] = smax / smin;
+            ms.y = smax / smin;
             // M3 = (Π σᵢ²)^(1/m) / mean σ², computed as the m-th root of Π (σᵢ² / mean σ²).
             let mean = sumsq / real(m);
             var scaled: real = 1.0;
             for (var i = 0u; i < m; i++) {
                 scaled *= s2s[i] / mean;
             }
-            out[o + 5u] = root(scaled, m);
+            ms.z = root(scaled, m);
         } else {
-            out[o + 4u] = INFINITE;
-            out[o + 5u] = 0.0;
+            ms.y = INFINITE;
+            ms.z = 0.0;
         }
     }
     if ((FLAGS & FLAG_DYNAMIC) != 0u) {
         mass_matrix();
-        out[o + 7u] = dci();
-        out[o + 8u] = cond_spd();
+        dyn = vec2<real>(dci(), cond_spd());
     }
+    let o = cfg * (OUT_STRIDE / 4u);
+    out[o] = vec4<real>(tool, ms.x);
+    out[o + 1u] = vec4<real>(ms.yzw, dyn.x);
+    out[o + 2u] = vec4<real>(dyn.y, 0.0, 0.0, 0.0);
 }

@@ -22,7 +22,7 @@ const MEASURES: &str = include_str!("../../shaders/measures.wgsl");
 /// The rollout kernel (RRODM seeding).
 const ROLLOUT: &str = include_str!("../../shaders/rollout.wgsl");
 /// Reals per configuration in the output.
-const OUT_STRIDE: usize = 10;
+const OUT_STRIDE: usize = 12;
 /// Reals per joint in the robot buffer.
 const JOINT_STRIDE: usize = 24;
 /// Reals before the first joint in the robot buffer.
@@ -116,8 +116,8 @@ fn kernel_source(kernel: &str, precision: Precision) -> String {
     let common = match precision {
         Precision::F32 => COMMON.to_string(),
         Precision::F64 => COMMON.replacen("alias real = f32;", "alias real = f64;", 1).replacen(
-            "const TOL: real = 2e-7;",
-            "const TOL: real = 4e-16;",
+            "const TOL: real = 2e-7;\nconst HALF_EPS: real = 5.9604645e-8;",
+            "const TOL: real = 4e-16;\nconst HALF_EPS: real = 1.1102230246251565e-16;",
             1,
         ),
     };
@@ -249,6 +249,9 @@ pub struct GpuEvaluator {
     queue: wgpu::Queue,
     adapter: String,
     fallback: bool,
+    /// The kernel writes its results into a buffer the host maps (an adapter in host memory with
+    /// `MAPPABLE_PRIMARY_BUFFERS`, such as lavapipe): no copy into a read-back buffer.
+    direct: bool,
     precision: Precision,
     /// The measures pipeline (with its bind-group layout) of each robot and output set compiled
     /// so far.
@@ -300,6 +303,14 @@ impl GpuEvaluator {
             }
             features |= wgpu::Features::SHADER_F64;
         }
+        let info = adapter.get_info();
+        // On a CPU adapter every buffer is host memory: mapping the output itself saves a copy
+        // of every result (4.7 MB a batch of 131 072 in f32, a tenth of planar3's batch time).
+        let direct = info.device_type == wgpu::DeviceType::Cpu
+            && adapter.features().contains(wgpu::Features::MAPPABLE_PRIMARY_BUFFERS);
+        if direct {
+            features |= wgpu::Features::MAPPABLE_PRIMARY_BUFFERS;
+        }
         let limits = adapter.limits();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("dexplore"),
@@ -309,12 +320,12 @@ impl GpuEvaluator {
         }))
         .map_err(|e| Error::Gpu { reason: format!("{name}: cannot open the device: {e}") })?;
 
-        let info = adapter.get_info();
         let evaluator = Self {
             device,
             queue,
             adapter: name,
             fallback: info.device_type == wgpu::DeviceType::Cpu,
+            direct,
             precision,
             pipelines: Default::default(),
             max_binding: limits.max_storage_buffer_binding_size.min(limits.max_buffer_size),
@@ -442,8 +453,12 @@ impl GpuEvaluator {
         use wgpu::BufferUsages as U;
         let q = make("q", chunk as u64 * n as u64 * b, U::STORAGE | U::COPY_DST);
         let out_size = chunk as u64 * OUT_STRIDE as u64 * b;
-        let out = make("out", out_size, U::STORAGE | U::COPY_SRC);
-        let readback = make("readback", out_size, U::MAP_READ | U::COPY_DST);
+        let (out, readback) = if self.direct {
+            let out = make("out", out_size, U::STORAGE | U::MAP_READ);
+            (out.clone(), out)
+        } else {
+            (make("out", out_size, U::STORAGE | U::COPY_SRC), make("readback", out_size, U::MAP_READ | U::COPY_DST))
+        };
         let params = make("params", std::mem::size_of::<GpuParams>() as u64, U::UNIFORM | U::COPY_DST);
         let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("measures"),
@@ -481,7 +496,8 @@ impl GpuEvaluator {
         Ok(v)
     }
 
-    /// Dispatches `count` configurations; with `read`, copies the results to the read-back buffer.
+    /// Dispatches `count` configurations; with `read`, copies the results to the read-back buffer
+    /// (which is the output buffer itself where the evaluator maps it `direct`).
     fn run(&self, bufs: &Buffers, count: usize, read: bool) -> Result<()> {
         let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("measures") });
         {
@@ -491,7 +507,7 @@ impl GpuEvaluator {
             pass.set_bind_group(0, &bufs.bind, &[]);
             pass.dispatch_workgroups((count as u32).div_ceil(WORKGROUP), 1, 1);
         }
-        if read {
+        if read && !self.direct {
             let size = (count * OUT_STRIDE * self.precision.bytes()) as u64;
             enc.copy_buffer_to_buffer(&bufs.out, 0, &bufs.readback, 0, size);
         }
@@ -507,6 +523,7 @@ struct Buffers {
     pipeline: wgpu::ComputePipeline,
     q: wgpu::Buffer,
     out: wgpu::Buffer,
+    /// Where the host reads the results: a buffer of their own, or `out` itself (`direct`).
     readback: wgpu::Buffer,
     params: wgpu::Buffer,
     bind: wgpu::BindGroup,

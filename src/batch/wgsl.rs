@@ -101,8 +101,8 @@ fn joint_loops(s: &mut String, n: usize) {
 }
 
 /// `fn singular_values_squared() -> array<real, 6>`: one-sided Jacobi (Hestenes) rotations of
-/// the m rows of `jac` (each n long) until they are mutually orthogonal (|γ| ≤ TOL·√(αβ) for
-/// every pair, as `crate::linalg::singular_values`); the squared row norms are σᵢ², the rest 0.
+/// the m rows of `jac` (each n long) until a sweep skips every pair (`negligible`, the skip test
+/// of the CPU kernel); the squared row norms are σᵢ², the rest 0.
 fn singular_values_squared(s: &mut String, m: usize, n: usize) {
     let j = |r: usize, k: usize| format!("j{r}_{k}");
     let row_dot =
@@ -121,7 +121,7 @@ fn singular_values_squared(s: &mut String, m: usize, n: usize) {
     for round in Rounds::new(m).iter() {
         for &(p, q) in round {
             let _ = writeln!(s, "        {{\n            let g = {};", row_dot(p, q));
-            let _ = writeln!(s, "            let skip = g * g <= TOL * TOL * norm{p} * norm{q} || g == 0.0;");
+            let _ = writeln!(s, "            let skip = negligible(g, norm{p}, norm{q});");
             s.push_str("            rotated = rotated || !skip;\n");
             let _ = writeln!(s, "            let r = rotation(norm{q} - norm{p}, g, skip);");
             for k in 0..n {
@@ -135,14 +135,11 @@ fn singular_values_squared(s: &mut String, m: usize, n: usize) {
     let _ = writeln!(s, "    return array<real, 6>(\n        {});\n}}\n", norms.join(",\n        "));
 }
 
-/// `fn cond_spd() -> real`: λmax/λmin of `mass` (upper triangle) by Jacobi rotations until the
-/// off-diagonal part is below TOL of the diagonal (as `crate::measures::condition_number_spd`);
-/// +∞ (INFINITE) where the smallest eigenvalue is not positive.
+/// `fn cond_spd() -> real`: λmax/λmin of `mass` (upper triangle) by Jacobi rotations until every
+/// pair is `negligible` at the start of a sweep (the skip test of the CPU kernel); +∞ (INFINITE)
+/// where the smallest eigenvalue is not positive.
 fn cond_spd(s: &mut String, n: usize) {
     let a = |i: usize, k: usize| format!("a{}_{}", i.min(k), i.max(k));
-    let sum = |pairs: Vec<(usize, usize)>| {
-        pairs.iter().map(|&(i, k)| format!("{0} * {0}", a(i, k))).collect::<Vec<_>>().join(" + ")
-    };
     s.push_str("fn cond_spd() -> real {\n");
     for i in 0..n {
         for k in i..n {
@@ -150,15 +147,17 @@ fn cond_spd(s: &mut String, n: usize) {
         }
     }
     s.push_str("    for (var sweep = 0u; sweep < 40u; sweep++) {\n");
-    let off: Vec<_> = (0..n).flat_map(|i| (i + 1..n).map(move |k| (i, k))).collect();
-    let _ = writeln!(s, "        let off = {};", if off.is_empty() { "real(0.0)".into() } else { sum(off) });
-    let _ = writeln!(s, "        let diag = {};", sum((0..n).map(|i| (i, i)).collect()));
-    s.push_str("        if (off <= TOL * TOL * diag) { break; }\n");
+    let tests: Vec<String> = (0..n)
+        .flat_map(|i| (i + 1..n).map(move |k| (i, k)))
+        .map(|(i, k)| format!("negligible({}, abs({}), abs({}))", a(i, k), a(i, i), a(k, k)))
+        .collect();
+    let _ =
+        writeln!(s, "        if ({}) {{ break; }}", if tests.is_empty() { "true".into() } else { tests.join(" && ") });
     for round in Rounds::new(n).iter() {
         for &(p, q) in round {
             let (pp, qq, pq) = (a(p, p), a(q, q), a(p, q));
             let _ = writeln!(s, "        {{\n            let g = {pq};");
-            let _ = writeln!(s, "            let skip = g * g <= TOL * TOL * abs({pp} * {qq});");
+            let _ = writeln!(s, "            let skip = negligible(g, abs({pp}), abs({qq}));");
             let _ = writeln!(s, "            let r = rotation({qq} - {pp}, g, skip);");
             for k in (0..n).filter(|&k| k != p && k != q) {
                 turn(s, &a(k, p), &a(k, q));
