@@ -1,11 +1,12 @@
 // Shared by every kernel: the robot's layout, forward kinematics of the canonical chain
 // (src/robot/mod.rs) and the composite-rigid-body mass matrix. The host prepends this file to
 // each kernel's source (src/batch/gpu.rs); the `alias real`, TOL and HALF_EPS (half the unit
-// roundoff ε) lines are replaced for the f64 pipeline. No transcendental builtin is used on `real` values, since Vulkan has no 64-bit
-// sin, cos, log, exp or pow. Both algorithms go joint by joint: `forward_step(i)` and
-// `crba_step(j)`, `crba_entry(i, j)` are the bodies; `forward(n)` and `crba(n)` run them for a
-// joint count known at run time, and the measures kernel's host-written part runs them with
-// literal joint indices, which keeps the per-joint arrays in registers.
+// roundoff ε) lines are replaced for the f64 pipeline. No transcendental builtin is used on
+// `real` values, since Vulkan has no 64-bit sin, cos, log, exp or pow. Both algorithms go joint
+// by joint: `forward_step(i)` and `crba_step(j)`, `crba_entry(i, j)` are the bodies; `forward(n)`
+// and `crba(n)` run them for a joint count known at run time, and the measures kernel's
+// host-written part runs them with literal joint indices, which keeps the per-joint arrays in
+// registers.
 
 alias real = f32;
 const TOL: real = 2e-7;

@@ -11,8 +11,9 @@
 // (jacobian_into), `mass_matrix` (crba_step, crba_entry), `dci`, and the two Jacobi loops
 // `singular_values_squared` and `cond_spd` with every matrix entry a named value.
 
-// Reals per configuration in `out`: three vec4 stores (one store instruction each, where ten
-// scalar stores cost lavapipe ten scatters of its SIMD lanes).
+// Reals per configuration in `out`: three vec4, stored once at the end (with ten scalar stores
+// through the kernel, planar3's kernel on lavapipe took 6.6 ms a batch of 131 072, 6.1–6.6
+// this way: minimum of 8, in alternating runs).
 const OUT_STRIDE: u32 = 12u;
 const FLAG_KINEMATIC: u32 = 1u;
 const FLAG_DYNAMIC: u32 = 2u;
