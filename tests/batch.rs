@@ -273,11 +273,17 @@ fn gpu_streams_batches_larger_than_one_chunk() {
     let qs = random_configs(&r, 10_500, 44);
     let a = CpuEvaluator::new().evaluate(&r, &qs, Outputs::ALL).unwrap();
     let b: Vec<Eval> = small.evaluate(&r, &qs, Outputs::ALL).unwrap();
-    assert_eq!(b.len(), 10_500);
-    for (x, y) in a.iter().zip(&b) {
+    // The read-back copy a hardware GPU takes, where lavapipe's output is mapped directly.
+    let copied = GpuEvaluator::new(dexplore::batch::Precision::F32).unwrap().with_max_chunk(1000).with_read_back_copy();
+    let c: Vec<Eval> = copied.evaluate(&r, &qs, Outputs::ALL).unwrap();
+    assert_eq!((b.len(), c.len()), (10_500, 10_500));
+    for (x, y) in a.iter().zip(&b).chain(a.iter().zip(&c)) {
         assert!(amax((0..3).map(|i| x.position[i] - y.position[i])) < 1e-5, "chunk boundaries must not shift results");
         if x.m[1] < 1e3 {
             assert!(rel(y.m[2], x.m[2]) < 1e-5 * x.m[1]);
+        }
+        if x.cond_m < 1e3 {
+            assert!(rel(y.cond_m, x.cond_m) < 1e-5 * x.cond_m);
         }
     }
 }

@@ -305,7 +305,8 @@ impl GpuEvaluator {
         }
         let info = adapter.get_info();
         // On a CPU adapter every buffer is host memory: mapping the output itself saves a copy
-        // of every result (4.7 MB a batch of 131 072 in f32, a tenth of planar3's batch time).
+        // of every result (6.3 MB a batch of 131 072 in f32; the copy took about a tenth of
+        // planar3's batch time).
         let direct = info.device_type == wgpu::DeviceType::Cpu
             && adapter.features().contains(wgpu::Features::MAPPABLE_PRIMARY_BUFFERS);
         if direct {
@@ -377,6 +378,13 @@ impl GpuEvaluator {
         let per = (n.max(OUT_STRIDE) * self.precision.bytes()) as u64;
         let by_binding = (self.max_binding / per) as usize;
         self.max_chunk.min(by_binding).min(65535 * WORKGROUP as usize).max(1)
+    }
+
+    /// Reads the results through a read-back buffer, as on a hardware GPU, even where the
+    /// adapter lets the host map the output itself (to test that path on lavapipe).
+    pub fn with_read_back_copy(mut self) -> Self {
+        self.direct = false;
+        self
     }
 
     /// Lowers the chunk limit (to bound memory further, or to test streaming).
