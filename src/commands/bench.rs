@@ -129,43 +129,71 @@ struct Cores<'a> {
 /// Seconds of batches back to back between two slices of the FMA peak's chains ([`rate`]).
 const BLOCK: f64 = 0.2;
 
-/// Configurations per second of `ev` on `qs`, repeated for at least `seconds`; with `cores`,
-/// also their FMA peak ([`fma_peak`]) and the nominal one. The batches run back to back in
-/// blocks of at least [`BLOCK`] seconds, as a map or a screening streams them, and the peak's
-/// chains run between the blocks for as long as the block before took, so that both see the
-/// machine at the same moments (its speed varies from second to second). A batch right after a
-/// slice on fresh threads runs slower on threads the chains did not run on (lavapipe's, which
-/// likely sleep meanwhile), and in blocks only the first batch of each does: planar3's batch of
-/// 131 072 configurations on lavapipe took a median (of 20) of 11.0 and 12.0 ms in two runs with a
-/// slice after every batch, 9.8 and 10.5 ms back to back.
-fn rate(
-    ev: &dyn Evaluator,
-    robot: &Robot,
-    qs: &[f64],
-    seconds: f64,
-    cores: Option<Cores>,
-) -> Result<(f64, Option<Peaks>)> {
-    ev.evaluate(robot, &qs[..robot.dof() * 1024.min(qs.len() / robot.dof())], Outputs::ALL)?; // warm up (shader compilation)
-    let (mut done, mut busy, mut peak_flops, mut peak_seconds) = (0usize, 0.0, 0.0, 0.0);
-    while busy < seconds || done == 0 {
+/// One backend of a robot's benchmark: its evaluator, the cores of its peak (`None`: a hardware
+/// GPU, no peak), and what its blocks have measured so far.
+struct Contestant<'a> {
+    ev: &'a dyn Evaluator,
+    cores: Option<Cores<'a>>,
+    done: usize,
+    busy: f64,
+    peak_flops: f64,
+    peak_seconds: f64,
+}
+
+impl<'a> Contestant<'a> {
+    fn new(ev: &'a dyn Evaluator, cores: Option<Cores<'a>>) -> Self {
+        Contestant { ev, cores, done: 0, busy: 0.0, peak_flops: 0.0, peak_seconds: 0.0 }
+    }
+
+    /// One block: batches of `qs` back to back for at least [`BLOCK`] (or `seconds`, if less),
+    /// then, with `cores`, their FMA chains ([`fma_peak`]) for as long as the block took.
+    fn block(&mut self, robot: &Robot, qs: &[f64], seconds: f64) -> Result<()> {
         let t = Instant::now();
         while t.elapsed().as_secs_f64() < BLOCK.min(seconds) {
-            done += ev.evaluate(robot, qs, Outputs::ALL)?.len();
+            self.done += self.ev.evaluate(robot, qs, Outputs::ALL)?.len();
         }
         let dt = t.elapsed().as_secs_f64();
-        busy += dt;
-        if let Some(c) = cores {
-            let slice = dt;
+        self.busy += dt;
+        if let Some(c) = self.cores {
             let peak = match c.pool {
-                Some(ev) => ev.fma_peak(c.f32, slice),
-                None => fma_peak(c.threads, c.f32, slice),
+                Some(ev) => ev.fma_peak(c.f32, dt),
+                None => fma_peak(c.threads, c.f32, dt),
             };
-            peak_flops += peak * slice;
-            peak_seconds += slice;
+            self.peak_flops += peak * dt;
+            self.peak_seconds += dt;
+        }
+        Ok(())
+    }
+
+    /// Configurations per second and the peaks of its cores.
+    fn rate(&self) -> (f64, Option<Peaks>) {
+        let peaks = self.cores.map(|c| (self.peak_flops / self.peak_seconds, cpu_peak(c.threads, c.f32).map(|p| p.0)));
+        (self.done as f64 / self.busy, peaks)
+    }
+}
+
+/// Measures every contestant on `qs` for at least `seconds` each, in turns: one block of each,
+/// then the next round, so that the ratios between them compare the same moments of a machine
+/// whose speed varies from second to second (on a 2-core VM, planar3's all threads / one thread
+/// read 1.45–3.09× in six runs when each ran its 2 s alone, 3.09× on 2 cores being a slow moment
+/// of the one-thread run; 1.58–1.77× in five runs in turns). Within a contestant, the batches run back to back in its
+/// blocks, as a map or a screening streams them, and its peak's chains run right after each of
+/// its blocks for as long as the block took, so that the share of the peak compares the same
+/// moments too. A batch right after a slice on fresh threads runs slower on threads the chains
+/// did not run on (lavapipe's, which likely sleep meanwhile), and in blocks only the first batch
+/// of each does: planar3's batch of 131 072 configurations on lavapipe took a median (of 20) of
+/// 11.0 and 12.0 ms in two runs with a slice after every batch, 9.8 and 10.5 ms back to back.
+fn rates(contestants: &mut [Contestant], robot: &Robot, qs: &[f64], seconds: f64) -> Result<()> {
+    let warm = &qs[..robot.dof() * 1024.min(qs.len() / robot.dof())];
+    for c in contestants.iter() {
+        c.ev.evaluate(robot, warm, Outputs::ALL)?; // warm up (shader compilation)
+    }
+    while contestants.iter().any(|c| c.busy < seconds || c.done == 0) {
+        for c in contestants.iter_mut().filter(|c| c.busy < seconds || c.done == 0) {
+            c.block(robot, qs, seconds)?;
         }
     }
-    let peaks = cores.map(|c| (peak_flops / peak_seconds, cpu_peak(c.threads, c.f32).map(|p| p.0)));
-    Ok((done as f64 / busy, peaks))
+    Ok(())
 }
 
 /// A row's peaks: (measured, nominal) FLOP/s of its cores.
@@ -206,19 +234,28 @@ pub fn bench(count: usize, seconds: f64) -> Result<Vec<BenchRow>> {
         let (flops, gpu_flops) = (flops_per_config(&robot), gpu_flops_per_config(&robot));
         let cpu_flops = kernel_work(&robot, &qs)?.flops_per_config(&robot);
         let (isa, lanes) = lane_set();
-        let (reference, peak) =
-            rate(&ReferenceEvaluator, &robot, &qs, seconds, Some(Cores { threads: 1, f32: false, pool: None }))?;
+        let pools = [CpuEvaluator::with_threads(1)?, CpuEvaluator::with_threads(threads)?];
+        let lavapipe = Cores { threads, f32: true, pool: None };
+        let mut contestants =
+            vec![Contestant::new(&ReferenceEvaluator, Some(Cores { threads: 1, f32: false, pool: None }))];
+        for (ev, t) in pools.iter().zip([1, threads]) {
+            contestants.push(Contestant::new(ev, Some(Cores { threads: t, f32: false, pool: Some(ev) })));
+        }
+        for g in &gpus {
+            contestants.push(Contestant::new(g, g.is_fallback().then_some(lavapipe)));
+        }
+        rates(&mut contestants, &robot, &qs, seconds)?;
+        let (reference, peak) = contestants[0].rate();
         let adapter = format!("{}; f64 reference, one configuration at a time", cores(1));
         rows.push(row(&robot, "cpu1-reference", adapter, reference, flops, peak));
-        for (name, t) in [("cpu1", 1), ("cpu", threads)] {
-            let ev = CpuEvaluator::with_threads(t)?;
-            let (r, peak) = rate(&ev, &robot, &qs, seconds, Some(Cores { threads: t, f32: false, pool: Some(&ev) }))?;
+        for (name, c) in ["cpu1", "cpu"].into_iter().zip(&contestants[1..3]) {
+            let (r, peak) = c.rate();
+            let t = c.cores.map_or(1, |c| c.threads);
             let adapter = format!("{}; kernel {isa}, {lanes} lanes", cores(t));
             rows.push(row(&robot, name, adapter, r, cpu_flops, peak));
         }
-        for g in &gpus {
-            let lavapipe = Cores { threads, f32: true, pool: None };
-            let (r, peak) = rate(g, &robot, &qs, seconds, g.is_fallback().then_some(lavapipe))?;
+        for (g, c) in gpus.iter().zip(&contestants[3..]) {
+            let (r, peak) = c.rate();
             let reps = ((seconds * r / count as f64).ceil() as usize).max(2);
             let k = count.min(g.chunk_size(robot.dof())) as f64 / g.kernel_seconds(&robot, &qs, Outputs::ALL, reps)?;
             let mut gpu = row(&robot, "gpu", g.adapter().to_string(), r, gpu_flops, peak);

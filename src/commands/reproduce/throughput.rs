@@ -37,8 +37,9 @@ impl Section for Throughput {
           singular values and 5 for the eigenvalues of M (`commands::flops_per_config`, \
           `gpu_flops_per_config`; the GPU kernel is compiled for the robot, and the compiler folds the \
           robot's zeros and ones into its arithmetic, so it runs fewer). Each row runs its batches back to back in \
-          blocks of at least 0.2 s, as a map streams them. The measured peak is the FLOP/s of \
-          12 independent FMA chains on the widest vectors (`batch::fma_peak`), run between the row's \
+          blocks of at least 0.2 s, as a map streams them, and a robot's rows take turns, one block each, \
+          so that the ratios between them compare the same moments. The measured peak is the FLOP/s of \
+          12 independent FMA chains on the widest vectors (`batch::fma_peak`), run right after each of the row's \
           blocks, each slice as long as the block before it, so that both see the machine at the same \
           moments: on the SIMD kernel's own threads for its rows, on as many fresh threads for the others. The nominal peak assumes two FMA units per core at the vector width \
           of the CPU's widest ISA, at the clock /proc/cpuinfo states; the measured one is what the cores do \
