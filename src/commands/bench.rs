@@ -173,10 +173,11 @@ impl<'a> Contestant<'a> {
 }
 
 /// Measures every contestant on `qs` for at least `seconds` each, in turns: one block of each,
-/// then the next round, so that the ratios between them compare the same moments of a machine
-/// whose speed varies from second to second (on a 2-core VM, planar3's all threads / one thread
-/// read 1.45–3.09× in six runs when each ran its 2 s alone, 3.09× on 2 cores being a slow moment
-/// of the one-thread run; 1.58–1.77× in five runs in turns). Within a contestant, the batches run back to back in its
+/// then the next round in the reverse order (so that no contestant always follows the same
+/// one), so that the ratios between them compare the same moments of a machine whose speed
+/// varies from second to second. On a 2-core VM, planar3's all threads / one thread read
+/// 1.45–3.09× in six runs when each ran its 2 s alone (3.09× on 2 cores: a slow moment of the
+/// one-thread run), 1.56–1.81× in three runs in turns. Within a contestant, the batches run back to back in its
 /// blocks, as a map or a screening streams them, and its peak's chains run right after each of
 /// its blocks for as long as the block took, so that the share of the peak compares the same
 /// moments too. A batch right after a slice on fresh threads runs slower on threads the chains
@@ -188,10 +189,14 @@ fn rates(contestants: &mut [Contestant], robot: &Robot, qs: &[f64], seconds: f64
     for c in contestants.iter() {
         c.ev.evaluate(robot, warm, Outputs::ALL)?; // warm up (shader compilation)
     }
+    let mut round = 0;
     while contestants.iter().any(|c| c.busy < seconds || c.done == 0) {
-        for c in contestants.iter_mut().filter(|c| c.busy < seconds || c.done == 0) {
+        let order: Box<dyn Iterator<Item = &mut Contestant>> =
+            if round % 2 == 0 { Box::new(contestants.iter_mut()) } else { Box::new(contestants.iter_mut().rev()) };
+        for c in order.filter(|c| c.busy < seconds || c.done == 0) {
             c.block(robot, qs, seconds)?;
         }
+        round += 1;
     }
     Ok(())
 }
