@@ -317,3 +317,58 @@ pub fn bench_table(rows: &[BenchRow]) -> String {
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::batch::{Backend, Eval};
+    use std::sync::Mutex;
+    use std::time::Duration;
+
+    /// A backend that takes (at least) a known time a batch and logs its name when it ran one.
+    struct Sleeper<'a> {
+        name: usize,
+        per_batch: Duration,
+        log: &'a Mutex<Vec<usize>>,
+    }
+
+    impl Evaluator for Sleeper<'_> {
+        fn describe(&self) -> String {
+            format!("sleeper {}", self.name)
+        }
+
+        fn kind(&self) -> Backend {
+            Backend::Cpu
+        }
+
+        fn evaluate(&self, robot: &Robot, qs: &[f64], _: Outputs) -> Result<Vec<Eval>> {
+            std::thread::sleep(self.per_batch);
+            self.log.lock().unwrap().push(self.name);
+            Ok(vec![Eval::empty(); qs.len() / robot.dof()])
+        }
+    }
+
+    /// The rates against the known time a batch (a sleep never returns early, so a rate is at
+    /// most the nominal one), and the turns: after the warm-up batches, one block of each contestant,
+    /// then one of each in the reverse order, until each has run its seconds.
+    #[test]
+    fn contestants_take_turns_and_their_rates_are_batches_over_time() {
+        let robot = planar3();
+        let qs = configs(&robot, 10, 1);
+        let log = Mutex::new(Vec::new());
+        let fast = Sleeper { name: 0, per_batch: Duration::from_millis(20), log: &log };
+        let slow = Sleeper { name: 1, per_batch: Duration::from_millis(50), log: &log };
+        let mut contestants = vec![Contestant::new(&fast, None), Contestant::new(&slow, None)];
+        rates(&mut contestants, &robot, &qs, 0.3).unwrap();
+        for (c, ms) in contestants.iter().zip([20.0, 50.0]) {
+            let (rate, peaks) = c.rate();
+            let nominal = 10.0 / (ms * 1e-3);
+            // The lower bound leaves room for a loaded machine's late wake-ups.
+            assert!(rate <= nominal && rate > 0.5 * nominal, "{rate} configurations/s, nominal {nominal}");
+            assert!(c.busy >= 0.3 && c.done % 10 == 0 && peaks.is_none());
+        }
+        let mut turns = log.into_inner().unwrap();
+        turns.dedup();
+        assert_eq!(turns, [0, 1, 0, 1, 0], "warm-up 0, 1; round 0, 1; round 1, 0");
+    }
+}
