@@ -126,7 +126,8 @@ struct Cores<'a> {
     pool: Option<&'a CpuEvaluator>,
 }
 
-/// Seconds of batches back to back between two slices of the FMA peak's chains ([`rate`]).
+/// Seconds of batches back to back in a block, each followed by a slice of its row's FMA
+/// chains ([`rates`]).
 const BLOCK: f64 = 0.2;
 
 /// One backend of a robot's benchmark: its evaluator, the cores of its peak (`None`: a hardware
@@ -177,13 +178,14 @@ impl<'a> Contestant<'a> {
 /// one), so that the ratios between them compare the same moments of a machine whose speed
 /// varies from second to second. On a 2-core VM, planar3's all threads / one thread read
 /// 1.45–3.09× in six runs when each ran its 2 s alone (3.09× on 2 cores: a slow moment of the
-/// one-thread run), 1.56–1.81× in three runs in turns. Within a contestant, the batches run back to back in its
-/// blocks, as a map or a screening streams them, and its peak's chains run right after each of
-/// its blocks for as long as the block took, so that the share of the peak compares the same
-/// moments too. A batch right after a slice on fresh threads runs slower on threads the chains
-/// did not run on (lavapipe's, which likely sleep meanwhile), and in blocks only the first batch
-/// of each does: planar3's batch of 131 072 configurations on lavapipe took a median (of 20) of
-/// 11.0 and 12.0 ms in two runs with a slice after every batch, 9.8 and 10.5 ms back to back.
+/// one-thread run), 1.56–1.81× in three runs in turns. Within a contestant, the batches run
+/// back to back in its blocks, as a map or a screening streams them, and its peak's chains run
+/// right after each of its blocks for as long as the block took, so that the share of the peak
+/// compares the same moments too. A batch right after a slice on fresh threads runs slower on
+/// threads the chains did not run on (lavapipe's, which likely sleep meanwhile), and in blocks
+/// only the first batch of each does: planar3's batch of 131 072 configurations on lavapipe
+/// took a median (of 20) of 11.0 and 12.0 ms in two runs with a slice after every batch, 9.8
+/// and 10.5 ms back to back.
 fn rates(contestants: &mut [Contestant], robot: &Robot, qs: &[f64], seconds: f64) -> Result<()> {
     let warm = &qs[..robot.dof() * 1024.min(qs.len() / robot.dof())];
     for c in contestants.iter() {
@@ -349,8 +351,8 @@ mod tests {
     }
 
     /// The rates against the known time a batch (a sleep never returns early, so a rate is at
-    /// most the nominal one), and the turns: after the warm-up batches, one block of each contestant,
-    /// then one of each in the reverse order, until each has run its seconds.
+    /// most the nominal one), and the turns: after the warm-up batches, one block of each
+    /// contestant, then one of each in the reverse order, until each has run its seconds.
     #[test]
     fn contestants_take_turns_and_their_rates_are_batches_over_time() {
         let robot = planar3();
