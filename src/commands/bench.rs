@@ -166,6 +166,11 @@ impl<'a> Contestant<'a> {
         Ok(())
     }
 
+    /// Whether it has yet to run its `seconds` (or any batch at all).
+    fn wants_more(&self, seconds: f64) -> bool {
+        self.busy < seconds || self.done == 0
+    }
+
     /// Configurations per second and the peaks of its cores.
     fn rate(&self) -> (f64, Option<Peaks>) {
         let peaks = self.cores.map(|c| (self.peak_flops / self.peak_seconds, cpu_peak(c.threads, c.f32).map(|p| p.0)));
@@ -191,14 +196,17 @@ fn rates(contestants: &mut [Contestant], robot: &Robot, qs: &[f64], seconds: f64
     for c in contestants.iter() {
         c.ev.evaluate(robot, warm, Outputs::ALL)?; // warm up (shader compilation)
     }
-    let mut round = 0;
-    while contestants.iter().any(|c| c.busy < seconds || c.done == 0) {
-        let order: Box<dyn Iterator<Item = &mut Contestant>> =
-            if round % 2 == 0 { Box::new(contestants.iter_mut()) } else { Box::new(contestants.iter_mut().rev()) };
-        for c in order.filter(|c| c.busy < seconds || c.done == 0) {
-            c.block(robot, qs, seconds)?;
+    let n = contestants.len();
+    for round in 0.. {
+        if !contestants.iter().any(|c| c.wants_more(seconds)) {
+            break;
         }
-        round += 1;
+        for i in 0..n {
+            let c = &mut contestants[if round % 2 == 0 { i } else { n - 1 - i }];
+            if c.wants_more(seconds) {
+                c.block(robot, qs, seconds)?;
+            }
+        }
     }
     Ok(())
 }
@@ -361,13 +369,14 @@ mod tests {
         let fast = Sleeper { name: 0, per_batch: Duration::from_millis(20), log: &log };
         let slow = Sleeper { name: 1, per_batch: Duration::from_millis(50), log: &log };
         let mut contestants = vec![Contestant::new(&fast, None), Contestant::new(&slow, None)];
-        rates(&mut contestants, &robot, &qs, 0.3).unwrap();
+        // 0.35 s: two blocks of about 0.2 s each, unless a block overruns by 0.15 s.
+        rates(&mut contestants, &robot, &qs, 0.35).unwrap();
         for (c, ms) in contestants.iter().zip([20.0, 50.0]) {
             let (rate, peaks) = c.rate();
             let nominal = 10.0 / (ms * 1e-3);
             // The lower bound leaves room for a loaded machine's late wake-ups.
             assert!(rate <= nominal && rate > 0.5 * nominal, "{rate} configurations/s, nominal {nominal}");
-            assert!(c.busy >= 0.3 && c.done % 10 == 0 && peaks.is_none());
+            assert!(c.busy >= 0.35 && c.done % 10 == 0 && peaks.is_none());
         }
         let mut turns = log.into_inner().unwrap();
         turns.dedup();
