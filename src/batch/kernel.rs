@@ -264,6 +264,11 @@ fn evaluate_avx512<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, ou
 /// side by side (0.85× and 0.80× for 8 lanes with 2; 16 lanes were slower than 4 on planar3).
 /// With the shapes made at compile time, planar3's fastest minimum batch time (alternating runs)
 /// was 0.93× with 6 groups what it was with 4 (8 groups: 1.0×); REDIESTRO's was 1.03× with 6.
+/// Against 8 lanes and 4 groups, the median of 4–5 runs' fastest batches of REDIESTRO (40 a
+/// run, the kernels alternating) was 1.36× with 4 lanes and 8 groups, 1.02× with 16 lanes and 2
+/// groups (1.10× with 3), 1.01× with the rows of M and J padded off their 1 KiB stride, and 1.01×
+/// with every round and pair of the eigenvalue sweep unrolled, its indices constants (the crate
+/// then took 28 minutes to compile instead of 3).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn evaluate_avx2<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
