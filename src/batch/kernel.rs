@@ -268,7 +268,9 @@ fn evaluate_avx512<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, ou
 /// run, the kernels alternating) was 1.36× with 4 lanes and 8 groups, 1.02× with 16 lanes and 2
 /// groups (1.10× with 3), 1.01× with the rows of M and J padded off their 1 KiB stride, and 1.01×
 /// with every round and pair of the eigenvalue sweep unrolled, its indices constants (the crate
-/// then took 28 minutes to compile instead of 3).
+/// then took 28 minutes to compile instead of 3). In one process (batches of the two shapes
+/// alternating), 3 groups (4 for planar3) took 1.004–1.011× the time of 4 (planar3 1.02–1.05×
+/// that of 6), 5 groups (8) 1.02× (1.03×).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn evaluate_avx2<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
@@ -687,6 +689,18 @@ fn negligible<const W: usize>(g: Lanes<W>, a: Lanes<W>, b: Lanes<W>, rel2: f64) 
 /// A plane rotation: tangent t, cosine c, sine s, and what it annihilates. Each is applied as
 /// soon as it is made: the other pairs of its round touch other rows, so their rotations are
 /// made from values it does not change, and the CPU overlaps them with its application.
+///
+/// Its two square roots and one division cost 2 × 16.5 + 8.7 FMA slots on the AVX2 EPYC
+/// (`vsqrtpd`, `vdivpd` on 4 lanes; they run beside the FMA pipes, not on them), and a second
+/// pair of square roots and a division made beside them took 1.60× the time (the median of
+/// alternating runs' fastest batches). Yet a rotation without square roots was not faster.
+/// Measured in one process (two copies of the kernel, batches of REDIESTRO's
+/// 1024 configurations alternating ABBA, the median ratio of 100 pairs, reproducible to ±1 %):
+/// the Cayley form c = (D² − N²)/(D² + N²), s = 2ND/(D² + N²), with N/D a (2, 2) Padé
+/// approximant of tan(θ/4) (one division, the same rotation counts, results within 2e-14)
+/// took 1.033× the time; 0.974× with it in the singular values alone but 1.058× on planar3,
+/// 1.013× in the eigenvalues alone, 1.051× with the (1, 1) approximant. Making the round's
+/// rotations (in that form) before applying any took 1.27×.
 #[derive(Clone, Copy)]
 struct Rotation<const W: usize> {
     t: Lanes<W>,
