@@ -694,9 +694,9 @@ fn negligible<const W: usize>(g: Lanes<W>, a: Lanes<W>, b: Lanes<W>, rel2: f64) 
 /// (`vsqrtpd`, `vdivpd` on 4 lanes; they run beside the FMA pipes, not on them), and a second
 /// pair of square roots and a division made beside them took 1.60× the time (the median of
 /// alternating runs' fastest batches). Yet a rotation without square roots was not faster.
-/// Measured in one process (two copies of the kernel, batches of REDIESTRO's
-/// 1024 configurations alternating ABBA, the median ratio of 100 pairs, reproducible to ±1 %):
-/// the Cayley form c = (D² − N²)/(D² + N²), s = 2ND/(D² + N²), with N/D a (2, 2) Padé
+/// Measured in one process (two copies of the kernel, batches of REDIESTRO's 1024
+/// configurations alternating ABBA, the median ratio of 100 pairs; repeated runs agreed within
+/// 1–3 %): the Cayley form c = (D² − N²)/(D² + N²), s = 2ND/(D² + N²), with N/D a (2, 2) Padé
 /// approximant of tan(θ/4) (one division, the same rotation counts, results within 2e-14)
 /// took 1.033× the time; 0.974× with it in the singular values alone but 1.058× on planar3,
 /// 1.013× in the eigenvalues alone, 1.051× with the (1, 1) approximant. Making the round's
