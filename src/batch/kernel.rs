@@ -133,12 +133,12 @@ impl Work {
         let fk = 18.0 * nr + 6.0 * (n - nr) + 63.0 * n;
         let jac = 12.0 * nr + pose;
         // SVD: per sweep the k squared norms and, per pair, γ (each a dot product, 2·len + 1)
-        // and the skip test (6); per rotation 18 for (t, c, s), 6 per entry of the two rows, 4
-        // for the norms; then k norms and their √, M1–M4.
+        // and the skip test (6); per rotation 19 for d and (t, c, s), 6 per entry of the two
+        // rows, 4 for the norms; then k norms and their √, M1–M4.
         let pairs = k * (k - 1.0) / 2.0;
         let dot = 2.0 * len + 1.0;
         let svd = per(self.svd_sweeps) * (k * dot + pairs * (dot + 6.0))
-            + per(self.svd_rotations) * (6.0 * len + 22.0)
+            + per(self.svd_rotations) * (6.0 * len + 23.0)
             + k * (dot + 1.0)
             + 4.0 * k
             + 4.0;
@@ -148,10 +148,10 @@ impl Work {
             (0..revolute.len()).map(|i| if revolute[i] { 11.0 } else { 5.0 } * (revolute.len() - i) as f64).sum();
         let crba = 171.0 * n + 9.0 * nr + pairs_ij;
         let dci = n * n + 4.0 * n + 2.0;
-        // Eigenvalues: per sweep and pair the skip test (6); per rotation 18 for (t, c, s), 6 for
-        // each of the n − 2 other rows, 4 for the diagonal; cond = λmax/λmin.
+        // Eigenvalues: per sweep and pair the skip test (6); per rotation 19 for d and (t, c, s),
+        // 6 for each of the n − 2 other rows, 4 for the diagonal; cond = λmax/λmin.
         let epairs = n * (n - 1.0) / 2.0;
-        let eig = per(self.eig_sweeps) * epairs * 6.0 + per(self.eig_rotations) * (6.0 * (n - 2.0) + 22.0) + 1.0;
+        let eig = per(self.eig_sweeps) * epairs * 6.0 + per(self.eig_rotations) * (6.0 * (n - 2.0) + 23.0) + 1.0;
         fk + jac + svd + crba + dci + eig
     }
 }
@@ -317,6 +317,8 @@ fn evaluate_lanes<const W: usize, const S: usize, const ON: bool, const N: usize
     } else {
         Dims { n: plan.n, m: plan.task_rows(), svd: &plan.svd_rounds, eig: &plan.eig_rounds }
     };
+    #[cfg(target_arch = "x86_64")]
+    assert!(W < 4 || is_x86_feature_detected!("avx"), "groups of {W} lanes need AVX (their masks are tested with it)");
     let n = dims.n;
     debug_assert_eq!(qs.len(), n * out.len());
     let lanes = W * S;
@@ -701,6 +703,18 @@ fn negligible<const W: usize>(g: Lanes<W>, a: Lanes<W>, b: Lanes<W>, rel2: f64) 
 /// took 1.033× the time; 0.974× with it in the singular values alone but 1.058× on planar3,
 /// 1.013× in the eigenvalues alone, 1.051× with the (1, 1) approximant. Making the round's
 /// rotations (in that form) before applying any took 1.27×.
+///
+/// What does limit it is the latency of each rotation's chain, from the late input γ (or a_pq)
+/// through both roots and the division to the turned entries: two `vaddpd` of −0 on d and γ
+/// (6 cycles more, same bits) took REDIESTRO 1.03× the time. So the chain is short here: γ
+/// enters the first root through one fused multiply–add (the halves), the second root's
+/// argument is one fused multiply–add after the first root (r·|d| + 2ρ, not e² + h² after e),
+/// and t, c, s are each one product after the division (h·u, e·e, h·e made while it runs).
+/// Against the form before (h = 2γ·sgn d, √(e² + h²), t = (h/(e·u))·u), in one process as
+/// above: REDIESTRO 0.94–0.95× the time, planar3 0.97× (0.94–0.97× with the halves left out,
+/// the same bits); blending the identity into the skipping lanes' inputs, before the chain,
+/// instead of its outputs took 1.04×, and a second division (1/e beside the second root)
+/// 1.02×.
 #[derive(Clone, Copy)]
 struct Rotation<const W: usize> {
     t: Lanes<W>,
@@ -714,19 +728,24 @@ impl<const W: usize> Rotation<W> {
     /// identity in the lanes that `skip` (no blend where none does); none where every lane skips.
     #[inline(always)]
     fn new(d: Lanes<W>, g: Lanes<W>, skip: super::lanes::Mask<W>) -> Option<Self> {
-        if !skip.not().any() {
+        let skipping = skip.lanes_set();
+        if skipping == super::lanes::Mask::<W>::FULL {
             return None;
         }
-        // With h = sgn(d)·2γ, r = √(d² + h²), e = |d| + r and u = √(e² + h²): the tangent
-        // t = h/e (the smaller root of t² + (d/γ)·t − 1 = 0, sgn 0 = +1), c = 1/√(1 + t²) = e/u,
-        // s = c·t = h/u — one division for all three, 1/(e·u).
-        let h = g * 2.0 * d.sign_or_one();
-        let e = d.abs() + d.mul_add(d, h * h).sqrt();
-        let u = e.mul_add(e, h * h).sqrt();
+        // In halves, so that the late input γ enters the first root through one fused
+        // multiply–add: with h = sgn(d)·γ, ρ = d²/4 + γ², r = √ρ, e = |d|/2 + r and
+        // u = √(e² + h²) = √(r·|d| + 2ρ): the tangent t = h/e (the smaller root of
+        // t² + (d/γ)·t − 1 = 0, sgn 0 = +1), c = 1/√(1 + t²) = e/u, s = c·t = h/u — one division
+        // for all three, 1/(e·u). Every product waiting for that division is made before it.
+        let h = d.lt_zero().select(-g, g);
+        let half = d * 0.5;
+        let rho = g.mul_add(g, half * half);
+        let r = rho.sqrt();
+        let e = half.abs() + r;
+        let u = r.mul_add(d.abs(), rho + rho).sqrt();
         let inv = Lanes::splat(1.0) / (e * u);
-        let hi = h * inv;
-        let (t, c, s) = (hi * u, e * e * inv, hi * e);
-        if !skip.any() {
+        let (t, c, s) = (h * u * inv, e * e * inv, h * e * inv);
+        if skipping == 0 {
             return Some(Rotation { t, c, s, g });
         }
         let (one, zero) = (Lanes::splat(1.0), Lanes::zero());

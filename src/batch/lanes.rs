@@ -98,10 +98,10 @@ impl<const W: usize> Lanes<W> {
         self.zip(o, |x, y| if x < y { x } else { y })
     }
 
-    /// +1 where x ≥ 0 (zero included), −1 where x < 0.
+    /// Lanes where `self < 0`.
     #[inline(always)]
-    pub fn sign_or_one(self) -> Self {
-        self.map(|x| if x < 0.0 { -1.0 } else { 1.0 })
+    pub fn lt_zero(self) -> Mask<W> {
+        self.test(Lanes::zero(), |a, b| a < b)
     }
 
     /// Lanes where `self ≤ o`.
@@ -242,12 +242,36 @@ impl<const W: usize> Mask<W> {
     /// True if any lane holds.
     #[inline(always)]
     pub fn any(self) -> bool {
-        let mut acc = 0;
-        for x in self.0 {
-            acc |= x;
-        }
-        acc != 0
+        self.lanes_set() != 0
     }
+
+    /// The lanes that hold, as bits (lane i: bit i): on x86-64, one `vmovmskpd` for every 4
+    /// lanes, where LLVM would pack the compare results of two registers into bytes first (a
+    /// chain of shuffles on the way to every test of a rotation).
+    #[inline(always)]
+    pub fn lanes_set(self) -> u32 {
+        const { assert!(W <= 32, "at most 32 lanes a mask") };
+        #[cfg(target_arch = "x86_64")]
+        if W.is_multiple_of(4) {
+            let mut set = 0;
+            for c in 0..W / 4 {
+                let quad = [self.0[4 * c], self.0[4 * c + 1], self.0[4 * c + 2], self.0[4 * c + 3]];
+                // SAFETY: groups of 4 lanes or more run only where the CPU has AVX
+                // ([`crate::batch::kernel`]'s generic entry checks).
+                set |= (unsafe { sign_bits(std::mem::transmute::<[i64; 4], std::arch::x86_64::__m256d>(quad)) } as u32)
+                    << (4 * c);
+            }
+            return set;
+        }
+        let mut set = 0;
+        for (i, x) in self.0.into_iter().enumerate() {
+            set |= ((x != 0) as u32) << i;
+        }
+        set
+    }
+
+    /// [`Mask::lanes_set`] where every lane holds.
+    pub const FULL: u32 = if W >= 32 { u32::MAX } else { (1 << W) - 1 };
 
     /// `a` where the mask holds, `b` elsewhere.
     #[inline(always)]
@@ -259,6 +283,14 @@ impl<const W: usize> Mask<W> {
         }
         Lanes(r)
     }
+}
+
+/// The sign bits of four f64 lanes (`vmovmskpd`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+fn sign_bits(x: std::arch::x86_64::__m256d) -> i32 {
+    std::arch::x86_64::_mm256_movemask_pd(x)
 }
 
 macro_rules! binary {
@@ -369,11 +401,35 @@ mod tests {
             assert_eq!(la.min_ordered(lb).0[i], a[i].min(b[i]));
             assert_eq!(la.le(lb).select(la, lb).0[i], if a[i] <= b[i] { a[i] } else { b[i] });
         }
-        assert_eq!(Lanes([0.0, -0.0, -1.0, 2.0]).sign_or_one().0, [1.0, 1.0, -1.0, 1.0]);
         assert!(la.gt(lb).any() && !la.eq(la).not().any());
         // min_ordered: `o` where either is NaN (minpd), where min ignores the NaN.
         let (x, nan) = (Lanes([1.0, f64::NAN]), Lanes([f64::NAN, 2.0]));
         assert!(x.min_ordered(nan).0[0].is_nan() && x.min_ordered(nan).0[1] == 2.0);
+        let lt = Lanes([0.0, -0.0, -1.0, 2.0, f64::NAN, -f64::INFINITY, -1e-300, 3.0]).lt_zero();
+        assert_eq!(lt.bits().map(|b| b & 1), [0, 0, 1, 0, 0, 1, 1, 0], "x < 0: not -0, not NaN");
+    }
+
+    /// A mask's lanes as bits, on the `vmovmskpd` path (4 and 8 lanes, where the CPU has AVX)
+    /// and the portable one (2 and 5), against the lanes' own flags.
+    #[test]
+    fn lanes_set_is_the_lanes_flags() {
+        fn check<const W: usize>(x: [f64; W]) {
+            let m = Lanes(x).lt_zero();
+            let want: u32 = (0..W).filter(|&i| x[i] < 0.0).map(|i| 1 << i).sum();
+            assert_eq!(m.lanes_set(), want, "{x:?}");
+            assert_eq!(m.any(), want != 0);
+            assert_eq!(m.not().lanes_set(), Mask::<W>::FULL & !want);
+        }
+        check([-1.0, 0.0]);
+        check([0.0, -0.0, -1.0, f64::NAN, -3.0]);
+        #[cfg(target_arch = "x86_64")]
+        if !is_x86_feature_detected!("avx") {
+            return;
+        }
+        check([-1.0, 2.0, -0.0, -1e-300]);
+        check([0.0, -0.0, -1.0, 2.0, f64::NAN, -f64::INFINITY, -1e-300, 3.0]);
+        check([-1.0; 8]);
+        check([1.0; 8]);
     }
 
     /// The vector sine and cosine against the library's, within 2 ulp relative (both are within
