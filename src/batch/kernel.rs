@@ -16,8 +16,8 @@
 //! joint twists (Mᵢⱼ = ωᵢ·n + vᵢ·f of the composite's momentum), the round-robin order of the
 //! Jacobi pairs ([`Rounds`]), the symmetric update of M (a_pp − t·a_pq, a_qq + t·a_pq and one
 //! rotation of the other n − 2 entries of rows p and q, in the upper triangle only, instead of two
-//! full rotations of both triangles) and t, c, s from one
-//! division ([`Rotation::new`]). A lane whose rotations have converged is rotated by the identity
+//! full rotations of both triangles) and t, c, s from one division, by a chain of operations
+//! made short for the CPU's latency ([`Rotation::new`]). A lane whose rotations have converged is rotated by the identity
 //! (t = 0) while the others go on, so every lane ends where it would alone. Several lane groups at
 //! a time ([`groups_side_by_side`]) have their eigenvalue problems solved in one loop, one group's
 //! rotations filling the others' wait for their square roots and division. tests/batch.rs holds
