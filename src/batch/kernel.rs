@@ -17,12 +17,12 @@
 //! Jacobi pairs ([`Rounds`]), the symmetric update of M (a_pp − t·a_pq, a_qq + t·a_pq and one
 //! rotation of the other n − 2 entries of rows p and q, in the upper triangle only, instead of two
 //! full rotations of both triangles) and t, c, s from one division, by a chain of operations
-//! made short for the CPU's latency ([`Rotation::new`]). A lane whose rotations have converged is rotated by the identity
-//! (t = 0) while the others go on, so every lane ends where it would alone. Several lane groups at
-//! a time ([`groups_side_by_side`]) have their eigenvalue problems solved in one loop, one group's
-//! rotations filling the others' wait for their square roots and division. tests/batch.rs holds
-//! the kernel to the reference at 1e-12 (10⁵ configurations of three robots, 2·10⁴ of four more,
-//! at and next to singularities inside lane groups).
+//! made short for the CPU's latency ([`Rotation::new`]). A lane whose rotations have converged
+//! is rotated by the identity (t = 0) while the others go on, so every lane ends where it would
+//! alone. Several lane groups at a time ([`groups_side_by_side`]) have their eigenvalue problems
+//! solved in one loop, one group's rotations filling the others' wait for their square roots and
+//! division. tests/batch.rs holds the kernel to the reference at 1e-12 (10⁵ configurations of
+//! three robots, 2·10⁴ of four more, at and next to singularities inside lane groups).
 
 use super::lanes::{Lanes, V3, add, by3, cross, dot, scale, sub};
 use super::{Eval, Outputs};
@@ -690,7 +690,8 @@ fn negligible<const W: usize>(g: Lanes<W>, a: Lanes<W>, b: Lanes<W>, rel2: f64) 
 
 /// A plane rotation: tangent t, cosine c, sine s, and what it annihilates. Each is applied as
 /// soon as it is made: the other pairs of its round touch other rows, so their rotations are
-/// made from values it does not change, and the CPU overlaps them with its application.
+/// made from values it does not change and could overlap its application — yet on the AVX2
+/// EPYC they hardly do (below: each cycle added to one rotation's chain shows in the time).
 ///
 /// Its two square roots and one division cost 2 × 16.5 + 8.7 FMA slots on the AVX2 EPYC
 /// (`vsqrtpd`, `vdivpd` on 4 lanes; they run beside the FMA pipes, not on them), and a second
