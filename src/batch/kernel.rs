@@ -19,10 +19,12 @@
 //! full rotations of both triangles) and t, c, s from one division, by a chain of operations
 //! made short for the CPU's latency ([`Rotation::new`]). A lane whose rotations have converged
 //! is rotated by the identity (t = 0) while the others go on, so every lane ends where it would
-//! alone. Several lane groups at a time ([`groups_side_by_side`]) have their eigenvalue problems
-//! solved in one loop, one group's rotations filling the others' wait for their square roots and
-//! division. tests/batch.rs holds the kernel to the reference at 1e-12 (10⁵ configurations of
-//! three robots, 2·10⁴ of four more, at and next to singularities inside lane groups).
+//! alone. Several lane groups at a time ([`groups_side_by_side`]) have their singular values and
+//! their eigenvalue problems solved in one loop each, one group's rotations filling the others'
+//! wait for their square roots and division; the singular values make all of a round's
+//! rotations before turning any rows ([`singular_values`]). tests/batch.rs holds the kernel to
+//! the reference at 1e-12 (10⁵ configurations of three robots, 2·10⁴ of four more, at and next to
+//! singularities inside lane groups).
 
 use super::lanes::{Lanes, V3, add, by3, cross, dot, scale, sub};
 use super::{Eval, Outputs};
@@ -688,10 +690,16 @@ fn negligible<const W: usize>(g: Lanes<W>, a: Lanes<W>, b: Lanes<W>, rel2: f64) 
     g2.le(a * b * rel2).or(g2.le(a.min_ordered(b) * (b - a).abs() * (f64::EPSILON * 0.5)))
 }
 
-/// A plane rotation: tangent t, cosine c, sine s, and what it annihilates. Each is applied as
-/// soon as it is made: the other pairs of its round touch other rows, so their rotations are
-/// made from values it does not change and could overlap its application — yet on the AVX2
-/// EPYC they hardly do (below: each cycle added to one rotation's chain shows in the time).
+/// A plane rotation: tangent t, cosine c, sine s, and what it annihilates. The other pairs of
+/// its round touch other rows, so their rotations are made from values it does not change and
+/// could overlap its application — yet on the AVX2 EPYC they hardly do where each is applied as
+/// soon as it is made (below: each cycle added to one rotation's chain shows in the time); one
+/// more √ a rotation of M, off the chain, took the dynamic measures 1.036× the time, about half
+/// of what its time on the divider would add if the divider were the limit. So the singular
+/// values make a round's rotations before they turn any rows ([`singular_values`]). The
+/// eigenvalues still apply each at once: the same order took the dynamic measures 1.10× the
+/// time (planar3 1.04×), and applying each rotation of either loop only after the next is made
+/// took the full set 1.04× (planar3 1.06×).
 ///
 /// Its two square roots and one division cost 2 × 16.5 + 8.7 FMA slots on the AVX2 EPYC
 /// (`vsqrtpd`, `vdivpd` on 4 lanes; they run beside the FMA pipes, not on them), and a second
@@ -719,9 +727,15 @@ fn negligible<const W: usize>(g: Lanes<W>, a: Lanes<W>, b: Lanes<W>, rel2: f64) 
 #[derive(Clone, Copy)]
 struct Rotation<const W: usize> {
     t: Lanes<W>,
+    cs: CosSin<W>,
+    g: Lanes<W>,
+}
+
+/// A plane rotation's cosine and sine: what turns the entries of its two rows.
+#[derive(Clone, Copy)]
+struct CosSin<const W: usize> {
     c: Lanes<W>,
     s: Lanes<W>,
-    g: Lanes<W>,
 }
 
 impl<const W: usize> Rotation<W> {
@@ -747,12 +761,14 @@ impl<const W: usize> Rotation<W> {
         let inv = Lanes::splat(1.0) / (e * u);
         let (t, c, s) = (h * u * inv, e * e * inv, h * e * inv);
         if skipping == 0 {
-            return Some(Rotation { t, c, s, g });
+            return Some(Rotation { t, cs: CosSin { c, s }, g });
         }
         let (one, zero) = (Lanes::splat(1.0), Lanes::zero());
-        Some(Rotation { t: skip.select(zero, t), c: skip.select(one, c), s: skip.select(zero, s), g })
+        Some(Rotation { t: skip.select(zero, t), cs: CosSin { c: skip.select(one, c), s: skip.select(zero, s) }, g })
     }
+}
 
+impl<const W: usize> CosSin<W> {
     /// The pair (x, y) turned: (c·x − s·y, s·x + c·y).
     #[inline(always)]
     fn turn(&self, x: Lanes<W>, y: Lanes<W>) -> (Lanes<W>, Lanes<W>) {
@@ -763,8 +779,15 @@ impl<const W: usize> Rotation<W> {
 /// Singular values of the `k` rows of each of `rows` (each row `len` long) by one-sided Jacobi
 /// rotations (Hestenes), the algorithm of [`crate::linalg::singular_values`] in round-robin
 /// order with the skip test [`negligible`], the groups side by side: each round of one, then the
-/// same round of the next. A group stops after its first sweep without rotations, as it would
-/// alone. `rows` are overwritten.
+/// same round of the next. Where a round has more than one pair, all of its rotations (every
+/// group's) are made before any turns its rows, so that their chains from γ through the roots
+/// and the division overlap. In one process on the AVX2 EPYC (against the kernel before: batches
+/// of REDIESTRO's 1024 configurations alternating ABBA, the median of 200 pair ratios, the same
+/// bits), the kinematic measures alone (FK, J, singular values) took 0.91× the time and the full
+/// set 0.96× in the faster half of the pairs; in the slower half, where the shared machine ran at
+/// about 2/3 of its speed, 0.92× and 1.00–1.01×. planar3, with one pair a round, turns each as it
+/// is made (the same order took its singular values 1.06×). A group stops after its first sweep
+/// without rotations, as it would alone. `rows` are overwritten.
 #[inline(always)]
 fn singular_values<const W: usize, const S: usize, const ON: bool>(
     rows: &mut [Rows<W>; S],
@@ -778,6 +801,9 @@ fn singular_values<const W: usize, const S: usize, const ON: bool>(
     // Groups still sweeping; lanes that have not yet had a sweep without rotations.
     let mut active = [true; S];
     let mut running = [super::lanes::Mask::all(true); S];
+    // A round's rotations, and whether each was made (not skipped in every lane).
+    let mut turns = [[CosSin { c: zero, s: zero }; MAX_DOF / 2]; S];
+    let mut made = [[false; MAX_DOF / 2]; S];
     for _sweep in 0..60 {
         for g in (0..S).filter(|&g| active[g]) {
             for i in 0..k {
@@ -788,26 +814,40 @@ fn singular_values<const W: usize, const S: usize, const ON: bool>(
         let mut turned = [super::lanes::Mask::all(false); S];
         let mut rotated = [false; S];
         for round in rounds.iter() {
+            // With more than one pair a round, the round's rotations of every group are all
+            // made before any turns its rows (the pairs are disjoint, so none reads what
+            // another turns), so that their chains overlap; one pair is turned as it is made.
+            let later = round.len() > 1;
             for g in (0..S).filter(|&g| active[g]) {
-                let (a, norms) = (&mut rows[g], &mut norms[g]);
-                for &(p, q) in round {
-                    let (alpha, beta) = (norms[p], norms[q]);
-                    let gamma = row_dot(&a[p], &a[q], len);
+                for (i, &(p, q)) in round.iter().enumerate() {
+                    let (alpha, beta) = (norms[g][p], norms[g][q]);
+                    let gamma = row_dot(&rows[g][p], &rows[g][q], len);
                     let skip = negligible(gamma, alpha, beta, 1e-30);
                     Tally::<W, ON>::add(&mut work.svd_rotations, skip.not());
                     if ON {
                         turned[g] = turned[g].or(skip.not());
                     }
+                    made[g][i] = false;
                     let Some(r) = Rotation::new(beta - alpha, gamma, skip) else {
                         continue;
                     };
                     rotated[g] = true;
-                    let (lo, hi) = a.split_at_mut(q);
-                    for (x, y) in lo[p][..len].iter_mut().zip(hi[0][..len].iter_mut()) {
-                        (*x, *y) = r.turn(*x, *y);
+                    norms[g][p] = (-r.t).mul_add(r.g, alpha);
+                    norms[g][q] = r.t.mul_add(r.g, beta);
+                    if later {
+                        (turns[g][i], made[g][i]) = (r.cs, true);
+                    } else {
+                        turn_rows(&mut rows[g], len, p, q, &r.cs);
                     }
-                    norms[p] = (-r.t).mul_add(r.g, norms[p]);
-                    norms[q] = r.t.mul_add(r.g, norms[q]);
+                }
+            }
+            if later {
+                for g in (0..S).filter(|&g| active[g]) {
+                    for (i, &(p, q)) in round.iter().enumerate() {
+                        if made[g][i] {
+                            turn_rows(&mut rows[g], len, p, q, &turns[g][i]);
+                        }
+                    }
                 }
             }
         }
@@ -828,6 +868,15 @@ fn singular_values<const W: usize, const S: usize, const ON: bool>(
         }
     }
     sv
+}
+
+/// Rows p < q of `a` (each `len` long) turned by `r`.
+#[inline(always)]
+fn turn_rows<const W: usize>(a: &mut Rows<W>, len: usize, p: usize, q: usize, r: &CosSin<W>) {
+    let (lo, hi) = a.split_at_mut(q);
+    for (x, y) in lo[p][..len].iter_mut().zip(hi[0][..len].iter_mut()) {
+        (*x, *y) = r.turn(*x, *y);
+    }
 }
 
 /// The mass matrix by the composite-rigid-body algorithm, as [`crate::dynamics::mass_matrix_with`]:
@@ -973,13 +1022,13 @@ fn rotate_sym<const W: usize>(m: &mut Sym<W>, n: usize, p: usize, q: usize, r: &
     let (app, aqq, apq) = (m[p][p], m[q][q], m[p][q]);
     // (m_kp, m_kq) for k ∉ {p, q}, where the upper triangle holds them.
     for k in 0..p {
-        (m[k][p], m[k][q]) = r.turn(m[k][p], m[k][q]);
+        (m[k][p], m[k][q]) = r.cs.turn(m[k][p], m[k][q]);
     }
     for k in p + 1..q {
-        (m[p][k], m[k][q]) = r.turn(m[p][k], m[k][q]);
+        (m[p][k], m[k][q]) = r.cs.turn(m[p][k], m[k][q]);
     }
     for k in q + 1..n {
-        (m[p][k], m[q][k]) = r.turn(m[p][k], m[q][k]);
+        (m[p][k], m[q][k]) = r.cs.turn(m[p][k], m[q][k]);
     }
     m[p][p] = (-r.t).mul_add(apq, app);
     m[q][q] = r.t.mul_add(apq, aqq);
