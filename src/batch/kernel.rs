@@ -783,11 +783,11 @@ impl<const W: usize> CosSin<W> {
 /// group's) are made before any turns its rows, so that their chains from γ through the roots
 /// and the division overlap. In one process on the AVX2 EPYC (against the kernel before: batches
 /// of REDIESTRO's 1024 configurations alternating ABBA, the median of 200 pair ratios, the same
-/// bits), the kinematic measures alone (FK, J, singular values) took 0.91× the time and the full
+/// bits), the kinematic measures alone (FK, J, singular values) took 0.90× the time and the full
 /// set 0.96× in the faster half of the pairs; in the slower half, where the shared machine ran at
 /// about 2/3 of its speed, 0.92× and 1.00–1.01×. planar3, with one pair a round, turns each as it
-/// is made (the same order took its singular values 1.06×). A group stops after its first sweep
-/// without rotations, as it would alone. `rows` are overwritten.
+/// is made (the same order took its kinematic measures 1.06×). A group stops after its first
+/// sweep without rotations, as it would alone. `rows` are overwritten.
 #[inline(always)]
 fn singular_values<const W: usize, const S: usize, const ON: bool>(
     rows: &mut [Rows<W>; S],
