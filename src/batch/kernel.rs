@@ -255,10 +255,10 @@ pub fn lane_set() -> (&'static str, usize) {
 /// AVX-512: 8 lanes, one register each, 2 groups side by side (3 joints in the plane too). In
 /// one process on an AVX-512 EPYC (Zen 5, 2 vCPUs; batches of 4096 REDIESTRO or 32 768 planar3
 /// configurations on one thread alternating with this kernel, the median of 60 (planar3: 30) pair
-/// ratios, the same output bits), 4 groups side by side (planar3 4) took 1.00× the time
-/// (planar3 1.12×), 3 (planar3 6) 1.04× (1.27×), 16 lanes on two registers with 2 groups
-/// (planar3 3) 0.99× (1.33×), and the AVX2 kernel ([`evaluate_avx2`]) on the same CPU 1.16×
-/// (1.53×; 80 and 40 pairs).
+/// ratios), 4 groups side by side (planar3 4) took 1.00× the time (planar3 1.12×), 3 (planar3 6)
+/// 1.04× (1.27×) and 16 lanes on two registers with 2 groups (planar3 3) 0.99× (1.33×), each with
+/// the same output bits as this shape; the AVX2 kernel ([`evaluate_avx2`]) on the same CPU took
+/// 1.16× (1.53×; 80 and 40 pairs).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
 fn evaluate_avx512<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
