@@ -315,9 +315,10 @@ fn f64_kernel_matches_cpu_to_rounding_where_the_adapter_supports_it() {
 /// The CPU kernel (SIMD lanes, fused multiply–add, the symmetric Jacobi update) against the
 /// core's f64 reference one configuration at a time (`batch::reference`: the kinematics, CRBA
 /// and measures the solvers use), on 10⁵ random configurations of three robots and fewer on
-/// six more: the 16-joint arm with prismatic joints, 7- and 6-joint pose arms with a prismatic
+/// eight more: the 16-joint arm with prismatic joints, 7- and 6-joint pose arms with a prismatic
 /// joint (shapes the kernel is made for at compile time, as planar3's and REDIESTRO's), and the
-/// 4-, 2- and 1-joint pose arms, whose Jacobians are taller than wide. Exactly singular and
+/// 5-, 4-, 3-, 2- and 1-joint pose arms, whose Jacobians are taller than wide (k = 3 and 6 take
+/// the vector cube root, k = 5 the library's power). Exactly singular and
 /// nearly singular configurations sit at every lane position of planar3's batch, and no batch
 /// length is a multiple of a lane count. The bound is 1e-12 of each quantity's scale: σ_max
 /// for the singular values (so 1e-12·cond J relative for M1–M4: the accuracy of σ_min itself),
@@ -337,7 +338,9 @@ fn cpu_kernel_matches_the_f64_reference_to_1e_12() {
         (random_dh_arm(16, 5), 20_003),
         (short(7, 13), 20_003),
         (short(6, 12), 20_003),
+        (short(5, 15), 20_003),
         (short(4, 9), 20_003),
+        (short(3, 14), 20_003),
         (short(2, 10), 20_003),
         (short(1, 11), 20_003),
     ] {

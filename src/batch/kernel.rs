@@ -26,7 +26,7 @@
 //! the reference at 1e-12 (10⁵ configurations of three robots, 2·10⁴ of four more, at and next to
 //! singularities inside lane groups).
 
-use super::lanes::{Lanes, V3, add, by3, cross, dot, scale, sub};
+use super::lanes::{CBRT_MAX, CBRT_MIN, Lanes, V3, add, by3, cross, dot, scale, sub};
 use super::{Eval, Outputs};
 use crate::robot::{JointKind, MAX_DOF, Robot, Task};
 use std::mem::MaybeUninit;
@@ -570,17 +570,25 @@ fn kinematic_measures<const W: usize>(sv: &[Lanes<W>]) -> [Lanes<W>; 4] {
     }
     let zero = Lanes::zero();
     let m2 = smin.gt(zero).select(smax / smin, Lanes::splat(f64::INFINITY));
-    // Kim–Khosla (3.10): (Π σᵢ)^(2/k) / (Σ σᵢ²/k); the power by exact vector operations where k
-    // allows (1, 2, 4), else per lane, and through logarithms where Π σᵢ would underflow.
+    // Kim–Khosla (3.10): (Π σᵢ)^(2/k) / (Σ σᵢ²/k); the power by vector operations where k
+    // allows (1, 2, 4 exact; 3 and 6 by the vector cube root), else per lane, and through
+    // logarithms where Π σᵢ would underflow or leave the cube root's range. The library's cube
+    // root per lane took 2.2 % of REDIESTRO's samples on the AVX-512 EPYC (perf, the kernel's
+    // example on one thread).
     let geo = match k {
         1 => prod * prod,
         2 => prod,
+        3 => {
+            let c = prod.cbrt();
+            c * c
+        }
         4 => prod.sqrt(),
+        6 => prod.cbrt(),
         _ => zero,
     };
     let flat = smin.le(zero).or(sum2.le(zero));
-    let in_range = Lanes::splat(1e-250).le(prod).and(prod.le(Lanes::splat(f64::MAX)));
-    if matches!(k, 1 | 2 | 4) && !flat.or(in_range).not().any() {
+    let in_range = Lanes::splat(CBRT_MIN).le(prod).and(prod.le(Lanes::splat(CBRT_MAX)));
+    if matches!(k, 1 | 2 | 3 | 4 | 6) && !flat.or(in_range).not().any() {
         // Every lane is flat (M3 = 0) or has its power by vector operations: the lane loop's
         // arithmetic, a lane group at a time.
         return [prod, m2, flat.select(zero, geo / (sum2 / k as f64)), smin];
@@ -590,11 +598,9 @@ fn kinematic_measures<const W: usize>(sv: &[Lanes<W>]) -> [Lanes<W>; 4] {
         let (p, s2, lo) = (prod.0[l], sum2.0[l], smin.0[l]);
         m3.0[l] = if lo <= 0.0 || s2 <= 0.0 {
             0.0
-        } else if p >= 1e-250 && p.is_finite() {
+        } else if (CBRT_MIN..=CBRT_MAX).contains(&p) {
             let g = match k {
-                1 | 2 | 4 => geo.0[l],
-                3 => p.cbrt() * p.cbrt(),
-                6 => p.cbrt(),
+                1 | 2 | 3 | 4 | 6 => geo.0[l],
                 _ => p.powf(2.0 / k as f64),
             };
             g / (s2 / k as f64)
@@ -730,6 +736,19 @@ fn negligible<const W: usize>(g: Lanes<W>, a: Lanes<W>, b: Lanes<W>, rel2: f64) 
 /// the same bits); blending the identity into the skipping lanes' inputs, before the chain,
 /// instead of its outputs took 1.04×, and a second division (1/e beside the second root)
 /// 1.02×.
+///
+/// On the AVX-512 EPYC (Zen 5) the chain shows in the profile (perf's cpu-clock samples of
+/// `examples/batch_kernel` on REDIESTRO, one thread; the VM gives no hardware counters): 87 %
+/// of the samples fall in [`evaluate_avx512`] and about 22 % of them on the instruction right
+/// after a `vsqrtpd` (14 %) or a `vdivpd` (7.5 %) of this chain, retirement waiting on them
+/// (by inlined function: [`row_dot`] about 28 %, this constructor 26 %, [`rotate_sym`] 10 %,
+/// [`turn_rows`] 9 %). About 5100 instructions a configuration (valgrind counts 8100 on the
+/// AVX2 path) at the measured rate is 1.9 a cycle. Yet shortening the chain by more arithmetic
+/// did not pay there (batches alternating in one process, the median pair ratio, one thread):
+/// the second root and the division by `vrsqrt14pd` and `vrcp14pd`, each with one
+/// fourth-order correction (results within 1e-14), took REDIESTRO 1.10× the time (planar3
+/// 1.09×), the first root that way too 1.20× (1.17×); every rotation made and blended with the
+/// identity, without the early out where every lane skips, 1.135× (1.143×).
 #[derive(Clone, Copy)]
 struct Rotation<const W: usize> {
     t: Lanes<W>,
@@ -792,8 +811,15 @@ impl<const W: usize> CosSin<W> {
 /// bits), the kinematic measures alone (FK, J, singular values) took 0.90× the time and the full
 /// set 0.96× in the faster half of the pairs; in the slower half, where the shared machine ran at
 /// about 2/3 of its speed, 0.92× and 1.00–1.01×. planar3, with one pair a round, turns each as it
-/// is made (the same order took its kinematic measures 1.06×). A group stops after its first
-/// sweep without rotations, as it would alone. `rows` are overwritten.
+/// is made (the same order took its kinematic measures 1.06×). On the AVX-512 EPYC (Zen 5)
+/// turning each rotation as it is made took REDIESTRO 1.00× the time (the same bits). A group
+/// stops after its first sweep without rotations, as it would alone. `rows` are overwritten.
+///
+/// Fewer sweeps by preconditioning do not pay for themselves here: in a NumPy model of this loop
+/// (its order and skip test, which reproduces the kernel's 5.29 sweeps and 56.4 rotations a
+/// configuration on Pinocchio's Jacobians of random REDIESTRO configurations), a QR
+/// factorization with column pivoting first left 4.50 sweeps and 45 rotations, about one
+/// sweep's arithmetic saved for about one sweep's arithmetic spent on the QR.
 #[inline(always)]
 fn singular_values<const W: usize, const S: usize, const ON: bool>(
     rows: &mut [Rows<W>; S],
@@ -968,6 +994,14 @@ fn dci<const W: usize>(m: &Sym<W>, n: usize) -> Lanes<W> {
 /// of one, then the same round of the next. A matrix stops after its first sweep without
 /// rotations, as it would alone; its lanes that converged earlier take identity rotations. The
 /// upper triangles are overwritten.
+///
+/// Each rotation is applied as soon as it is made: on the AVX-512 EPYC (Zen 5), making all of
+/// a round's rotations first (then applying them, as [`singular_values`] does) took REDIESTRO
+/// 1.41× the time and planar3 1.61× (the same bits; batches alternating in one process, the
+/// median pair ratio). In the NumPy model of [`singular_values`]' doc, one-sided Jacobi on the
+/// pivoted Cholesky factor of M took 4.98 sweeps and 70 rotations against these two-sided
+/// rotations' 5.41 and 80.7, each rotation dearer (two rows of n turned and a dot product,
+/// against the n − 2 pairs of entries here).
 #[inline(always)]
 fn eigenvalue_ranges<const W: usize, const S: usize, const ON: bool>(
     ms: &mut [Sym<W>; S],

@@ -192,6 +192,35 @@ impl<const W: usize> Lanes<W> {
     }
 }
 
+impl<const W: usize> Lanes<W> {
+    /// ∛x lane by lane for x in [[`CBRT_MIN`], [`CBRT_MAX`]], vectorized; other lanes get a
+    /// meaningless value (no trap). fdlibm's first guess within 3.3 % (the high word divided
+    /// by 3, by a 32 × 32-bit product, plus its bias), then three Halley steps
+    /// y ← y·(y³ + 2x)/(2y³ + x), each cubing the relative error (3e-2, 2e-5, 6e-15, then
+    /// rounding: within 3 ulp of the true root over the range). The range keeps y³ + 2x finite
+    /// and y³ normal.
+    #[inline(always)]
+    pub fn cbrt(self) -> Self {
+        let mut y = self.map(|x| {
+            let hx = x.to_bits() >> 32;
+            f64::from_bits((((hx * 0xAAAA_AAAB) >> 33) + CBRT_BIAS) << 32)
+        });
+        for _ in 0..3 {
+            let y3 = y * y * y;
+            y = y * ((y3 + self + self) / (y3 + y3 + self));
+        }
+        y
+    }
+}
+
+/// The range of [`Lanes::cbrt`].
+pub(crate) const CBRT_MIN: f64 = 1e-250;
+/// The range of [`Lanes::cbrt`].
+pub(crate) const CBRT_MAX: f64 = 1e300;
+/// fdlibm's B1 = (1023 − 1023/3 − 0.03306235651)·2²⁰: the biased exponent's share that the
+/// division by 3 leaves out, less what centres the first guess's error over a binade.
+const CBRT_BIAS: u64 = 715_094_163;
+
 impl<const W: usize> Mask<W> {
     /// Lanes where either holds.
     #[inline(always)]
@@ -407,6 +436,27 @@ mod tests {
         assert!(x.min_ordered(nan).0[0].is_nan() && x.min_ordered(nan).0[1] == 2.0);
         let lt = Lanes([0.0, -0.0, -1.0, 2.0, f64::NAN, -f64::INFINITY, -1e-300, 3.0]).lt_zero();
         assert_eq!(lt.bits().map(|b| b & 1), [0, 0, 1, 0, 0, 1, 1, 0], "x < 0: not -0, not NaN");
+    }
+
+    /// The vector cube root against the library's (within 1 ulp of the truth): within 4 ulp
+    /// relative over its whole range, binade ends and powers of 2 and 10 included.
+    #[test]
+    fn cbrt_matches_the_library() {
+        let mut rng = crate::util::SplitMix64::new(5);
+        let mut xs: Vec<f64> = (0..200_000).map(|_| 10f64.powf(rng.range(-250.0, 300.0))).collect();
+        xs.extend((-800..=900).map(|k| 2f64.powi(k)).filter(|x| (CBRT_MIN..=CBRT_MAX).contains(x)));
+        xs.extend((-249..=300).map(|k| 10f64.powi(k)));
+        xs.extend([CBRT_MIN, CBRT_MAX, 1.0, 8.0, 27.0, 0.125, 3.0, 1.0 - f64::EPSILON, 2.0 - 2.0 * f64::EPSILON]);
+        let mut worst = 0f64;
+        for chunk in xs.chunks(8) {
+            let mut x = [1.0; 8];
+            x[..chunk.len()].copy_from_slice(chunk);
+            let got = Lanes(x).cbrt();
+            for (l, &x) in x.iter().enumerate() {
+                worst = worst.max((got.0[l] / x.cbrt() - 1.0).abs());
+            }
+        }
+        assert!(worst <= 4.0 * f64::EPSILON, "worst relative difference {worst:e}");
     }
 
     /// A mask's lanes as bits, on the `vmovmskpd` path (4 and 8 lanes, where the CPU has AVX)
