@@ -74,8 +74,12 @@ fn turn(r: vec3<real>, x: real, y: real) -> vec2<real> {
     return vec2<real>(r.y * x - r.z * y, r.z * x + r.y * y);
 }
 
-// x^(1/m) for x > 0: an f32 estimate refined by Newton steps in `real`.
+// x^(1/m) for x > 0: exact operations for m = 1, 2 and 4 (m is the constant ROWS, so the
+// branches fold), else an f32 estimate refined by Newton steps in `real`.
 fn root(x: real, m: u32) -> real {
+    if (m == 1u) { return x; }
+    if (m == 2u) { return sqrt(x); }
+    if (m == 4u) { return sqrt(sqrt(x)); }
     var y = real(pow(f32(x), 1.0 / f32(m)));
     for (var it = 0u; it < 3u; it++) {
         var ym1: real = 1.0;
