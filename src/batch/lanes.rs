@@ -183,12 +183,21 @@ impl<const W: usize> Lanes<W> {
         let hz = z * 0.5;
         let w = Lanes::splat(1.0) - hz;
         let cos_r = w + (((Lanes::splat(1.0) - w) - hz) + z * (z * cp));
+        // The quadrant's signs as exact factors ±1 (sin negated in quadrants 2 and 3, cos in 1
+        // and 2) and one comparison for the swap: the same bits as negating under the masks of
+        // `quadrant == 1 | 3` etc., without the masks, whose `or`s LLVM built lane by lane on
+        // AVX-512 (a chain of some 30 dependent blends and tests per call, 45 % of the samples
+        // of planar3's kinematics alone on the AVX-512 EPYC). This way, the same output bits,
+        // planar3's full set took 0.92× the time and REDIESTRO's 0.95× there (medians of 8
+        // alternating 1 s runs of `examples/batch_kernel`, one thread), planar3's kinematics
+        // alone 0.74×.
         let quadrant = j - (j * 0.25).map(f64::floor) * 4.0;
-        let (one, two, three) =
-            (quadrant.eq(Lanes::splat(1.0)), quadrant.eq(Lanes::splat(2.0)), quadrant.eq(Lanes::splat(3.0)));
-        let odd = one.or(three);
+        let half = (quadrant * 0.5).map(f64::floor);
+        let odd = (quadrant - half * 2.0).gt(Lanes::splat(0.5));
         let (s, c) = (odd.select(cos_r, sin_r), odd.select(sin_r, cos_r));
-        (two.or(three).select(-s, s), one.or(two).select(-c, c))
+        let sign_s = half * -2.0 + 1.0;
+        let sign_c = (quadrant - 1.5).abs().map(f64::floor) * 2.0 - 1.0;
+        (s * sign_s, c * sign_c)
     }
 }
 
