@@ -1,11 +1,17 @@
-//! The CPU batch kernel alone on one thread, for profilers and A/B runs:
-//! `cargo run --release --example batch_kernel -- planar3|rediestro SECONDS` prints the FMA peak
-//! measured after the run and the kernel's share of it, then nanoseconds per configuration and
-//! the kernel's counted work. `OUTPUTS=none|kin|dyn` leaves out parts of the measure set (the
-//! FLOP count stays the full set's).
+//! A batch evaluator alone in a loop, for profilers and A/B runs:
+//! `cargo run --release --example batch_kernel -- planar3|rediestro SECONDS [cpu|gpu]`.
+//! - `cpu` (the default): the CPU kernel on one thread, 32 768 configurations a batch; prints
+//!   the FMA peak measured after the run and the kernel's share of it, then nanoseconds per
+//!   configuration, the kernel's counted work and a hash of every output bit.
+//! - `gpu`: the GPU evaluator (f32, the first adapter: a hardware GPU, else lavapipe), batches
+//!   of 131 072 as `dexplore bench` runs them; prints configurations per second with the
+//!   transfers and the decoding, then the kernel alone.
+//!
+//! `OUTPUTS=none|kin|dyn` leaves out parts of the measure set (the FLOP count stays the full
+//! set's).
 
-use dexplore::batch::{CpuEvaluator, Evaluator, Outputs, fma_peak, kernel_work};
-use dexplore::robot::{planar3, rediestro};
+use dexplore::batch::{CpuEvaluator, Evaluator, GpuEvaluator, Outputs, Precision, fma_peak, kernel_work};
+use dexplore::robot::{Robot, planar3, rediestro};
 use dexplore::util::SplitMix64;
 use std::time::Instant;
 
@@ -22,10 +28,11 @@ fn main() {
         Ok("dyn") => Outputs { kinematic: false, dynamic: true },
         _ => Outputs::ALL,
     };
-    let mut rng = SplitMix64::new(7);
-    let ranges = robot.joint_ranges();
-    let qs: Vec<f64> =
-        (0..1 << 15).flat_map(|_| ranges.iter().map(|[lo, hi]| rng.range(*lo, *hi)).collect::<Vec<_>>()).collect();
+    if args.get(3).map(String::as_str) == Some("gpu") {
+        gpu_loop(&robot, seconds, outputs);
+        return;
+    }
+    let qs = configs(&robot, 1 << 15);
     let work = kernel_work(&robot, &qs).expect("a valid batch");
     let one = CpuEvaluator::with_threads(1).expect("a thread pool");
     let first = one.evaluate(&robot, &qs, outputs).expect("a valid batch");
@@ -55,4 +62,31 @@ fn main() {
         per(work.eig_sweeps),
         per(work.eig_rotations)
     );
+}
+
+/// `count` configurations uniform in the joint ranges (the same every run).
+fn configs(robot: &Robot, count: usize) -> Vec<f64> {
+    let mut rng = SplitMix64::new(7);
+    let ranges = robot.joint_ranges();
+    (0..count).flat_map(|_| ranges.iter().map(|[lo, hi]| rng.range(*lo, *hi)).collect::<Vec<_>>()).collect()
+}
+
+/// The GPU evaluator's batches back to back for `seconds`, then its kernel alone.
+fn gpu_loop(robot: &Robot, seconds: f64, outputs: Outputs) {
+    let count = 1 << 17;
+    let qs = configs(robot, count);
+    let gpu = GpuEvaluator::new(Precision::F32).unwrap_or_else(|e| {
+        eprintln!("batch_kernel gpu: {e}");
+        std::process::exit(1)
+    });
+    gpu.evaluate(robot, &qs, outputs).expect("a valid batch"); // warm up (shader compilation)
+    let t = Instant::now();
+    let mut done = 0;
+    while t.elapsed().as_secs_f64() < seconds {
+        done += gpu.evaluate(robot, &qs, outputs).expect("a valid batch").len();
+    }
+    let rate = done as f64 / t.elapsed().as_secs_f64();
+    let once = gpu.kernel_seconds(robot, &qs, outputs, 20).expect("a valid batch");
+    let kernel = count.min(gpu.chunk_size(robot.dof())) as f64 / once;
+    println!("{} {}: {rate:.3e} configurations/s, kernel alone {kernel:.3e} /s", robot.name, gpu.adapter());
 }

@@ -188,7 +188,7 @@ fn write_f32(dst: wgpu::WriteOnly<[u8]>, v: &[f64]) {
 /// capacity, −1 (INFINITE) back to +∞. Collected through rayon's `par_extend`, each record
 /// came back from a closure through memory and was copied in 16-byte loads that waited for its
 /// 8-byte stores: the decoding took 10.7 % of perf's samples of planar3's batches of 131 072
-/// on lavapipe (`examples/batch_gpu`, on the AVX-512 EPYC), this way 5.9 %, and
+/// on lavapipe (`examples/batch_kernel` in its `gpu` mode, on the AVX-512 EPYC), this way 5.9 %, and
 /// the batches 0.96× the time (median of 8 alternating 1 s runs; 0.85–1.06×).
 fn decode_evals<T: Pod + Sync + Into<f64>>(raw: &[T], outputs: Outputs, evals: &mut Vec<Eval>) {
     #[inline(always)]

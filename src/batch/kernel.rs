@@ -588,7 +588,8 @@ fn kinematic_measures<const W: usize>(sv: &[Lanes<W>]) -> [Lanes<W>; 4] {
     };
     let flat = smin.le(zero).or(sum2.le(zero));
     let in_range = Lanes::splat(CBRT_MIN).le(prod).and(prod.le(Lanes::splat(CBRT_MAX)));
-    if matches!(k, 1 | 2 | 3 | 4 | 6) && !flat.or(in_range).not().any() {
+    let vector = matches!(k, 1 | 2 | 3 | 4 | 6);
+    if vector && !flat.or(in_range).not().any() {
         // Every lane is flat (M3 = 0) or has its power by vector operations: the lane loop's
         // arithmetic, a lane group at a time.
         return [prod, m2, flat.select(zero, geo / (sum2 / k as f64)), smin];
@@ -599,10 +600,7 @@ fn kinematic_measures<const W: usize>(sv: &[Lanes<W>]) -> [Lanes<W>; 4] {
         m3.0[l] = if lo <= 0.0 || s2 <= 0.0 {
             0.0
         } else if (CBRT_MIN..=CBRT_MAX).contains(&p) {
-            let g = match k {
-                1 | 2 | 3 | 4 | 6 => geo.0[l],
-                _ => p.powf(2.0 / k as f64),
-            };
+            let g = if vector { geo.0[l] } else { p.powf(2.0 / k as f64) };
             g / (s2 / k as f64)
         } else {
             let logs: f64 = sv.iter().map(|s| s.0[l].ln()).sum();
@@ -742,8 +740,8 @@ fn negligible<const W: usize>(g: Lanes<W>, a: Lanes<W>, b: Lanes<W>, rel2: f64) 
 /// of the samples fall in [`evaluate_avx512`] and about 22 % of them on the instruction right
 /// after a `vsqrtpd` (14 %) or a `vdivpd` (7.5 %) of this chain, retirement waiting on them
 /// (by inlined function: [`row_dot`] about 28 %, this constructor 26 %, [`rotate_sym`] 10 %,
-/// [`turn_rows`] 9 %). About 5100 instructions a configuration (valgrind counts 8100 on the
-/// AVX2 path) at the measured rate is 1.9 a cycle. Yet shortening the chain by more arithmetic
+/// [`turn_rows`] 9 %). Valgrind counts 8100 instructions a configuration on the AVX2 path (its
+/// CPUID hides AVX-512); an estimated 5100 on AVX-512 at the measured rate would be 1.9 a cycle. Yet shortening the chain by more arithmetic
 /// did not pay there (batches alternating in one process, the median pair ratio, one thread):
 /// the second root and the division by `vrsqrt14pd` and `vrcp14pd`, each with one
 /// fourth-order correction (results within 1e-14), took REDIESTRO 1.10× the time (planar3

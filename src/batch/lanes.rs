@@ -190,7 +190,7 @@ impl<const W: usize> Lanes<W> {
         // of planar3's kinematics alone on the AVX-512 EPYC). This way, the same output bits,
         // planar3's full set took 0.92× the time and REDIESTRO's 0.95× there (medians of 8
         // alternating 1 s runs of `examples/batch_kernel`, one thread), planar3's kinematics
-        // alone 0.74×.
+        // alone 0.74× (one run each).
         let quadrant = j - (j * 0.25).map(f64::floor) * 4.0;
         let half = (quadrant * 0.5).map(f64::floor);
         let odd = (quadrant - half * 2.0).gt(Lanes::splat(0.5));
