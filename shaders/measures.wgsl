@@ -1,15 +1,18 @@
-// Batch evaluation of the dexterity measures, one configuration per invocation (after
+// Batch evaluation of the dexterity measures, PER configurations per invocation (after
 // common.wgsl): the task Jacobian the measures use (2 × n, 3 × n or the normalized 6 × n J_N),
 // its singular values by one-sided Jacobi rotations of its rows (no J·Jᵀ: that would square the
 // conditioning), M1–M4 (3.7, 3.9–3.11), the CRBA mass matrix, the DCI with Q = I (4.9) and
 // cond(M) by Jacobi rotations. The host completes this file for each robot and output set
 // (src/batch/wgsl.rs): the robot's values as the constant array `robot` (so that the compiler
 // folds them into the arithmetic), the constants DOF (joints, at most MAX_DOF),
-// ROWS (rows of the task Jacobian), TASK (0 planar (x, y), 1 position, 2 pose) and FLAGS
-// (FLAG_KINEMATIC | FLAG_DYNAMIC), and the loops over the joints with literal indices, which keep
-// the per-joint arrays in registers: `kinematics` (forward_step for each joint), `task_jacobian`
-// (jacobian_into), `mass_matrix` (crba_step, crba_entry), `dci`, and the two Jacobi loops
-// `singular_values_squared` and `cond_spd` with every matrix entry a named value.
+// ROWS (rows of the task Jacobian), TASK (0 planar (x, y), 1 position, 2 pose), FLAGS
+// (FLAG_KINEMATIC | FLAG_DYNAMIC) and PER (configurations an invocation evaluates: 1, or 2 where
+// every Jacobi round is a single pair, so that two configurations' dependent chains of rotations
+// interleave), and the loops over the joints and the slots with literal indices, which keep the
+// per-joint and per-slot arrays in registers: `kinematics` (forward_step for each joint),
+// `task_jacobian` (jacobian_into), `mass_matrix` (crba_step, crba_entry), `dci`, `slots`
+// (`measure` for each slot, the Jacobi loops, `record` for each slot), and the two Jacobi loops
+// `singular_values_squared` and `cond_spd` with every matrix entry of every slot a named value.
 
 // Reals per configuration in `out`: three vec4, stored once at the end (with ten scalar stores
 // through the kernel, planar3's kernel on lavapipe took 6.6 ms a batch of 131 072, 6.1–6.6
@@ -91,30 +94,46 @@ fn root(x: real, m: u32) -> real {
     return y;
 }
 
-@compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let cfg = gid.x;
-    if (cfg >= params.count) {
-        return;
-    }
+// What `measure` leaves in its slot for the Jacobi loops and `record`: the tool point, the task
+// Jacobian, the mass matrix and the DCI.
+var<private> held_tool: array<vec3<real>, PER>;
+var<private> held_jac: array<array<array<real, 16>, 6>, PER>;
+var<private> held_mass: array<array<array<real, 16>, 16>, PER>;
+var<private> held_dci: array<real, PER>;
+
+// Configuration `cfg` into slot `s` (a literal): everything but the two Jacobi loops.
+fn measure(cfg: u32, s: u32) {
     let tool = kinematics(cfg);
+    held_tool[s] = tool;
+    if ((FLAGS & FLAG_KINEMATIC) != 0u) {
+        task_jacobian(tool);
+        held_jac[s] = jac;
+    }
+    if ((FLAGS & FLAG_DYNAMIC) != 0u) {
+        mass_matrix();
+        held_dci[s] = dci();
+        held_mass[s] = mass;
+    }
+}
+
+// The output record of configuration `cfg`, in slot `s`, from the squared singular values of its
+// task Jacobian and cond(M) (zero where not asked for).
+fn record(cfg: u32, s: u32, s2s: array<real, 6>, cond_m: real) {
     // M1–M4, DCI, cond(M): zero where not asked for.
     var ms = vec4<real>(0.0);
     var dyn = vec2<real>(0.0);
     if ((FLAGS & FLAG_KINEMATIC) != 0u) {
         let m = ROWS;
-        task_jacobian(tool);
-        let s2s = singular_values_squared();
         var smax: real = 0.0;
         var smin: real = 0.0;
         var prod: real = 1.0;
         var sumsq: real = 0.0;
         for (var i = 0u; i < m; i++) {
             let s2 = s2s[i];
-            let s = sqrt(s2);
-            if (i == 0u || s > smax) { smax = s; }
-            if (i == 0u || s < smin) { smin = s; }
-            prod *= s;
+            let sv = sqrt(s2);
+            if (i == 0u || sv > smax) { smax = sv; }
+            if (i == 0u || sv < smin) { smin = sv; }
+            prod *= sv;
             sumsq += s2;
         }
         ms.x = prod;
@@ -134,11 +153,21 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
     }
     if ((FLAGS & FLAG_DYNAMIC) != 0u) {
-        mass_matrix();
-        dyn = vec2<real>(dci(), cond_spd());
+        dyn = vec2<real>(held_dci[s], cond_m);
     }
     let o = cfg * (OUT_STRIDE / 4u);
-    out[o] = vec4<real>(tool, ms.x);
+    out[o] = vec4<real>(held_tool[s], ms.x);
     out[o + 1u] = vec4<real>(ms.yzw, dyn.x);
     out[o + 2u] = vec4<real>(dyn.y, 0.0, 0.0, 0.0);
+}
+
+// PER configurations an invocation, from `first` (`slots`, host-written: `measure` for each
+// slot, the Jacobi loops of all slots side by side, `record` for each slot).
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let first = gid.x * PER;
+    if (first >= params.count) {
+        return;
+    }
+    slots(first, params.count - 1u);
 }

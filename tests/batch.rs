@@ -216,7 +216,7 @@ fn gpu_f32_agrees_with_cpu_f64_on_random_configurations() {
     let Some(g) = gpu() else { return };
     let cpu = CpuEvaluator::new();
     for (robot, count) in
-        [(planar3(), 100_000), (rediestro(), 100_000), (random_arm(), 100_000), (random_dh_arm(16, 5), 20_000)]
+        [(planar3(), 100_001), (rediestro(), 100_000), (random_arm(), 100_000), (random_dh_arm(16, 5), 20_000)]
     {
         let qs = random_configs(&robot, count, 43);
         let a = cpu.evaluate(&robot, &qs, Outputs::ALL).unwrap();
@@ -300,15 +300,19 @@ fn f64_kernel_matches_cpu_to_rounding_where_the_adapter_supports_it() {
         }
         Err(e) => panic!("the f64 kernel on {}: {e}", g.adapter()),
     };
-    let r = rediestro();
-    let qs = random_configs(&r, 5_000, 45);
-    let a = CpuEvaluator::new().evaluate(&r, &qs, Outputs::ALL).unwrap();
-    let b = g64.evaluate(&r, &qs, Outputs::ALL).unwrap();
-    for (x, y) in a.iter().zip(&b) {
-        for k in 0..4 {
-            assert!(rel(y.m[k], x.m[k]) < 1e-11 * x.m[1].min(1e4), "{k}: {} vs {}", y.m[k], x.m[k]);
+    // REDIESTRO one configuration an invocation, planar3 two (an odd count: the last
+    // invocation's second slot is past the batch).
+    for (r, count) in [(rediestro(), 5_000), (planar3(), 5_001)] {
+        let qs = random_configs(&r, count, 45);
+        let a = CpuEvaluator::new().evaluate(&r, &qs, Outputs::ALL).unwrap();
+        let b = g64.evaluate(&r, &qs, Outputs::ALL).unwrap();
+        assert_eq!(b.len(), count);
+        for (x, y) in a.iter().zip(&b) {
+            for k in 0..4 {
+                assert!(rel(y.m[k], x.m[k]) < 1e-11 * x.m[1].min(1e4), "{}: {k}: {} vs {}", r.name, y.m[k], x.m[k]);
+            }
+            assert!(rel(y.cond_m, x.cond_m) < 1e-11 * x.cond_m, "{}: cond M {} vs {}", r.name, y.cond_m, x.cond_m);
         }
-        assert!(rel(y.cond_m, x.cond_m) < 1e-11 * x.cond_m);
     }
 }
 

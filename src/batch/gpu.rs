@@ -496,7 +496,15 @@ impl GpuEvaluator {
                 wgpu::BindGroupEntry { binding: 2, resource: out.as_entire_binding() },
             ],
         });
-        Ok(Buffers { pipeline, q, out, readback, params, bind })
+        Ok(Buffers {
+            pipeline,
+            per: Shape::new(robot, outputs).per_invocation() as u32,
+            q,
+            out,
+            readback,
+            params,
+            bind,
+        })
     }
 
     /// Keeps a batch's buffers for the next ([`Self::buffers`]).
@@ -532,7 +540,7 @@ impl GpuEvaluator {
                 .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("measures"), timestamp_writes: None });
             pass.set_pipeline(&bufs.pipeline);
             pass.set_bind_group(0, &bufs.bind, &[]);
-            pass.dispatch_workgroups((count as u32).div_ceil(WORKGROUP), 1, 1);
+            pass.dispatch_workgroups((count as u32).div_ceil(WORKGROUP * bufs.per), 1, 1);
         }
         if read && !self.direct {
             let size = (count * OUT_STRIDE * self.precision.bytes()) as u64;
@@ -548,6 +556,8 @@ impl GpuEvaluator {
 
 struct Buffers {
     pipeline: wgpu::ComputePipeline,
+    /// Configurations an invocation of the pipeline evaluates.
+    per: u32,
     q: wgpu::Buffer,
     out: wgpu::Buffer,
     /// Where the host reads the results: a buffer of their own, or `out` itself (`direct`).
