@@ -6,13 +6,14 @@
 // (src/batch/wgsl.rs): the robot's values as the constant array `robot` (so that the compiler
 // folds them into the arithmetic), the constants DOF (joints, at most MAX_DOF),
 // ROWS (rows of the task Jacobian), TASK (0 planar (x, y), 1 position, 2 pose), FLAGS
-// (FLAG_KINEMATIC | FLAG_DYNAMIC) and PER (configurations an invocation evaluates: 1, or 2 where
-// every Jacobi round is a single pair, so that two configurations' dependent chains of rotations
-// interleave), and the loops over the joints and the slots with literal indices, which keep the
-// per-joint and per-slot arrays in registers: `kinematics` (forward_step for each joint),
-// `task_jacobian` (jacobian_into), `mass_matrix` (crba_step, crba_entry), `dci`, `slots`
-// (`measure` for each slot, the Jacobi loops, `record` for each slot), and the two Jacobi loops
-// `singular_values_squared` and `cond_spd` with every matrix entry of every slot a named value.
+// (FLAG_KINEMATIC | FLAG_DYNAMIC) and PER (configurations an invocation evaluates: 1, or 4 where
+// every Jacobi round is a single pair, so that four configurations' dependent chains of rotations
+// interleave) with the types `lanes` and `flags` of the Jacobi loops, and the loops over the
+// joints and the slots with literal indices, which keep the per-joint and per-slot arrays in
+// registers: `kinematics` (forward_step for each joint), `task_jacobian` (jacobian_into),
+// `mass_matrix` (crba_step, crba_entry), `dci`, `slots` (`measure` for each slot, the Jacobi
+// loops, `record` for each slot), and the two Jacobi loops `singular_values_squared` and
+// `cond_spd` with every matrix entry a named value of type `lanes`.
 
 // Reals per configuration in `out`: three vec4, stored once at the end (with ten scalar stores
 // through the kernel, planar3's kernel on lavapipe took 6.6 ms a batch of 131 072, 6.1–6.6
@@ -53,28 +54,42 @@ fn jacobian_into(i: u32, tool: vec3<real>) {
     jac[5][i] = ang.z;
 }
 
-// The plane rotation (t, c, s) that annihilates g against the difference d (β − α of two rows,
-// or a_qq − a_pp): with h = sgn(d)·2g, e = |d| + √(d² + h²) and u = √(e² + h²), t = h/e,
-// c = e/u, s = h/u from one division (as the CPU kernel's Rotation::new); the identity where skip.
-fn rotation(d: real, g: real, skip: bool) -> vec3<real> {
-    let h = select(real(2.0), real(-2.0), d < 0.0) * g;
+// The Jacobi loops work on `lanes` (host-written: `real`, or `vec4<real>` with a slot in each
+// component where PER is 4) and `flags` (`bool`, `vec4<bool>`), so that the slots' rotations are
+// the same statements, side by side.
+
+// A plane rotation: t = tan θ, c = cos θ, s = sin θ.
+struct Rotation {
+    t: lanes,
+    c: lanes,
+    s: lanes,
+}
+
+// The plane rotation that annihilates g against the difference d (β − α of two rows, or
+// a_qq − a_pp): with h = sgn(d)·2g, e = |d| + √(d² + h²) and u = √(e² + h²), t = h/e, c = e/u,
+// s = h/u from one division (as the CPU kernel's Rotation::new); the identity where skip.
+fn rotation(d: lanes, g: lanes, skip: flags) -> Rotation {
+    let h = select(lanes(2.0), lanes(-2.0), d < lanes(0.0)) * g;
     let e = abs(d) + sqrt(d * d + h * h);
     let u = sqrt(e * e + h * h);
-    let inv = 1.0 / (e * u);
-    return select(vec3<real>(h * inv * u, e * e * inv, h * inv * e), vec3<real>(0.0, 1.0, 0.0), skip);
+    let inv = lanes(1.0) / (e * u);
+    return Rotation(
+        select(h * inv * u, lanes(0.0), skip),
+        select(e * e * inv, lanes(1.0), skip),
+        select(h * inv * e, lanes(0.0), skip));
 }
 
 // Whether a Jacobi rotation of the pair with coupling g (γ, or a_pq) against the diagonal a, b
 // (α, β, or |a_pp|, |a_qq|) is skipped, as the CPU kernel's `negligible`: the pair orthogonal to
 // TOL, or the rotation moving a and b by less than half a rounding (g² ≤ ε/2·min(a, b)·|b − a|,
-// its second-order effect).
-fn negligible(g: real, a: real, b: real) -> bool {
-    return g * g <= TOL * TOL * a * b || g * g <= HALF_EPS * min(a, b) * abs(b - a);
+// its second-order effect). `|`, not `||`: no branch.
+fn negligible(g: lanes, a: lanes, b: lanes) -> flags {
+    return (g * g <= TOL * TOL * a * b) | (g * g <= HALF_EPS * min(a, b) * abs(b - a));
 }
 
 // The pair (x, y) turned by the rotation r: (c·x − s·y, s·x + c·y).
-fn turn(r: vec3<real>, x: real, y: real) -> vec2<real> {
-    return vec2<real>(r.y * x - r.z * y, r.z * x + r.y * y);
+fn turn(r: Rotation, x: lanes, y: lanes) -> array<lanes, 2> {
+    return array<lanes, 2>(r.c * x - r.s * y, r.s * x + r.c * y);
 }
 
 // x^(1/m) for x > 0: exact operations for m = 1, 2 and 4 (m is the constant ROWS, so the

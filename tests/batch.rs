@@ -300,9 +300,9 @@ fn f64_kernel_matches_cpu_to_rounding_where_the_adapter_supports_it() {
         }
         Err(e) => panic!("the f64 kernel on {}: {e}", g.adapter()),
     };
-    // REDIESTRO one configuration an invocation, planar3 two (an odd count: the last
-    // invocation's second slot is past the batch).
-    for (r, count) in [(rediestro(), 5_000), (planar3(), 5_001)] {
+    // REDIESTRO one configuration an invocation, planar3 four (counts that leave the last
+    // invocation's later slots past the batch).
+    for (r, count) in [(rediestro(), 5_000), (planar3(), 5_001), (planar3(), 3)] {
         let qs = random_configs(&r, count, 45);
         let a = CpuEvaluator::new().evaluate(&r, &qs, Outputs::ALL).unwrap();
         let b = g64.evaluate(&r, &qs, Outputs::ALL).unwrap();
