@@ -130,6 +130,17 @@ fn bad_batches_are_refused(ev: &dyn Evaluator) {
     assert!(ev.evaluate(&r, &[0.0, 1.0], Outputs::ALL).is_err());
     let err = ev.evaluate(&r, &[0.0, f64::NAN, 1.0], Outputs::ALL).unwrap_err().to_string();
     assert!(err.contains("configuration 1 joint 2 is NaN"), "{err}");
+    // Deep inside a long batch (the evaluators test the values piece by piece, in parallel), and
+    // the evaluator is whole afterwards.
+    let mut qs = random_configs(&r, 10_000, 46);
+    qs[7_776 * 3 + 2] = f64::NEG_INFINITY;
+    let err = ev.evaluate(&r, &qs, Outputs::ALL).unwrap_err().to_string();
+    assert!(err.contains("configuration 7777 joint 3 is -inf"), "{err}");
+    qs[7_776 * 3 + 2] = 0.5;
+    let after = ev.evaluate(&r, &qs, Outputs::ALL).unwrap();
+    let again = ev.evaluate(&r, &qs[7_776 * 3..7_777 * 3], Outputs::ALL).unwrap();
+    assert_eq!(after.len(), 10_000);
+    assert_eq!(after[7_776].position, again[0].position);
 }
 
 macro_rules! backend_suite {

@@ -6,6 +6,7 @@ use super::{Eval, Evaluator, Outputs};
 use crate::error::Result;
 use crate::robot::Robot;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Configurations per rayon task: whole lane groups of every shape the kernel runs (16, 32 and
 /// 48 lanes at once; 2⁹·3).
@@ -60,31 +61,58 @@ impl Evaluator for CpuEvaluator {
 
     fn evaluate(&self, robot: &Robot, qs: &[f64], outputs: Outputs) -> Result<Vec<Eval>> {
         let n = robot.dof();
-        check_batch(robot, qs)?;
+        check_shape(robot, qs)?;
         let plan = Plan::new(robot);
         // Chunks of CHUNK configurations: whole lane groups, enough work per rayon task. The
         // kernel writes each record once, straight into the output's fresh pages, in parallel
         // (no pass fills them first, and their first touch is not a serial part of the batch).
+        // Each chunk's values are tested where the kernel reads them, not in a serial pass
+        // before (0.15 ms of planar3's 5 ms batch of 131 072 on two threads); a chunk with a
+        // value that is not finite is not evaluated, and the batch is refused.
         let count = qs.len() / n;
+        let bad = AtomicBool::new(false);
         let run = || {
             let mut out = Vec::with_capacity(count);
             out.spare_capacity_mut()[..count].par_chunks_mut(CHUNK).zip(qs.par_chunks(n * CHUNK)).for_each(|(o, q)| {
-                evaluate_into::<false>(&plan, q, outputs, o);
+                if all_finite(q) {
+                    evaluate_into::<false>(&plan, q, outputs, o);
+                } else {
+                    bad.store(true, Ordering::Relaxed);
+                }
             });
-            // SAFETY: every chunk's records were written by evaluate_into.
+            if bad.load(Ordering::Relaxed) {
+                return None;
+            }
+            // SAFETY: every chunk's records were written by evaluate_into (no chunk was bad).
             unsafe { out.set_len(count) };
-            out
+            Some(out)
         };
-        Ok(match &self.pool {
+        let out = match &self.pool {
             Some(p) => p.install(run),
             None => run(),
-        })
+        };
+        match out {
+            Some(out) => Ok(out),
+            None => {
+                check_finite(qs, n)?;
+                Err(crate::Error::invalid("batch configurations", "a value that is not finite"))
+            }
+        }
     }
 }
 
 /// Checks a batch: a robot of 1 to [`MAX_DOF`](crate::robot::MAX_DOF) joints, whole rows of n
 /// finite values.
 pub(crate) fn check_batch(robot: &Robot, qs: &[f64]) -> Result<()> {
+    check_shape(robot, qs)?;
+    check_finite(qs, robot.dof())
+}
+
+/// The shape half of [`check_batch`]: a robot of 1 to [`MAX_DOF`](crate::robot::MAX_DOF)
+/// joints, whole rows of n values. The evaluators that read every value anyway test them as
+/// they go ([`all_finite`] on each piece, in parallel) and name the first offender with
+/// [`check_finite`] only where a piece has one.
+pub(crate) fn check_shape(robot: &Robot, qs: &[f64]) -> Result<()> {
     let n = robot.dof();
     if n == 0 || n > crate::robot::MAX_DOF {
         return Err(crate::Error::invalid(
@@ -99,9 +127,19 @@ pub(crate) fn check_batch(robot: &Robot, qs: &[f64]) -> Result<()> {
             got: qs.len(),
         });
     }
-    // One pass without early exit (vectorized, a few % of planar3's batch time as `position`
-    // took it), then the search for the first offender only where there is one.
-    if qs.iter().fold(false, |bad, x| bad | !x.is_finite())
+    Ok(())
+}
+
+/// Whether every value is finite: one pass without early exit (vectorized; as `position` took
+/// it, a few % of planar3's batch time).
+pub(crate) fn all_finite(v: &[f64]) -> bool {
+    !v.iter().fold(false, |bad, x| bad | !x.is_finite())
+}
+
+/// The finite half of [`check_batch`] for rows of n values: the first value that is not finite,
+/// as an error naming its configuration and joint.
+pub(crate) fn check_finite(qs: &[f64], n: usize) -> Result<()> {
+    if !all_finite(qs)
         && let Some(i) = qs.iter().position(|x| !x.is_finite())
     {
         return Err(crate::Error::bad_number(

@@ -5,7 +5,7 @@
 //! (chunk · 10 reals each): at most 2²⁰ · 42 · 4 B ≈ 176 MB in f32 for 16 joints, 88 MB for
 //! REDIESTRO; never more than the adapter's storage-binding limit per buffer.
 
-use super::cpu::check_batch;
+use super::cpu::{all_finite, check_batch, check_finite, check_shape};
 use super::wgsl::{Shape, specialization};
 use super::{Eval, Evaluator, Outputs};
 use crate::error::{Error, Result};
@@ -160,8 +160,8 @@ fn f32_bytes(v: &[f64]) -> Vec<u8> {
 const PIECE: usize = 1024;
 
 /// `v` in f32 into `dst`, in parallel pieces of [`PIECE`], each converted on the stack and
-/// copied in once.
-fn write_f32(dst: wgpu::WriteOnly<[u8]>, v: &[f64]) {
+/// copied in once; whether every value of `v` is finite, tested in the same pass.
+fn write_f32(dst: wgpu::WriteOnly<[u8]>, v: &[f64]) -> bool {
     /// A piece of the destination, sent to the thread that fills it.
     struct Piece<'a>(wgpu::WriteOnly<'a, [[u8; 4]]>);
     // SAFETY: a `WriteOnly` is an exclusive pointer, Send where what it points to is; wgpu-types
@@ -174,13 +174,16 @@ fn write_f32(dst: wgpu::WriteOnly<[u8]>, v: &[f64]) {
         pieces.push((Piece(head), src));
         rest = tail;
     }
-    pieces.into_par_iter().with_min_len(16).for_each(|(mut dst, src)| {
+    pieces.into_par_iter().with_min_len(16).all(|(mut dst, src)| {
         let mut piece = [[0; 4]; PIECE];
+        let mut bad = false;
         for (p, &x) in piece.iter_mut().zip(src) {
+            bad |= !x.is_finite();
             *p = (x as f32).to_ne_bytes();
         }
         dst.0.copy_from_slice(&piece[..src.len()]);
-    });
+        !bad
+    })
 }
 
 /// The kernel's output records (`OUT_STRIDE` reals each, as in measures.wgsl) appended to `evals`
@@ -417,21 +420,25 @@ impl GpuEvaluator {
     }
 
     /// Writes `v` in the kernel's precision at the start of `buf`, converted in parallel straight
-    /// into the queue's staging memory (no vector of converted values and no copy of it).
-    fn upload(&self, buf: &wgpu::Buffer, v: &[f64]) -> Result<()> {
+    /// into the queue's staging memory (no vector of converted values and no copy of it), and
+    /// tells whether every value is finite (tested as they are converted: no serial pass over
+    /// the batch before, 0.15 ms of planar3's 5 ms batch of 131 072 on lavapipe).
+    fn upload(&self, buf: &wgpu::Buffer, v: &[f64]) -> Result<bool> {
         let bytes = (v.len() * self.precision.bytes()) as u64;
         let Some(size) = wgpu::BufferSize::new(bytes) else {
-            return Ok(());
+            return Ok(true);
         };
         let mut view = self
             .queue
             .write_buffer_with(buf, 0, size)
             .ok_or_else(|| Error::Gpu { reason: format!("{}: cannot stage {bytes} bytes for upload", self.adapter) })?;
-        match self.precision {
+        Ok(match self.precision {
             Precision::F32 => write_f32(view.slice(..), v),
-            Precision::F64 => view.copy_from_slice(bytemuck::cast_slice(v)),
-        }
-        Ok(())
+            Precision::F64 => {
+                view.copy_from_slice(bytemuck::cast_slice(v));
+                all_finite(v)
+            }
+        })
     }
 
     /// Runs the kernel `reps` times on one chunk already resident on the GPU and returns the
@@ -576,7 +583,7 @@ impl Evaluator for GpuEvaluator {
     }
 
     fn evaluate(&self, robot: &Robot, qs: &[f64], outputs: Outputs) -> Result<Vec<Eval>> {
-        check_batch(robot, qs)?;
+        check_shape(robot, qs)?;
         let n = robot.dof();
         let total = qs.len() / n;
         let chunk = self.chunk_size(n).min(total.max(1));
@@ -584,7 +591,12 @@ impl Evaluator for GpuEvaluator {
         let mut evals = Vec::with_capacity(total);
         for start in (0..total).step_by(chunk) {
             let count = chunk.min(total - start);
-            self.upload(&bufs.q, &qs[start * n..(start + count) * n])?;
+            if !self.upload(&bufs.q, &qs[start * n..(start + count) * n])? {
+                // Nothing is dispatched on the staged values; the buffers stay for the next batch.
+                self.keep(bufs, chunk);
+                check_finite(qs, n)?;
+                return Err(Error::invalid("batch configurations", "a value that is not finite"));
+            }
             self.queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&Self::params(count)));
             self.run(&bufs, count, true)?;
             let size = (count * OUT_STRIDE * self.precision.bytes()) as u64;
