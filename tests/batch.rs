@@ -141,6 +141,8 @@ fn bad_batches_are_refused(ev: &dyn Evaluator) {
     let again = ev.evaluate(&r, &qs[7_776 * 3..7_777 * 3], Outputs::ALL).unwrap();
     assert_eq!(after.len(), 10_000);
     assert_eq!(after[7_776].position, again[0].position);
+    let want = dexplore::batch::reference(&r, &qs[7_776 * 3..7_777 * 3], Outputs::ALL);
+    assert!(amax((0..3).map(|i| after[7_776].position[i] - want.position[i])) < 1e-5, "{:?}", after[7_776].position);
 }
 
 macro_rules! backend_suite {

@@ -67,8 +67,9 @@ impl Evaluator for CpuEvaluator {
         // kernel writes each record once, straight into the output's fresh pages, in parallel
         // (no pass fills them first, and their first touch is not a serial part of the batch).
         // Each chunk's values are tested where the kernel reads them, not in a serial pass
-        // before (0.15 ms of planar3's 5 ms batch of 131 072 on two threads); a chunk with a
-        // value that is not finite is not evaluated, and the batch is refused.
+        // before (that pass took 0.12–0.15 ms of planar3's batch of 131 072, timed inside the
+        // GPU evaluator, whose batches took about 5 ms); a chunk with a value that is not finite
+        // is not evaluated, and the batch is refused.
         let count = qs.len() / n;
         let bad = AtomicBool::new(false);
         let run = || {
@@ -91,13 +92,7 @@ impl Evaluator for CpuEvaluator {
             Some(p) => p.install(run),
             None => run(),
         };
-        match out {
-            Some(out) => Ok(out),
-            None => {
-                check_finite(qs, n)?;
-                Err(crate::Error::invalid("batch configurations", "a value that is not finite"))
-            }
-        }
+        out.ok_or_else(|| non_finite(qs, n))
     }
 }
 
@@ -134,6 +129,15 @@ pub(crate) fn check_shape(robot: &Robot, qs: &[f64]) -> Result<()> {
 /// it, a few % of planar3's batch time).
 pub(crate) fn all_finite(v: &[f64]) -> bool {
     !v.iter().fold(false, |bad, x| bad | !x.is_finite())
+}
+
+/// The error of a batch of rows of n values in which a piece failed [`all_finite`]: the first
+/// offender's, from [`check_finite`].
+pub(crate) fn non_finite(qs: &[f64], n: usize) -> crate::Error {
+    match check_finite(qs, n) {
+        Err(e) => e,
+        Ok(()) => crate::Error::invalid("batch configurations", "a value that is not finite"),
+    }
 }
 
 /// The finite half of [`check_batch`] for rows of n values: the first value that is not finite,

@@ -5,7 +5,7 @@
 //! (chunk · 10 reals each): at most 2²⁰ · 42 · 4 B ≈ 176 MB in f32 for 16 joints, 88 MB for
 //! REDIESTRO; never more than the adapter's storage-binding limit per buffer.
 
-use super::cpu::{all_finite, check_batch, check_finite, check_shape};
+use super::cpu::{all_finite, check_batch, check_shape, non_finite};
 use super::wgsl::{Shape, specialization};
 use super::{Eval, Evaluator, Outputs};
 use crate::error::{Error, Result};
@@ -422,7 +422,8 @@ impl GpuEvaluator {
     /// Writes `v` in the kernel's precision at the start of `buf`, converted in parallel straight
     /// into the queue's staging memory (no vector of converted values and no copy of it), and
     /// tells whether every value is finite (tested as they are converted: no serial pass over
-    /// the batch before, 0.15 ms of planar3's 5 ms batch of 131 072 on lavapipe).
+    /// the batch before, which took 0.12–0.15 ms of planar3's batch of 131 072 on lavapipe, about
+    /// 5 ms).
     fn upload(&self, buf: &wgpu::Buffer, v: &[f64]) -> Result<bool> {
         let bytes = (v.len() * self.precision.bytes()) as u64;
         let Some(size) = wgpu::BufferSize::new(bytes) else {
@@ -594,8 +595,7 @@ impl Evaluator for GpuEvaluator {
             if !self.upload(&bufs.q, &qs[start * n..(start + count) * n])? {
                 // Nothing is dispatched on the staged values; the buffers stay for the next batch.
                 self.keep(bufs, chunk);
-                check_finite(qs, n)?;
-                return Err(Error::invalid("batch configurations", "a value that is not finite"));
+                return Err(non_finite(qs, n));
             }
             self.queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&Self::params(count)));
             self.run(&bufs, count, true)?;

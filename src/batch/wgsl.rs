@@ -45,7 +45,9 @@ impl Shape {
     /// (4.5 ns a configuration a sweep, the samples on the instructions after each `vsqrtps`);
     /// the kernel alone with two slots took 0.76× the time of one, with four 0.80× and 0.91× that
     /// of two (medians of 6 alternating runs each), and REDIESTRO with two 1.01× the time of one
-    /// (5 runs).
+    /// (5 runs). Those times are of the kernel's source (`shader_source`) dispatched alone on
+    /// batches of 131 072, outside `GpuEvaluator` (a harness not kept in the tree); a sweep's
+    /// cost is from the same loop with its sweep count fixed.
     pub(crate) fn per_invocation(self) -> usize {
         if self.task.dim() <= 3 && self.dof <= 3 { 4 } else { 1 }
     }
