@@ -8,9 +8,11 @@
 //!   transfers and the decoding, then the kernel alone.
 //!
 //! `OUTPUTS=none|kin|dyn` leaves out parts of the measure set (the FLOP count stays the full
-//! set's).
+//! set's). In `cpu` mode, `THREADS` (default 1) sets the kernel's threads (the FMA peak is then
+//! measured on the same threads) and `COUNT` the configurations a batch (default 32 768; `dexplore
+//! bench` runs 131 072).
 
-use dexplore::batch::{CpuEvaluator, Evaluator, GpuEvaluator, Outputs, Precision, fma_peak, kernel_work};
+use dexplore::batch::{CpuEvaluator, Evaluator, GpuEvaluator, Outputs, Precision, kernel_work};
 use dexplore::robot::{Robot, planar3, rediestro};
 use dexplore::util::SplitMix64;
 use std::time::Instant;
@@ -32,23 +34,25 @@ fn main() {
         gpu_loop(&robot, seconds, outputs);
         return;
     }
-    let qs = configs(&robot, 1 << 15);
+    let count: usize = std::env::var("COUNT").ok().and_then(|s| s.parse().ok()).unwrap_or(1 << 15);
+    let qs = configs(&robot, count);
     let work = kernel_work(&robot, &qs).expect("a valid batch");
-    let one = CpuEvaluator::with_threads(1).expect("a thread pool");
-    let first = one.evaluate(&robot, &qs, outputs).expect("a valid batch");
+    let threads: usize = std::env::var("THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
+    let cpu = CpuEvaluator::with_threads(threads).expect("a thread pool");
+    let first = cpu.evaluate(&robot, &qs, outputs).expect("a valid batch");
     // FNV-1a over every output bit, to compare two builds' results.
     let bits = first.iter().flat_map(|e| e.position.iter().chain(&e.m).chain([&e.dci, &e.cond_m]).map(|x| x.to_bits()));
     let hash = bits.fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ b).wrapping_mul(0x100_0000_01b3));
     let t = Instant::now();
     let mut done = 0usize;
     while t.elapsed().as_secs_f64() < seconds {
-        done += one.evaluate(&robot, &qs, outputs).expect("a valid batch").len();
+        done += cpu.evaluate(&robot, &qs, outputs).expect("a valid batch").len();
     }
     let ns = t.elapsed().as_secs_f64() * 1e9 / done as f64;
-    let peak = fma_peak(1, false, 0.5);
+    let peak = cpu.fma_peak(false, 0.5);
     let flops = work.flops_per_config(&robot);
     println!(
-        "FMA peak: 1 thread {:.2} GFLOP/s; kernel {:.2} GFLOP/s = {:.1} %",
+        "FMA peak: {threads} thread(s) {:.2} GFLOP/s; kernel {:.2} GFLOP/s = {:.1} %",
         peak / 1e9,
         flops / ns,
         100.0 * flops / ns / (peak / 1e9)

@@ -2,8 +2,9 @@
 //!
 //! Memory is bounded: a batch is streamed in chunks of at most [`MAX_CHUNK`] configurations, and
 //! each chunk holds one input buffer (chunk · n reals), one output buffer and one read-back buffer
-//! (chunk · 10 reals each): at most 2²⁰ · 42 · 4 B ≈ 176 MB in f32 for 16 joints, 88 MB for
-//! REDIESTRO; never more than the adapter's storage-binding limit per buffer.
+//! (chunk · 12 reals each; none where the host maps the output itself): at most 2²⁰ · 40 · 4 B ≈
+//! 168 MB in f32 for 16 joints, 130 MB for REDIESTRO; never more than the adapter's
+//! storage-binding limit per buffer.
 
 use super::cpu::{all_finite, check_batch, check_shape, non_finite};
 use super::wgsl::{Shape, specialization};
@@ -583,6 +584,14 @@ impl Evaluator for GpuEvaluator {
         super::Backend::Gpu
     }
 
+    /// Chunk after chunk, each uploaded, run and decoded before the next. On lavapipe (Mesa
+    /// 22.3) each dispatch's workgroups are split into equal halves, one per thread, ahead of
+    /// time: where one vCPU of the 2-core VM ran slower, perf showed the other idle about 1.1 ms
+    /// of each 5 ms batch of planar3. Overlapping the host's work with it (batches of 131 072 cut
+    /// into 4 chunks on two buffer sets, the next dispatch in flight while the host decoded and
+    /// uploaded) took 0.97× the rate (median of 5 runs, each alternating 0.2 s blocks of the two
+    /// in one process), and 8 lavapipe threads (`LP_NUM_THREADS`) did not shorten the idle time:
+    /// the scheduler left them on the busy core.
     fn evaluate(&self, robot: &Robot, qs: &[f64], outputs: Outputs) -> Result<Vec<Eval>> {
         check_shape(robot, qs)?;
         let n = robot.dof();

@@ -183,8 +183,12 @@ impl<'a> Contestant<'a> {
 /// one), so that the ratios between them compare the same moments of a machine whose speed
 /// varies from second to second. On a 2-core VM, planar3's all threads / one thread read
 /// 1.45–3.09× in six runs when each ran its 2 s alone (3.09× on 2 cores: a slow moment of the
-/// one-thread run), 1.56–1.81× in three runs in turns. Within a contestant, the batches run
-/// back to back in its blocks, as a map or a screening streams them, and its peak's chains run
+/// one-thread run), 1.56–1.81× in three runs in turns. The shortfall looks like the VM's: in
+/// `examples/batch_kernel` (planar3, batches of 131 072, 2 s runs one after another, three
+/// rounds), two threads read 1.44–1.97× one, and two one-thread processes at once took
+/// 0.98–1.12× the time of one alone, except in the round of the 1.44×, where one of them took
+/// 1.35× (59.0 against 43.8 ns a configuration). Within a contestant, the batches run back to
+/// back in its blocks, as a map or a screening streams them, and its peak's chains run
 /// right after each of its blocks for as long as the block took, so that the share of the peak
 /// compares the same moments too. A batch right after a slice on fresh threads runs slower on
 /// threads the chains did not run on (lavapipe's, which likely sleep meanwhile), and in blocks
