@@ -272,8 +272,9 @@ pub struct GpuEvaluator {
     queue: wgpu::Queue,
     adapter: String,
     fallback: bool,
-    /// The kernel writes its results into a buffer the host maps (an adapter in host memory with
-    /// `MAPPABLE_PRIMARY_BUFFERS`, such as lavapipe): no copy into a read-back buffer.
+    /// The host writes the configurations into the input buffer and the kernel its results into a
+    /// buffer the host maps (an adapter in host memory with `MAPPABLE_PRIMARY_BUFFERS`, such as
+    /// lavapipe): no staging copy of the input, no copy into a read-back buffer.
     direct: bool,
     precision: Precision,
     /// The measures pipeline (with its bind-group layout) of each robot and output set compiled
@@ -403,8 +404,9 @@ impl GpuEvaluator {
         self.max_chunk.min(by_binding).min(65535 * WORKGROUP as usize).max(1)
     }
 
-    /// Reads the results through a read-back buffer, as on a hardware GPU, even where the
-    /// adapter lets the host map the output itself (to test that path on lavapipe).
+    /// Uploads through staging memory and reads the results through a read-back buffer, as on a
+    /// hardware GPU, even where the adapter lets the host map its buffers (to test that path on
+    /// lavapipe).
     pub fn with_read_back_copy(mut self) -> Self {
         self.direct = false;
         self
@@ -421,26 +423,40 @@ impl GpuEvaluator {
     }
 
     /// Writes `v` in the kernel's precision at the start of `buf`, converted in parallel straight
-    /// into the queue's staging memory (no vector of converted values and no copy of it), and
-    /// tells whether every value is finite (tested as they are converted: no serial pass over
-    /// the batch before, which took 0.12–0.15 ms of planar3's batch of 131 072 on lavapipe, about
-    /// 5 ms).
+    /// into `buf` itself where the evaluator maps it `direct`, else into the queue's staging
+    /// memory (no vector of converted values and no copy of it), and tells whether every value is
+    /// finite (tested as they are converted: no serial pass over the batch before, which took
+    /// 0.12–0.15 ms of planar3's batch of 131 072 on lavapipe, about 5 ms). Mapped `direct`, a
+    /// batch needs no staging buffer and no copy from it: planar3's batches on lavapipe ran at
+    /// 1.01–1.12× the rate of staged ones (median 1.045×, 8 runs of 3 s, each alternating 0.2 s
+    /// blocks of the two evaluators in one process; the same runs between two staged evaluators
+    /// read 0.94–1.49×, median 1.02×).
     fn upload(&self, buf: &wgpu::Buffer, v: &[f64]) -> Result<bool> {
         let bytes = (v.len() * self.precision.bytes()) as u64;
         let Some(size) = wgpu::BufferSize::new(bytes) else {
             return Ok(true);
         };
+        let write = |dst: wgpu::WriteOnly<[u8]>| match self.precision {
+            Precision::F32 => write_f32(dst, v),
+            Precision::F64 => {
+                let mut dst = dst;
+                dst.copy_from_slice(bytemuck::cast_slice(v));
+                all_finite(v)
+            }
+        };
+        if self.direct {
+            let slice = buf.slice(..bytes);
+            self.map(slice, wgpu::MapMode::Write)?;
+            let finite =
+                write(slice.get_mapped_range_mut().map_err(|e| Error::Gpu { reason: e.to_string() })?.slice(..));
+            buf.unmap();
+            return Ok(finite);
+        }
         let mut view = self
             .queue
             .write_buffer_with(buf, 0, size)
             .ok_or_else(|| Error::Gpu { reason: format!("{}: cannot stage {bytes} bytes for upload", self.adapter) })?;
-        Ok(match self.precision {
-            Precision::F32 => write_f32(view.slice(..), v),
-            Precision::F64 => {
-                view.copy_from_slice(bytemuck::cast_slice(v));
-                all_finite(v)
-            }
-        })
+        Ok(write(view.slice(..)))
     }
 
     /// Runs the kernel `reps` times on one chunk already resident on the GPU and returns the
@@ -487,7 +503,8 @@ impl GpuEvaluator {
             })
         };
         use wgpu::BufferUsages as U;
-        let q = make("q", chunk as u64 * n as u64 * b, U::STORAGE | U::COPY_DST);
+        let q_usage = if self.direct { U::STORAGE | U::MAP_WRITE } else { U::STORAGE | U::COPY_DST };
+        let q = make("q", chunk as u64 * n as u64 * b, q_usage);
         let out_size = chunk as u64 * OUT_STRIDE as u64 * b;
         let (out, readback) = if self.direct {
             let out = make("out", out_size, U::STORAGE | U::MAP_READ);
@@ -521,12 +538,10 @@ impl GpuEvaluator {
         *self.spare.lock().unwrap_or_else(|e| e.into_inner()) = Some((bufs, chunk));
     }
 
-    /// Maps the first `size` bytes of a read-back buffer, waits for them and returns what `read`
-    /// makes of them.
-    fn read_back<T>(&self, buf: &wgpu::Buffer, size: u64, read: impl FnOnce(&[u8]) -> T) -> Result<T> {
-        let slice = buf.slice(..size);
+    /// Maps `slice` for `mode` and waits until it is mapped (after the work submitted so far).
+    fn map(&self, slice: wgpu::BufferSlice<'_>, mode: wgpu::MapMode) -> Result<()> {
         let (tx, rx) = mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
+        slice.map_async(mode, move |r| {
             let _ = tx.send(r);
         });
         self.device
@@ -534,7 +549,14 @@ impl GpuEvaluator {
             .map_err(|e| Error::Gpu { reason: format!("{}: {e}", self.adapter) })?;
         rx.recv()
             .map_err(|e| Error::Gpu { reason: e.to_string() })?
-            .map_err(|e| Error::Gpu { reason: format!("read-back failed: {e}") })?;
+            .map_err(|e| Error::Gpu { reason: format!("{}: mapping a buffer failed: {e}", self.adapter) })
+    }
+
+    /// Maps the first `size` bytes of a read-back buffer, waits for them and returns what `read`
+    /// makes of them.
+    fn read_back<T>(&self, buf: &wgpu::Buffer, size: u64, read: impl FnOnce(&[u8]) -> T) -> Result<T> {
+        let slice = buf.slice(..size);
+        self.map(slice, wgpu::MapMode::Read)?;
         let v = read(&slice.get_mapped_range().map_err(|e| Error::Gpu { reason: e.to_string() })?);
         buf.unmap();
         Ok(v)
