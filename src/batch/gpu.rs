@@ -436,10 +436,9 @@ impl GpuEvaluator {
         let Some(size) = wgpu::BufferSize::new(bytes) else {
             return Ok(true);
         };
-        let write = |dst: wgpu::WriteOnly<[u8]>| match self.precision {
+        let write = |mut dst: wgpu::WriteOnly<[u8]>| match self.precision {
             Precision::F32 => write_f32(dst, v),
             Precision::F64 => {
-                let mut dst = dst;
                 dst.copy_from_slice(bytemuck::cast_slice(v));
                 all_finite(v)
             }
@@ -624,7 +623,7 @@ impl Evaluator for GpuEvaluator {
         for start in (0..total).step_by(chunk) {
             let count = chunk.min(total - start);
             if !self.upload(&bufs.q, &qs[start * n..(start + count) * n])? {
-                // Nothing is dispatched on the staged values; the buffers stay for the next batch.
+                // Nothing is dispatched on the values written; the buffers stay for the next batch.
                 self.keep(bufs, chunk);
                 return Err(non_finite(qs, n));
             }
