@@ -18,6 +18,7 @@ fn configs(robot: &dexplore::Robot, count: usize) -> Vec<f64> {
 }
 
 fn batch(c: &mut Criterion) {
+    dexplore::allocator::keep_freed_memory(); // as the binary does
     let count = 1 << 15;
     let gpu = GpuEvaluator::new(Precision::F32).ok();
     for robot in [planar3(), rediestro()] {

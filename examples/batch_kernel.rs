@@ -21,6 +21,7 @@ use std::time::Instant;
 static ALLOCATOR: dexplore::allocator::Allocator = dexplore::allocator::Allocator;
 
 fn main() {
+    dexplore::allocator::keep_freed_memory(); // as the binary does
     let args: Vec<String> = std::env::args().collect();
     let robot = if args.get(1).map(String::as_str) == Some("rediestro") { rediestro() } else { planar3() };
     let seconds: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(3.0);

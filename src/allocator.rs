@@ -68,6 +68,34 @@ unsafe impl GlobalAlloc for Allocator {
     }
 }
 
+/// mimalloc's `mi_option_purge_delay`, the milliseconds after which it gives freed memory back
+/// to the OS (−1: never), its place in `mi_option_e` of the bundled mimalloc 3.3.
+const MI_OPTION_PURGE_DELAY: core::ffi::c_int = 15;
+
+unsafe extern "C" {
+    fn mi_option_set(option: core::ffi::c_int, value: core::ffi::c_long);
+    fn mi_option_get(option: core::ffi::c_int) -> core::ffi::c_long;
+}
+
+/// Keeps the memory of freed blocks in the process for reuse instead of giving it back to the OS
+/// (mimalloc's purge): the binary, the batch bench and the kernel's example call it first. Batch
+/// after batch frees and makes outputs of megabytes (9.4 MB for 131 072 records), and purged
+/// memory is faulted in and zeroed afresh when it is used again: in 1 s of planar3's batches
+/// of 131 072 on one thread mimalloc purged 39.3 MiB in 20 purges (its statistics), none with
+/// this, and planar3 took 1.167× its share of the FMA peak (median of 10 alternating 1.5 s runs
+/// of the kernel's example, 0.90–1.42×). The resident memory stays at its peak until the process
+/// ends; the Python module leaves the default, so that a long-lived interpreter gets memory back.
+pub fn keep_freed_memory() {
+    // SAFETY: setting an option is allowed at any time, from any thread.
+    unsafe { mi_option_set(MI_OPTION_PURGE_DELAY, -1) }
+}
+
+/// mimalloc's purge delay (ms; −1: never), see [`keep_freed_memory`].
+pub fn purge_delay() -> i64 {
+    // SAFETY: reading an option is allowed at any time, from any thread.
+    unsafe { mi_option_get(MI_OPTION_PURGE_DELAY) as i64 }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -98,5 +126,17 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The option's place in mimalloc's table: before it is set, it holds the purge delay's
+    /// documented default (1000 ms, mimalloc 3.3's options.c; no other option defaults to it),
+    /// unless the environment set it; after, −1.
+    #[test]
+    fn keep_freed_memory_sets_the_purge_delay() {
+        if std::env::var_os("MIMALLOC_PURGE_DELAY").is_none() && purge_delay() != -1 {
+            assert_eq!(purge_delay(), 1000, "mi_option_purge_delay's default");
+        }
+        keep_freed_memory();
+        assert_eq!(purge_delay(), -1);
     }
 }

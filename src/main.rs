@@ -501,6 +501,7 @@ fn quiet_vulkan_loader() {
 }
 
 fn main() -> ExitCode {
+    dexplore::allocator::keep_freed_memory();
     quiet_vulkan_loader();
     let cli = match Cli::try_parse() {
         Ok(c) => c,

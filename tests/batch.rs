@@ -188,6 +188,10 @@ macro_rules! backend_suite {
 
 static CPU: std::sync::LazyLock<CpuEvaluator> = std::sync::LazyLock::new(CpuEvaluator::new);
 backend_suite!(cpu, Some(&*CPU as &dyn Evaluator));
+// One thread runs its chunks on the calling thread, not on the pool: its own path.
+static CPU1: std::sync::LazyLock<CpuEvaluator> =
+    std::sync::LazyLock::new(|| CpuEvaluator::with_threads(1).expect("a one-thread pool"));
+backend_suite!(cpu1, Some(&*CPU1 as &dyn Evaluator));
 backend_suite!(gpu_f32, gpu().map(|g| g as &dyn Evaluator));
 
 /// A random 16-joint arm (the kernel's maximum) with prismatic joints, for GPU/CPU agreement.

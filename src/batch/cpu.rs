@@ -6,6 +6,7 @@ use super::{Eval, Evaluator, Outputs};
 use crate::error::Result;
 use crate::robot::Robot;
 use rayon::prelude::*;
+use std::mem::MaybeUninit;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Configurations per rayon task: whole lane groups of every shape the kernel runs (16, 32 and
@@ -66,33 +67,41 @@ impl Evaluator for CpuEvaluator {
         // Chunks of CHUNK configurations: whole lane groups, enough work per rayon task. The
         // kernel writes each record once, straight into the output's fresh pages, in parallel
         // (no pass fills them first, and their first touch is not a serial part of the batch).
-        // Each chunk's values are tested where the kernel reads them, not in a serial pass
-        // before (that pass took 0.12–0.15 ms of planar3's batch of 131 072, timed inside the
-        // GPU evaluator, whose batches took about 5 ms); a chunk with a value that is not finite
-        // is not evaluated, and the batch is refused.
+        // Each chunk's values are tested by the kernel as it takes the chunk (in its instruction
+        // set), not in a serial pass before (that pass took 0.12–0.15 ms of planar3's batch of
+        // 131 072, timed inside the GPU evaluator, whose batches took about 5 ms); a chunk with a
+        // value that is not finite is not evaluated, and the batch is refused.
         let count = qs.len() / n;
         let bad = AtomicBool::new(false);
-        let run = || {
-            let mut out = Vec::with_capacity(count);
-            out.spare_capacity_mut()[..count].par_chunks_mut(CHUNK).zip(qs.par_chunks(n * CHUNK)).for_each(|(o, q)| {
-                if all_finite(q) {
-                    evaluate_into::<false>(&plan, q, outputs, o);
-                } else {
-                    bad.store(true, Ordering::Relaxed);
-                }
-            });
-            if bad.load(Ordering::Relaxed) {
-                return None;
+        let chunk = |(o, q): (&mut [MaybeUninit<Eval>], &[f64])| {
+            if evaluate_into::<false>(&plan, q, outputs, o).is_none() {
+                bad.store(true, Ordering::Relaxed);
             }
-            // SAFETY: every chunk's records were written by evaluate_into (no chunk was bad).
-            unsafe { out.set_len(count) };
-            Some(out)
         };
-        let out = match &self.pool {
-            Some(p) => p.install(run),
-            None => run(),
-        };
-        out.ok_or_else(|| non_finite(qs, n))
+        // The output is made by the calling thread, which frees it too, outside the pool: made
+        // on a pool thread and freed by the caller, a batch's output came back to the allocator
+        // as a free from another thread, and the next batch's was faulted in afresh (the kernel
+        // zeroing its pages took 1.4 % of planar3's samples on one thread; perf, the kernel's
+        // example).
+        let mut out = Vec::with_capacity(count);
+        let slots = &mut out.spare_capacity_mut()[..count];
+        match &self.pool {
+            // One thread: the chunks in turn on the calling thread, without handing the batch to
+            // a pool thread and waiting to be woken when it is done (the scheduler's share of the
+            // samples, 2.5 % on planar3, went with it). With the output made here, planar3 took
+            // 1.063× its share of the FMA peak (median of 12 alternating 1 s runs, 0.88–1.27×).
+            Some(p) if p.current_num_threads() == 1 => {
+                slots.chunks_mut(CHUNK).zip(qs.chunks(n * CHUNK)).for_each(chunk)
+            }
+            Some(p) => p.install(|| slots.par_chunks_mut(CHUNK).zip(qs.par_chunks(n * CHUNK)).for_each(chunk)),
+            None => slots.par_chunks_mut(CHUNK).zip(qs.par_chunks(n * CHUNK)).for_each(chunk),
+        }
+        if bad.load(Ordering::Relaxed) {
+            return Err(non_finite(qs, n));
+        }
+        // SAFETY: every chunk's records were written by evaluate_into (no chunk was bad).
+        unsafe { out.set_len(count) };
+        Ok(out)
     }
 }
 
@@ -125,10 +134,15 @@ pub(crate) fn check_shape(robot: &Robot, qs: &[f64]) -> Result<()> {
     Ok(())
 }
 
-/// Whether every value is finite: one pass without early exit (vectorized; as `position` took
-/// it, a few % of planar3's batch time).
+/// Whether every value is finite: one pass without early exit over the values' bits, their
+/// largest magnitude below infinity's (an unsigned maximum the compiler vectorizes; as
+/// `position` took it, a few % of planar3's batch time, and as a fold of `is_finite` on
+/// AVX-512 1 %). Inlined, so that it runs in the caller's instruction set (the batch kernel's
+/// AVX-512 or AVX2).
+#[inline(always)]
 pub(crate) fn all_finite(v: &[f64]) -> bool {
-    !v.iter().fold(false, |bad, x| bad | !x.is_finite())
+    const MAGNITUDE: u64 = !(1 << 63);
+    v.iter().fold(0, |m: u64, x| m.max(x.to_bits() & MAGNITUDE)) < f64::INFINITY.to_bits()
 }
 
 /// The error of a batch of rows of n values in which a piece failed [`all_finite`]: the first
@@ -159,7 +173,9 @@ pub(crate) fn check_finite(qs: &[f64], n: usize) -> Result<()> {
 /// operation count ([`Work::flops_per_config`]).
 pub fn kernel_work(robot: &Robot, qs: &[f64]) -> Result<Work> {
     check_batch(robot, qs)?;
-    Ok(evaluate_vec::<true>(&Plan::new(robot), qs, Outputs::ALL).1)
+    evaluate_vec::<true>(&Plan::new(robot), qs, Outputs::ALL)
+        .map(|(_, work)| work)
+        .ok_or_else(|| non_finite(qs, robot.dof()))
 }
 
 /// The measures of one configuration by the core's f64 reference code — the kinematics, the
@@ -202,5 +218,40 @@ impl Evaluator for ReferenceEvaluator {
     fn evaluate(&self, robot: &Robot, qs: &[f64], outputs: Outputs) -> Result<Vec<Eval>> {
         check_batch(robot, qs)?;
         Ok(qs.chunks(robot.dof()).map(|q| reference(robot, q, outputs)).collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::all_finite;
+
+    /// [`all_finite`] by the bits agrees with `f64::is_finite` on the edge values (NaNs of
+    /// either sign and any payload, both infinities, the largest finite value, subnormals, −0),
+    /// at every position of slices longer and shorter than a vector.
+    #[test]
+    fn all_finite_agrees_with_is_finite() {
+        let edges = [
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE / 3.0,
+            f64::MAX,
+            f64::MIN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -f64::NAN,
+            f64::from_bits(0x7ff0_0000_0000_0001),
+            f64::from_bits(0xfff8_dead_beef_0001),
+        ];
+        for len in [1, 3, 8, 17] {
+            for pos in 0..len {
+                for &x in &edges {
+                    let mut v = vec![1.5; len];
+                    v[pos] = x;
+                    assert_eq!(all_finite(&v), x.is_finite(), "{x:e} ({:#x}) at {pos} of {len}", x.to_bits());
+                }
+            }
+        }
+        assert!(all_finite(&[]));
     }
 }

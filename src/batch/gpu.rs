@@ -193,7 +193,10 @@ fn write_f32(dst: wgpu::WriteOnly<[u8]>, v: &[f64]) -> bool {
 /// came back from a closure through memory and was copied in 16-byte loads that waited for its
 /// 8-byte stores: the decoding took 10.7 % of perf's samples of planar3's batches of 131 072
 /// on lavapipe (`examples/batch_kernel` in its `gpu` mode, on the AVX-512 EPYC), this way 5.9 %, and
-/// the batches 0.96× the time (median of 8 alternating 1 s runs; 0.85–1.06×).
+/// the batches 0.96× the time (median of 8 alternating 1 s runs; 0.85–1.06×). Compiled for
+/// AVX-512 (a `target_feature` copy of each piece's loop, here and in `write_f32`, chosen at
+/// run time), the two took 27.6 % of the samples of one such run instead of 9.3 %, so both stay
+/// on the baseline.
 fn decode_evals<T: Pod + Sync + Into<f64>>(raw: &[T], outputs: Outputs, evals: &mut Vec<Eval>) {
     #[inline(always)]
     fn decode<T: Copy + Into<f64>>(r: &[T], outputs: Outputs) -> Eval {

@@ -216,13 +216,16 @@ impl<const W: usize> Count<W> {
 
 /// Evaluates `qs` (whole configurations of `plan.n` joints, row by row) into `out`, one record
 /// per configuration, on the widest lanes this CPU has. Every record of `out` is written once
-/// (`out` may be uninitialized memory: no pass fills it first).
+/// (`out` may be uninitialized memory: no pass fills it first); `None`, with nothing written,
+/// where a value of `qs` is not finite. That test runs in the kernel's instruction set, in the
+/// same call: as a pass of its own, compiled for the baseline (SSE2) outside it, it took 2.5 %
+/// of planar3's samples (perf, the kernel's example, one thread).
 pub(crate) fn evaluate_into<const ON: bool>(
     plan: &Plan,
     qs: &[f64],
     outputs: Outputs,
     out: &mut [MaybeUninit<Eval>],
-) -> Work {
+) -> Option<Work> {
     #[cfg(target_arch = "x86_64")]
     {
         if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("fma") {
@@ -261,7 +264,12 @@ pub fn lane_set() -> (&'static str, usize) {
 /// 1.16× (1.53×; 80 and 40 pairs).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
-fn evaluate_avx512<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
+fn evaluate_avx512<const ON: bool>(
+    plan: &Plan,
+    qs: &[f64],
+    outputs: Outputs,
+    out: &mut [MaybeUninit<Eval>],
+) -> Option<Work> {
     evaluate_shapes::<8, 2, 2, ON>(plan, qs, outputs, out)
 }
 
@@ -281,7 +289,12 @@ fn evaluate_avx512<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, ou
 /// that of 6), 5 groups (8) 1.02× (1.03×).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn evaluate_avx2<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs, out: &mut [MaybeUninit<Eval>]) -> Work {
+fn evaluate_avx2<const ON: bool>(
+    plan: &Plan,
+    qs: &[f64],
+    outputs: Outputs,
+    out: &mut [MaybeUninit<Eval>],
+) -> Option<Work> {
     evaluate_shapes::<8, 4, 6, ON>(plan, qs, outputs, out)
 }
 
@@ -297,7 +310,7 @@ fn evaluate_shapes<const W: usize, const S: usize, const S3: usize, const ON: bo
     qs: &[f64],
     outputs: Outputs,
     out: &mut [MaybeUninit<Eval>],
-) -> Work {
+) -> Option<Work> {
     match (plan.n, plan.task_rows()) {
         (3, 2) => evaluate_lanes::<W, S3, ON, 3, 2>(plan, qs, outputs, out),
         (6, 6) => evaluate_lanes::<W, S, ON, 6, 6>(plan, qs, outputs, out),
@@ -318,7 +331,10 @@ fn evaluate_lanes<const W: usize, const S: usize, const ON: bool, const N: usize
     qs: &[f64],
     outputs: Outputs,
     out: &mut [MaybeUninit<Eval>],
-) -> Work {
+) -> Option<Work> {
+    if !super::cpu::all_finite(qs) {
+        return None;
+    }
     let dims = if N > 0 {
         assert_eq!((plan.n, plan.task_rows()), (N, M), "a kernel made for {N} joints and {M} task rows");
         Dims { n: N, m: M, svd: &const { Rounds::new(if M < N { M } else { N }) }, eig: &const { Rounds::new(N) } }
@@ -350,7 +366,7 @@ fn evaluate_lanes<const W: usize, const S: usize, const ON: bool, const N: usize
         groups_side_by_side::<W, S, ON>(plan, dims, q, outputs, &mut o[..lanes], &mut scratch);
         rest_out.copy_from_slice(&o[..rest_out.len()]);
     }
-    scratch.work.total((W * S) as u64 * (out.len().div_ceil(W * S)) as u64)
+    Some(scratch.work.total((W * S) as u64 * (out.len().div_ceil(W * S)) as u64))
 }
 
 /// The sizes the kernel loops over: the joints n, the task rows m and the Jacobi orders over
@@ -371,14 +387,15 @@ impl Dims<'_> {
     }
 }
 
-/// The records of `qs` by [`evaluate_into`] on one thread, with its counts.
-pub(crate) fn evaluate_vec<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs) -> (Vec<Eval>, Work) {
+/// The records of `qs` by [`evaluate_into`] on one thread, with its counts (`None` where a
+/// value is not finite).
+pub(crate) fn evaluate_vec<const ON: bool>(plan: &Plan, qs: &[f64], outputs: Outputs) -> Option<(Vec<Eval>, Work)> {
     let count = qs.len() / plan.n.max(1);
     let mut out = Vec::with_capacity(count);
-    let work = evaluate_into::<ON>(plan, qs, outputs, &mut out.spare_capacity_mut()[..count]);
+    let work = evaluate_into::<ON>(plan, qs, outputs, &mut out.spare_capacity_mut()[..count])?;
     // SAFETY: evaluate_into wrote every one of the `count` records.
     unsafe { out.set_len(count) };
-    (out, work)
+    Some((out, work))
 }
 
 /// The kernel's working arrays, made once per batch and reused by every lane group (each group
@@ -818,6 +835,11 @@ impl<const W: usize> CosSin<W> {
 /// configuration on Pinocchio's Jacobians of random REDIESTRO configurations), a QR
 /// factorization with column pivoting first left 4.50 sweeps and 45 rotations, about one
 /// sweep's arithmetic saved for about one sweep's arithmetic spent on the QR.
+///
+/// Nor did one pass over a round's rows that turns them and sums the next round's γ (and, at a
+/// sweep's end, the squared norms) in row_dot's order, each row loaded once instead of twice:
+/// the same bits, and on the AVX-512 EPYC REDIESTRO took 1.05× the time (the median of 30
+/// alternating 0.4 s runs of the kernel's example, one thread; 0.67–1.69×).
 #[inline(always)]
 fn singular_values<const W: usize, const S: usize, const ON: bool>(
     rows: &mut [Rows<W>; S],
@@ -1041,15 +1063,18 @@ fn eigenvalue_ranges<const W: usize, const S: usize, const ON: bool>(
             break;
         }
     }
-    let range = |m: &Sym<W>| {
+    // A loop, not `std::array::from_fn`: that closure was not inlined, and ran on SSE2 outside
+    // the kernel's instruction set (1.8 % of planar3's samples, perf, the kernel's example).
+    let mut ranges = [(Lanes::zero(), Lanes::zero()); S];
+    for (range, m) in ranges.iter_mut().zip(ms.iter()) {
         let (mut lo, mut hi) = (m[0][0], m[0][0]);
         for i in 1..n {
             lo = lo.min(m[i][i]);
             hi = hi.max(m[i][i]);
         }
-        (lo, hi)
-    };
-    std::array::from_fn(|s| range(&ms[s]))
+        *range = (lo, hi);
+    }
+    ranges
 }
 
 /// One Jacobi rotation of the upper triangle of `m` in the plane (p, q), p < q: the diagonal
@@ -1089,7 +1114,8 @@ mod tests {
             evaluate_shapes::<W, S, S, true>(&plan, qs, Outputs::ALL, o)
         } else {
             evaluate_lanes::<W, S, true, 0, 0>(&plan, qs, Outputs::ALL, o)
-        };
+        }
+        .expect("finite configurations");
         // SAFETY: the kernel wrote every record.
         unsafe { out.set_len(count) };
         (out, work)
