@@ -308,9 +308,27 @@ pub fn bench_table(rows: &[BenchRow]) -> String {
     s += "\nRatios (same run):\n\n";
     for robot in ["planar3", "rediestro"] {
         let get = |b: &str| rows.iter().find(|r| r.robot == robot && r.backend == b).map(|r| r.configs_per_s);
-        if let (Some(one), Some(reference)) = (get("cpu1"), get("cpu1-reference")) {
-            s +=
-                &format!("- {robot}: the SIMD kernel / the f64 reference, one thread each = {:.2}×\n", one / reference);
+        let find = |b: &str| rows.iter().find(|r| r.robot == robot && r.backend == b);
+        if let (Some(one), Some(reference)) = (find("cpu1"), find("cpu1-reference")) {
+            s += &format!(
+                "- {robot}: the SIMD kernel / the f64 reference, one thread each = {:.2}×\n",
+                one.configs_per_s / reference.configs_per_s
+            );
+            // The effective FLOP rate: the kernel's rate at the reference's fixed operation count
+            // (as FFT benchmarks count 5 N log₂ N whatever the algorithm), the count in which
+            // issue 13 set its target; the table's own column counts what the kernel runs.
+            let at = |peak: Option<f64>| {
+                peak.map_or("–".into(), |p| {
+                    format!("{:.2} %", 100.0 * one.configs_per_s * reference.flops_per_config / p)
+                })
+            };
+            s += &format!(
+                "- {robot}: the SIMD kernel on one thread at the reference's {:.0} FLOP/config (effective FLOP/s) = {} of the measured peak, {} of the nominal; {:.3} µs a configuration\n",
+                reference.flops_per_config,
+                at(one.measured_peak),
+                at(one.nominal_peak),
+                1e6 / one.configs_per_s
+            );
         }
         if let (Some(one), Some(all)) = (get("cpu1"), get("cpu")) {
             let peak = |b: &str| rows.iter().find(|r| r.robot == robot && r.backend == b).and_then(|r| r.measured_peak);
@@ -338,6 +356,21 @@ mod tests {
     use crate::batch::{Backend, Eval};
     use std::sync::Mutex;
     use std::time::Duration;
+
+    /// The effective rate: the kernel's configurations/s times the reference's FLOP count
+    /// over the peaks (4e6/s × 21 604 / 1e11 = 86.42 %; / 2e11 = 43.21 %), and its time.
+    #[test]
+    fn the_table_states_the_effective_rate_at_the_reference_count() {
+        let r = |backend: &str, rate: f64, flops: f64| {
+            row(&rediestro(), backend, "cpu".into(), rate, flops, Some((1e11, Some(2e11))))
+        };
+        let table = bench_table(&[r("cpu1-reference", 1e5, 21604.0), r("cpu1", 4e6, 13000.0)]);
+        assert!(table.contains("one thread each = 40.00×"), "{table}");
+        assert!(
+            table.contains("at the reference's 21604 FLOP/config (effective FLOP/s) = 86.42 % of the measured peak, 43.21 % of the nominal; 0.250 µs a configuration"),
+            "{table}"
+        );
+    }
 
     /// A backend that takes (at least) a known time a batch and logs its name when it ran one.
     struct Sleeper<'a> {
