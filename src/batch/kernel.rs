@@ -764,6 +764,16 @@ fn negligible<const W: usize>(g: Lanes<W>, a: Lanes<W>, b: Lanes<W>, rel2: f64) 
 /// fourth-order correction (results within 1e-14), took REDIESTRO 1.10× the time (planar3
 /// 1.09×), the first root that way too 1.20× (1.17×); every rotation made and blended with the
 /// identity, without the early out where every lane skips, 1.135× (1.143×).
+///
+/// Nor did leaving out the roots where the rotation is small: on the AVX2 EPYC (Zen 3), the lanes
+/// with |γ/d| < 10⁻³ taking t = q − q³ + 2q⁵ and c = 1 − t²/2 + 3t⁴/8 (q = γ/d: one division,
+/// exact to rounding; the other lanes the roots, and both blended where a group mixes them, so
+/// that a lane's bits do not depend on its neighbours) left the sweep and rotation counts as
+/// they were and took REDIESTRO 0.94× its share of the FMA peak (27.2–27.5 % against
+/// 28.1–29.7 %, five alternating 1 s runs of the kernel's example, one thread), planar3 0.96×.
+/// And the roots of only the register half (4 lanes on AVX2) that has rotating lanes would save
+/// little: of REDIESTRO's rotations made there (50 million counted), 7.1 % had a half whose 4
+/// lanes all skip, and 12 % of the lanes of a made rotation skip.
 #[derive(Clone, Copy)]
 struct Rotation<const W: usize> {
     t: Lanes<W>,
