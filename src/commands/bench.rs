@@ -307,7 +307,6 @@ pub fn bench_table(rows: &[BenchRow]) -> String {
     }
     s += "\nRatios (same run):\n\n";
     for robot in ["planar3", "rediestro"] {
-        let get = |b: &str| rows.iter().find(|r| r.robot == robot && r.backend == b).map(|r| r.configs_per_s);
         let find = |b: &str| rows.iter().find(|r| r.robot == robot && r.backend == b);
         if let (Some(one), Some(reference)) = (find("cpu1"), find("cpu1-reference")) {
             s += &format!(
@@ -330,12 +329,12 @@ pub fn bench_table(rows: &[BenchRow]) -> String {
                 1e6 / one.configs_per_s
             );
         }
-        if let (Some(one), Some(all)) = (get("cpu1"), get("cpu")) {
-            let peak = |b: &str| rows.iter().find(|r| r.robot == robot && r.backend == b).and_then(|r| r.measured_peak);
-            let chains = match (peak("cpu1"), peak("cpu")) {
+        if let (Some(one), Some(all)) = (find("cpu1"), find("cpu")) {
+            let chains = match (one.measured_peak, all.measured_peak) {
                 (Some(p1), Some(p)) => format!(" (the FMA chains alone: {:.2}×)", p / p1),
                 _ => String::new(),
             };
+            let (one, all) = (one.configs_per_s, all.configs_per_s);
             s += &format!("- {robot}: all CPU threads / one thread = {:.2}×{chains}\n", all / one);
             for g in rows.iter().filter(|r| r.robot == robot && r.backend == "gpu") {
                 s += &format!(
@@ -358,14 +357,17 @@ mod tests {
     use std::time::Duration;
 
     /// The effective rate: the kernel's configurations/s times the reference's FLOP count
-    /// over the peaks (4e6/s × 21 604 / 1e11 = 86.42 %; / 2e11 = 43.21 %), and its time.
+    /// over the peaks (4e6/s × 21 604 / 1e11 = 86.42 %; / 2e11 = 43.21 %), and its time; beside
+    /// it, all threads / one (6e6 / 4e6) and their chains' peaks (1.9e11 / 1e11).
     #[test]
     fn the_table_states_the_effective_rate_at_the_reference_count() {
         let r = |backend: &str, rate: f64, flops: f64| {
             row(&rediestro(), backend, "cpu".into(), rate, flops, Some((1e11, Some(2e11))))
         };
-        let table = bench_table(&[r("cpu1-reference", 1e5, 21604.0), r("cpu1", 4e6, 13000.0)]);
+        let all = row(&rediestro(), "cpu", "cpu".into(), 6e6, 13000.0, Some((1.9e11, None)));
+        let table = bench_table(&[r("cpu1-reference", 1e5, 21604.0), r("cpu1", 4e6, 13000.0), all]);
         assert!(table.contains("one thread each = 40.00×"), "{table}");
+        assert!(table.contains("all CPU threads / one thread = 1.50× (the FMA chains alone: 1.90×)"), "{table}");
         assert!(
             table.contains("at the reference's 21604 FLOP/config (effective FLOP/s) = 86.42 % of the measured peak, 43.21 % of the nominal; 0.250 µs a configuration"),
             "{table}"
